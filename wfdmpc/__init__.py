@@ -1,0 +1,3 @@
+"""wfdmpc: distributed model-predictive control of wind farms (power tracking, fatigue loads)."""
+
+__version__ = "0.1.0"

@@ -1,0 +1,5 @@
+import sys
+
+from wfdmpc.cli import main
+
+sys.exit(main())

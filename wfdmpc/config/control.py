@@ -1,0 +1,22 @@
+"""Scenario section of the farm controller: the MPC weights and horizon (DESIGN §4)."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from wfdmpc.config.base import Section, field
+
+
+class ControlConfig(Section):
+    mode: Literal["centralized", "proportional", "distributed"] = field(
+        "centralized", doc="how the farm reference is split: the farm QP solved centrally, "
+        "proportional dispatch, or ADMM among turbine agents")
+    horizon: int = field(10, doc="prediction horizon M (steps of h)", ge=1, le=200)
+    q: float = field(1.0, doc="weight of the farm power tracking error (per W^2)", ge=0.0,
+                     le=1e6)
+    r: float = field(1e12, doc="weight of the C'_T command change", ge=0.0, le=1e18)
+    w: float = field(1e3, doc="weight of the fatigue terms (per N^2)", ge=0.0, le=1e8)
+    s: float = field(0.5, doc="split of w between dynamic load (s) and load equalisation "
+                     "(1 - s)", ge=0.0, le=1.0)
+    dct_max: float = field(0.2, doc="largest C'_T command change per step", gt=0.0, le=10.0)
+    rated_cap: bool = field(True, doc="constrain predicted power to the rated power")

@@ -1,0 +1,54 @@
+"""Scenario section of the grid signals: the power command and the measured frequency (DESIGN §3)."""
+
+from __future__ import annotations
+
+from wfdmpc.config.base import Section, field
+
+
+class PowerCommandConfig(Section):
+    source: str = field("builtin", doc="'builtin' (RegD-like) or the path of a CSV file "
+                        "(time_s, power_W)")
+    base_fraction: float = field(0.8, doc="built-in: mean command as a fraction of the farm's "
+                                 "available (greedy) power", ge=0.0, le=1.0)
+    band_fraction: float = field(0.1, doc="built-in: regulation band as a fraction of the "
+                                 "available power", ge=0.0, le=1.0)
+    hold_s: float = field(2.0, doc="built-in: the regulation signal is held this long",
+                          unit="s", gt=0.0, le=600.0)
+    bandwidth_Hz: float = field(0.01, doc="built-in: corner frequency of the regulation signal",
+                                unit="Hz", gt=0.0, le=1.0)
+    seed: int = field(1, doc="built-in: seed of the regulation signal", ge=0, le=2**32 - 1)
+
+
+class FrequencyConfig(Section):
+    source: str = field("builtin", doc="'builtin' (swing-equation grid with a generation-loss "
+                        "event), 'nominal' (constant f0) or a CSV path (time_s, frequency_Hz)")
+    f0_Hz: float = field(50.0, doc="nominal grid frequency", unit="Hz", gt=0.0, le=100.0)
+    K_D_W_per_Hz: float = field(50e6, doc="droop gain", unit="W/Hz", ge=0.0, le=1e10)
+    K_I_Ws_per_Hz: float = field(10e6, doc="virtual-inertia gain", unit="W s/Hz", ge=0.0,
+                                 le=1e10)
+    sample_Hz: float = field(10.0, doc="PMU sample rate", unit="Hz", ge=10.0, le=1000.0)
+    noise_Hz: float = field(0.002, doc="PMU measurement noise (standard deviation)", unit="Hz",
+                            ge=0.0, le=1.0)
+    derivative_tau_s: float = field(1.0, doc="time constant of the df/dt filter", unit="s",
+                                    gt=0.0, le=60.0)
+    inertia_H_s: float = field(5.0, doc="built-in grid: inertia constant", unit="s", gt=0.0,
+                               le=60.0)
+    damping_pu: float = field(1.0, doc="built-in grid: load damping (pu power / pu frequency)",
+                              ge=0.0, le=100.0)
+    droop_R_pu: float = field(0.05, doc="built-in grid: governor droop of the other units",
+                              gt=0.0, le=1.0)
+    governor_tau_s: float = field(8.0, doc="built-in grid: governor/turbine time constant",
+                                  unit="s", gt=0.0, le=600.0)
+    event_time_s: float = field(100.0, doc="built-in grid: time of the generation loss "
+                                "(from the start of the controlled window)", unit="s", ge=0.0,
+                                le=1e6)
+    loss_pu: float = field(0.05, doc="built-in grid: lost generation (pu of system base)",
+                           ge=0.0, le=1.0)
+    seed: int = field(2, doc="seed of the PMU noise", ge=0, le=2**32 - 1)
+
+
+class ReferenceConfig(Section):
+    power_command: PowerCommandConfig = field(default_factory=PowerCommandConfig,
+                                              doc="dispatch command P_cmd")
+    frequency: FrequencyConfig = field(default_factory=FrequencyConfig,
+                                       doc="measured grid frequency and the frequency block")

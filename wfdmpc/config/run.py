@@ -1,0 +1,12 @@
+"""Scenario section of a run: the controlled window and its seed."""
+
+from __future__ import annotations
+
+from wfdmpc.config.base import Section, field
+
+
+class RunConfig(Section):
+    duration_s: float = field(900.0, doc="length of the controlled window after spin-up",
+                              unit="s", gt=0.0, le=1e6)
+    seed: int = field(0, doc="seed of everything random in the run that has no seed of its own",
+                      ge=0, le=2**32 - 1)
