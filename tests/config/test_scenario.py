@@ -95,7 +95,7 @@ def test_overrides_apply_and_validate():
     s = with_overrides(load_scenario("paper-9ms"), ["w=1e4", "s=1", "M=5", "mode=distributed"])
     assert (s.control.w, s.control.s, s.control.horizon, s.control.mode) == (
         1e4, 1.0, 5, "distributed")
-    with pytest.raises(ScenarioError, match="control.s"):
+    with pytest.raises(ScenarioError, match=r"control\.s"):
         with_overrides(s, ["s=2"])
     with pytest.raises(ScenarioError, match="unknown key"):
         with_overrides(s, ["control.ww=1"])

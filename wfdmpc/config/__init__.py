@@ -13,10 +13,11 @@ from wfdmpc.config.scenario import (
     scenario_to_toml,
     with_overrides,
 )
+from wfdmpc.config.sensors import SensorsConfig
 
 __all__ = [
     "BUILTIN_SCENARIOS", "DEFAULT_SCENARIO", "ControlConfig", "FrequencyConfig", "MeshConfig",
     "PlantConfig", "PowerCommandConfig", "ReferenceConfig", "RunConfig", "Scenario",
-    "ScenarioError", "SiteConfig", "TimeConfig", "TurbinesConfig", "load_scenario",
+    "ScenarioError", "SensorsConfig", "SiteConfig", "TimeConfig", "TurbinesConfig", "load_scenario",
     "scenario_from_dict", "scenario_to_toml", "with_overrides",
 ]

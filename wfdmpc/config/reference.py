@@ -1,13 +1,39 @@
-"""Scenario section of the grid signals: the power command and the measured frequency (DESIGN §3)."""
+"""Scenario section of the grid signals: the power command and the measured frequency (DESIGN §3).
+
+The numerical side lives in :mod:`wfdmpc.signals`; this module only describes and validates.
+"""
 
 from __future__ import annotations
 
+from typing import Literal
+
+from pydantic import field_validator
+
 from wfdmpc.config.base import Section, field
+
+POWER_SOURCES = ("builtin",)
+FREQUENCY_SOURCES = ("builtin", "nominal")
+
+
+def _check_source(value: str, keywords: tuple[str, ...], columns: str) -> str:
+    """A source is one of ``keywords`` or the path of a ``.csv`` file (typos are refused)."""
+    text = value.strip()
+    if text in keywords:
+        return text
+    if not text.lower().endswith(".csv"):
+        import difflib
+
+        close = difflib.get_close_matches(text, list(keywords), n=1)
+        hint = f" (did you mean '{close[0]}'?)" if close else ""
+        raise ValueError(
+            f"must be one of {', '.join(repr(k) for k in keywords)} or the path of a .csv file "
+            f"with columns {columns}{hint}")
+    return text
 
 
 class PowerCommandConfig(Section):
     source: str = field("builtin", doc="'builtin' (RegD-like) or the path of a CSV file "
-                        "(time_s, power_W)")
+                        "(time_s, power_W; linear interpolation)")
     base_fraction: float = field(0.8, doc="built-in: mean command as a fraction of the farm's "
                                  "available (greedy) power", ge=0.0, le=1.0)
     band_fraction: float = field(0.1, doc="built-in: regulation band as a fraction of the "
@@ -18,6 +44,11 @@ class PowerCommandConfig(Section):
                                 unit="Hz", gt=0.0, le=1.0)
     seed: int = field(1, doc="built-in: seed of the regulation signal", ge=0, le=2**32 - 1)
 
+    @field_validator("source")
+    @classmethod
+    def _source(cls, value: str) -> str:
+        return _check_source(value, POWER_SOURCES, "time_s, power_W")
+
 
 class FrequencyConfig(Section):
     source: str = field("builtin", doc="'builtin' (swing-equation grid with a generation-loss "
@@ -27,7 +58,8 @@ class FrequencyConfig(Section):
     K_I_Ws_per_Hz: float = field(10e6, doc="virtual-inertia gain", unit="W s/Hz", ge=0.0,
                                  le=1e10)
     sample_Hz: float = field(10.0, doc="PMU sample rate", unit="Hz", ge=10.0, le=1000.0)
-    noise_Hz: float = field(0.002, doc="PMU measurement noise (standard deviation)", unit="Hz",
+    noise_Hz: float = field(0.002, doc="built-in grid: PMU measurement noise (standard "
+                            "deviation); not added to 'nominal' or CSV frequency", unit="Hz",
                             ge=0.0, le=1.0)
     derivative_tau_s: float = field(1.0, doc="time constant of the df/dt filter", unit="s",
                                     gt=0.0, le=60.0)
@@ -46,9 +78,18 @@ class FrequencyConfig(Section):
                            ge=0.0, le=1.0)
     seed: int = field(2, doc="seed of the PMU noise", ge=0, le=2**32 - 1)
 
+    @field_validator("source")
+    @classmethod
+    def _source(cls, value: str) -> str:
+        return _check_source(value, FREQUENCY_SOURCES, "time_s, frequency_Hz")
+
 
 class ReferenceConfig(Section):
     power_command: PowerCommandConfig = field(default_factory=PowerCommandConfig,
                                               doc="dispatch command P_cmd")
     frequency: FrequencyConfig = field(default_factory=FrequencyConfig,
                                        doc="measured grid frequency and the frequency block")
+    horizon_preview: Literal["hold", "oracle"] = field(
+        "hold", doc="what the MPC sees of P_ref over its horizon: 'hold' (causal: P_ref held at "
+        "its present value, the future frequency is unknown) or 'oracle' (the true future "
+        "P_ref, non-causal, for comparisons with an offline reference as in the paper)")

@@ -18,6 +18,7 @@ from wfdmpc.config.control import ControlConfig
 from wfdmpc.config.plant import PlantConfig
 from wfdmpc.config.reference import ReferenceConfig
 from wfdmpc.config.run import RunConfig
+from wfdmpc.config.sensors import SensorsConfig
 
 SCHEMA_VERSION = 1
 
@@ -30,6 +31,7 @@ class Scenario(Section):
     plant: PlantConfig
     control: ControlConfig = field(default_factory=ControlConfig, doc="farm controller")
     reference: ReferenceConfig = field(default_factory=ReferenceConfig, doc="grid signals")
+    sensors: SensorsConfig = field(default_factory=SensorsConfig, doc="measurement noise")
     run: RunConfig = field(default_factory=RunConfig, doc="controlled window")
 
     @model_validator(mode="after")

@@ -1,0 +1,70 @@
+"""``wfdmpc run [SCENARIO] [--mode …] [--duration S] [--set KEY=VALUE …] --out DIR``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from wfdmpc.config import DEFAULT_SCENARIO, Scenario, load_scenario, with_overrides
+
+RUN_MODES = ("centralized", "proportional", "distributed")
+HEADLINE_KEYS = ("status", "mode", "turbines", "steps", "rms_tracking_error_W", "dF_N", "eF_N",
+                 "del_m4_N", "del_m10_N", "ct_bound_violations", "ct_rate_violations",
+                 "mpc_solve_s_median", "wall_s")
+
+
+def add_scenario_arguments(p: argparse.ArgumentParser) -> None:
+    """SCENARIO, --duration and --set, shared by every command that runs a scenario."""
+    p.add_argument("scenario", nargs="?", default=DEFAULT_SCENARIO,
+                   help=f"built-in name or TOML file (default: {DEFAULT_SCENARIO})")
+    p.add_argument("--duration", type=float, metavar="S",
+                   help="controlled window in simulated seconds (default: the scenario's)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a scenario key, e.g. --set w=1e3 --set s=0.5 "
+                        "--set plant.site.u_inf=12")
+
+
+def scenario_from_args(args: argparse.Namespace, mode: str | None = None) -> Scenario:
+    scenario = load_scenario(args.scenario)
+    sets = list(args.set)
+    if args.duration is not None:
+        sets.append(f"run.duration_s={float(args.duration)!r}")
+    if mode is not None:
+        sets.append(f'control.mode="{mode}"')
+    return with_overrides(scenario, sets) if sets else scenario
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("run", help="run the closed loop on a scenario and write its results")
+    add_scenario_arguments(p)
+    p.add_argument("--mode", choices=RUN_MODES, help="default: the scenario's control.mode")
+    p.add_argument("--out", type=Path, help="run directory (default: runs/SCENARIO-MODE)")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    scenario = scenario_from_args(args, args.mode)
+    mode = scenario.control.mode
+    out = args.out or Path("runs") / f"{scenario.name}-{mode}"
+    if mode == "distributed":
+        from wfdmpc.launch import run_distributed
+
+        summary = run_distributed(scenario, out, progress=not args.quiet)
+    else:
+        from wfdmpc.closedloop import run_closed_loop
+
+        summary = run_closed_loop(scenario, out, progress=not (args.quiet or args.json))
+    if args.json:
+        print(json.dumps(summary, indent=2))
+    else:
+        width = max(len(k) for k in HEADLINE_KEYS)
+        for key in HEADLINE_KEYS:
+            if key in summary:
+                value = summary[key]
+                text = f"{value:.6g}" if isinstance(value, float) else str(value)
+                print(f"{key:<{width}}  {text}")
+        print(f"{'results':<{width}}  {out}/summary.json, {out}/timeseries.nc")
+    return 0 if summary.get("status") == "complete" else 1

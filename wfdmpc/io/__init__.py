@@ -1,0 +1,1 @@
+"""Files at the edge: crash-safe time series and summaries of runs."""
