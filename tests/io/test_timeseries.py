@@ -45,7 +45,7 @@ def test_killed_writer_leaves_readable_file(tmp_path):
     path = tmp_path / "ts.nc"
     progress = tmp_path / "progress.txt"
     script = textwrap.dedent(f"""
-        import numpy as np, time
+        import numpy as np, os, time
         from wfdmpc.io.timeseries import SeriesSpec, TimeSeriesWriter
         specs = [SeriesSpec("power_W", "W", "p"), SeriesSpec("farm_W", "W", "f", per_turbine=False)]
         w = TimeSeriesWriter({str(path)!r}, specs, 64)
@@ -53,15 +53,15 @@ def test_killed_writer_leaves_readable_file(tmp_path):
         while True:
             w.append(float(k), {{"power_W": np.full(64, float(k)), "farm_W": 64.0 * k}})
             k += 1
-            open({str(progress)!r}, "w").write(str(k))
+            open({str(progress)!r} + ".tmp", "w").write(str(k))
+            os.replace({str(progress)!r} + ".tmp", {str(progress)!r})  # never seen half-written
             time.sleep(0.002)
     """)
     proc = subprocess.Popen([sys.executable, "-c", script])
     try:
         deadline = time.monotonic() + 60
         while time.monotonic() < deadline:
-            if progress.exists() and progress.read_text().strip() and int(
-                    progress.read_text()) >= 50:
+            if progress.exists() and int(progress.read_text()) >= 50:
                 break
             time.sleep(0.05)
         else:
