@@ -1,0 +1,85 @@
+"""The farm QP (DESIGN §4) solved through Clarabel's own Python API (the "centralized" method).
+
+The sparse conic form comes from :mod:`wfdmpc.qp.clarabel_assembly`. The solver is built on the
+first step; later steps change only values, pushed with ``DefaultSolver.update`` (which needs
+presolve off and no dropped structural zeros) so the KKT symbolic factorisation is reused.
+``rebuild=True`` constructs a new solver each step instead (kept to measure the difference).
+Clarabel is an interior-point method and has no warm start: ``warm`` is accepted and ignored.
+"""
+
+from __future__ import annotations
+
+import time
+
+import clarabel
+import numpy as np
+
+from wfdmpc.qp.clarabel_assembly import FarmConicForm
+from wfdmpc.qp.instance import QPParameters, QPSolution, QPStepData
+from wfdmpc.qp.prediction import objective_SI
+from wfdmpc.qp.scaling import COST_SCALE, ScaledStep, check_step
+from wfdmpc.qp.status import from_clarabel
+
+# Tuned on the 64-turbine, M = 10 benchmark (``wfdmpc bench mpc``); the answers stay within the
+# tests' tolerances. presolve must be off for in-place data updates.
+DEFAULT_SETTINGS: dict[str, object] = {
+    "verbose": False,
+    "presolve_enable": False,
+    "input_sparse_dropzeros": False,
+    "chordal_decomposition_enable": False,
+}
+
+
+class ClarabelFarmQP:
+    """Direct Clarabel solver of the farm QP for fixed ``params`` and ``n_turbines``."""
+
+    def __init__(self, params: QPParameters, n_turbines: int, *,
+                 settings: dict | None = None, rebuild: bool = False) -> None:
+        if n_turbines < 1:
+            raise ValueError(f"n_turbines = {n_turbines} is out of range (allowed: ≥ 1)")
+        self.params, self.n_turbines, self.rebuild = params, n_turbines, rebuild
+        self.form = FarmConicForm(params, n_turbines)
+        self.settings = clarabel.DefaultSettings()
+        for key, value in {**DEFAULT_SETTINGS, **(settings or {})}.items():
+            if not hasattr(self.settings, key):
+                raise ValueError(f"unknown Clarabel setting '{key}'")
+            setattr(self.settings, key, value)
+        self._solver: clarabel.DefaultSolver | None = None
+
+    def _load(self, step: ScaledStep) -> float:
+        """Put the step's data into the solver; returns the cost constant (scaled units)."""
+        form = self.form
+        if self._solver is None or self.rebuild:
+            data = form.conic_data(step)
+            cones = [clarabel.ZeroConeT(data.n_zero), clarabel.NonnegativeConeT(data.n_nonneg)]
+            self._solver = clarabel.DefaultSolver(data.P, data.q, data.A, data.b, cones,
+                                                  self.settings)
+            return data.constant
+        self._solver.update(
+            P=form.P_pattern.csc_values(form.P_values(step)), q=form.q_vector(step),
+            A=form.A_pattern.csc_values(form.A_values(step)), b=form.b_vector(step))
+        return form.constant(step)
+
+    def solve(self, data: QPStepData, *, warm: QPSolution | None = None) -> QPSolution:
+        """Solve the QP for one step's data. ``warm`` is ignored (interior point)."""
+        del warm
+        check_step(self.params, data, self.n_turbines)
+        t0 = time.perf_counter()
+        constant = self._load(ScaledStep.of(self.params, data))
+        result = self._solver.solve()
+        solve_s = time.perf_counter() - t0
+        status = from_clarabel(result.status)
+        n, m = self.n_turbines, self.params.horizon
+        if status.usable:
+            ct = np.asarray(result.x[: n * m], dtype=float).reshape(n, m)
+            objective = objective_SI(self.params, data, ct)
+            solver_objective = (float(result.obj_val) + constant) * COST_SCALE
+        else:
+            ct = np.full((n, m), np.nan)
+            objective = solver_objective = float("nan")
+        return QPSolution(
+            ct=ct, objective=objective, status=status, solve_s=solve_s,
+            iterations=int(result.iterations),
+            info={"method": "clarabel", "solver_status": str(result.status),
+                  "objective_solver_SI": solver_objective,
+                  "clarabel_solve_s": float(result.solve_time)})
