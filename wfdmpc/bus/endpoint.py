@@ -1,0 +1,288 @@
+"""A process's connection to the bus: one Zenoh session for one role, with validated receive.
+
+Usage (any role)::
+
+    with Endpoint(settings, FarmKeys("demo"), "agent", 7, Limits(64, 10)) as bus:
+        bus.subscribe(keys.measurement(7), Kind.MEASUREMENT)
+        bus.subscribe(keys.admm_broadcast(), Kind.ADMM_BROADCAST)
+        bus.publish(keys.admm_iterate(7), iterate)
+        event = bus.recv(timeout_s=1.0)     # Received | TextReceived | Liveness | None
+
+Subscriber callbacks run on Zenoh's threads. They only decode + validate and push into a
+thread-safe queue: a bad payload is counted (per key and check) and dropped, never raised, and
+no Zenoh call is ever made from a callback (DESIGN §6). The role's main loop reads the queue
+with :meth:`Endpoint.recv` / :meth:`Endpoint.drain`; liveliness changes of the other processes
+(with history, so tokens that existed before we joined are reported too) come through the same
+queue, so one blocking ``recv`` wakes on data and on a peer's death alike.
+
+Nothing here knows about ADMM or the plant. Always close the endpoint (context manager): a
+session with callback subscribers that is not closed keeps the process from exiting.
+"""
+
+from __future__ import annotations
+
+import queue
+import threading
+import time
+from collections import Counter
+from dataclasses import dataclass, field
+from typing import Any
+
+from wfdmpc.bus.codec import BadMessage, Limits, decode, encode
+from wfdmpc.bus.keys import FarmKeys, check_chunk
+from wfdmpc.bus.schema import Kind, Message
+from wfdmpc.bus.zconfig import BusSettings
+
+MAX_TEXT_BYTES = 64 * 1024  # log lines and result records
+
+
+@dataclass(frozen=True)
+class Received:
+    """A validated message; ``t_recv_s`` is ``time.monotonic()`` in the callback."""
+
+    key: str
+    message: Message
+    t_recv_s: float
+
+
+@dataclass(frozen=True)
+class TextReceived:
+    """A UTF-8 text payload from a log/result key."""
+
+    key: str
+    text: str
+    t_recv_s: float
+
+
+@dataclass(frozen=True)
+class Liveness:
+    """Another process's liveliness token appeared (``alive``) or disappeared (it died/left)."""
+
+    key: str
+    role: str
+    ident: str
+    alive: bool
+    t_recv_s: float
+
+
+Event = Received | TextReceived | Liveness
+
+
+@dataclass
+class BusCounters:
+    """A snapshot of an endpoint's counters. ``bad`` counts by (key, BadMessage.code)."""
+
+    sent: Counter[str] = field(default_factory=Counter)
+    received: Counter[str] = field(default_factory=Counter)
+    bad: Counter[tuple[str, str]] = field(default_factory=Counter)
+    last_bad_reason: dict[str, str] = field(default_factory=dict)
+    dropped_queue_full: int = 0
+    liveliness_events: int = 0
+
+    @property
+    def n_bad(self) -> int:
+        return sum(self.bad.values())
+
+
+class Endpoint:
+    """One role's Zenoh session: liveliness token, publishers, validated subscribers, queue.
+
+    ``role``/``ident`` name this process (token ``…/alive/<role>/<ident>``); ``limits`` is
+    what every received message is validated against. ``queue_size`` caps memory if the main
+    loop stalls (overflowing events are counted and dropped). With ``watch_liveliness`` the
+    endpoint reports other processes' tokens as :class:`Liveness` events.
+    """
+
+    def __init__(self, settings: BusSettings, keys: FarmKeys, role: str, ident: str | int,
+                 limits: Limits, *, queue_size: int = 65_536, watch_liveliness: bool = True,
+                 express: bool = True) -> None:
+        import zenoh  # lazily: never import zenoh in a process that will fork
+
+        self.keys = keys
+        self.role = role
+        self.ident = check_chunk(str(ident), "id")
+        self.limits = limits
+        self.alive_key = keys.alive(role, self.ident)
+        self._zenoh = zenoh
+        self._express = express
+        self._queue: queue.Queue[Event] = queue.Queue(maxsize=queue_size)
+        self._lock = threading.Lock()
+        self._counters = BusCounters()
+        self._alive: dict[str, tuple[str, str]] = {}
+        self._publishers: dict[str, Any] = {}
+        self._subscribers: list[Any] = []
+        self._closed = False
+        self._session = zenoh.open(settings.to_zenoh())
+        try:
+            self._token = self._session.liveliness().declare_token(self.alive_key)
+            if watch_liveliness:
+                self._subscribers.append(self._session.liveliness().declare_subscriber(
+                    keys.alive_all(), self._on_liveliness, history=True))
+        except BaseException:
+            self._session.close()
+            raise
+
+    # ---- sending -------------------------------------------------------------------------
+    def _publisher(self, key: str) -> Any:
+        pub = self._publishers.get(key)
+        if pub is None:
+            self.keys.parse(key)  # only keys of this farm's key space
+            pub = self._session.declare_publisher(
+                key, congestion_control=self._zenoh.CongestionControl.BLOCK,
+                express=self._express)
+            self._publishers[key] = pub
+        return pub
+
+    def publish(self, key: str, message: Message) -> None:
+        """Encode (with full validation against ``limits``) and put ``message`` on ``key``."""
+        self.publish_bytes(key, encode(message, self.limits))
+
+    def publish_bytes(self, key: str, payload: bytes) -> None:
+        """Put raw bytes on ``key`` (already-encoded messages; diagnostics and fault tests)."""
+        if self._closed:
+            raise RuntimeError("endpoint is closed")
+        self._publisher(key).put(payload)
+        with self._lock:
+            self._counters.sent[key] += 1
+
+    def publish_text(self, key: str, text: str) -> None:
+        """Put a UTF-8 text record (log line, JSON result) on a log/result key."""
+        if self.keys.parse(key).topic not in ("log", "result"):
+            raise ValueError(f"key {key!r}: text goes on log/result keys only")
+        data = text.encode("utf-8")
+        if len(data) > MAX_TEXT_BYTES:
+            raise ValueError(f"text of {len(data)} bytes (allowed: ≤ {MAX_TEXT_BYTES})")
+        self.publish_bytes(key, data)
+
+    # ---- receiving -----------------------------------------------------------------------
+    def subscribe(self, selector: str, kind: Kind) -> None:
+        """Receive messages of ``kind`` on ``selector`` (a key or a wildcard of keys.py)."""
+        self._check_open()
+        self._subscribers.append(self._session.declare_subscriber(
+            selector, lambda sample: self._on_sample(sample, kind)))
+
+    def subscribe_text(self, selector: str) -> None:
+        """Receive UTF-8 text records (log/result keys) on ``selector``."""
+        self._check_open()
+        self._subscribers.append(self._session.declare_subscriber(
+            selector, lambda sample: self._on_sample(sample, None)))
+
+    def recv(self, timeout_s: float | None = None) -> Event | None:
+        """Next event; block up to ``timeout_s`` (None: forever, 0: poll). None on timeout."""
+        try:
+            if timeout_s is not None and timeout_s <= 0:
+                return self._queue.get_nowait()
+            return self._queue.get(timeout=timeout_s)
+        except queue.Empty:
+            return None
+
+    def drain(self, max_events: int | None = None) -> list[Event]:
+        """Every event queued now (at most ``max_events``), without blocking."""
+        out: list[Event] = []
+        while max_events is None or len(out) < max_events:
+            try:
+                out.append(self._queue.get_nowait())
+            except queue.Empty:
+                break
+        return out
+
+    def alive_peers(self) -> set[tuple[str, str]]:
+        """(role, ident) of every other process whose token is live now."""
+        with self._lock:
+            return set(self._alive.values())
+
+    def counters(self) -> BusCounters:
+        """A copy of the counters (safe to read while callbacks run)."""
+        with self._lock:
+            c = self._counters
+            return BusCounters(Counter(c.sent), Counter(c.received), Counter(c.bad),
+                               dict(c.last_bad_reason), c.dropped_queue_full,
+                               c.liveliness_events)
+
+    # ---- callbacks (Zenoh threads: no Zenoh calls, never raise) ---------------------------
+    def _push(self, event: Event) -> None:
+        try:
+            self._queue.put_nowait(event)
+        except queue.Full:
+            with self._lock:
+                self._counters.dropped_queue_full += 1
+
+    def _count_bad(self, key: str, code: str, reason: str) -> None:
+        with self._lock:
+            self._counters.bad[(key, code)] += 1
+            self._counters.last_bad_reason[key] = reason
+
+    def _on_sample(self, sample: Any, kind: Kind | None) -> None:
+        key = "?"
+        try:
+            key = str(sample.key_expr)
+            if self._closed:
+                return
+            if sample.kind != self._zenoh.SampleKind.PUT:
+                self._count_bad(key, "delete", "DELETE sample on a data key")
+                return
+            payload = sample.payload.to_bytes()
+            now = time.monotonic()
+            if kind is None:
+                if len(payload) > MAX_TEXT_BYTES:
+                    raise BadMessage("size", f"text of {len(payload)} bytes")
+                event: Event = TextReceived(key, payload.decode("utf-8"), now)
+            else:
+                event = Received(key, decode(payload, self.limits, kind), now)
+            with self._lock:
+                self._counters.received[key] += 1
+            self._push(event)
+        except BadMessage as err:
+            self._count_bad(key, err.code, err.reason)
+        except UnicodeDecodeError as err:
+            self._count_bad(key, "text", f"not UTF-8: {err}")
+        except Exception as err:  # a bug here must not kill Zenoh's thread; count it instead
+            self._count_bad(key, "internal", repr(err))
+
+    def _on_liveliness(self, sample: Any) -> None:
+        key = "?"
+        try:
+            key = str(sample.key_expr)
+            if self._closed or key == self.alive_key:
+                return
+            info = self.keys.parse(key)
+            if info.topic != "alive" or info.role is None or info.ident is None:
+                raise ValueError(f"not an alive key: {key}")
+            alive = sample.kind == self._zenoh.SampleKind.PUT
+            with self._lock:
+                self._counters.liveliness_events += 1
+                if alive:
+                    self._alive[key] = (info.role, info.ident)
+                else:
+                    self._alive.pop(key, None)
+            self._push(Liveness(key, info.role, info.ident, alive, time.monotonic()))
+        except Exception as err:
+            self._count_bad(key, "liveliness", repr(err))
+
+    # ---- lifecycle -----------------------------------------------------------------------
+    def _check_open(self) -> None:
+        if self._closed:
+            raise RuntimeError("endpoint is closed")
+
+    def close(self) -> None:
+        """Undeclare token, subscribers and publishers, then close the session. Idempotent."""
+        if self._closed:
+            return
+        self._closed = True
+        try:
+            # Token first, so the others see this process leave before anything else stops.
+            for entity in [self._token, *self._subscribers, *self._publishers.values()]:
+                try:
+                    entity.undeclare()
+                except Exception:  # keep closing the rest; the session close cleans up anyway
+                    pass
+        finally:
+            self._subscribers.clear()
+            self._publishers.clear()
+            self._session.close()
+
+    def __enter__(self) -> Endpoint:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()

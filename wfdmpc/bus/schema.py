@@ -1,0 +1,307 @@
+"""Bus message types and THE table of their wire layouts and bounds (schema version 1).
+
+Every message is a fixed header plus float64 arrays (the codec is in :mod:`wfdmpc.bus.codec`).
+Array 0 always holds the kind's scalar fields in table order; the named arrays follow, then (for
+kinds that have one) a variable-count group of equal-length arrays. :func:`schema_table` prints
+the whole layout from :data:`SPECS`, which is the one authority; run
+``python -m wfdmpc.bus.schema`` to see it.
+
+Why a hand-made ``struct`` + numpy layout rather than msgpack: the sizes are explicit in the
+header, so a receiver checks the total size and every array length before touching the data;
+the float block is read with one ``np.frombuffer`` (no per-element type checks, no copies) and
+checked for NaN/inf in one pass; and the layout is language-neutral and documented byte by byte.
+
+Units are SI. Bounds are closed intervals and are deliberately wide ("physically possible"),
+not operating limits: their job is to reject corrupt or nonsensical data, not to clip control.
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass
+from typing import ClassVar, Literal
+
+import numpy as np
+
+SCHEMA_VERSION = 1
+
+# ---- bounds shared by several fields (one place each) ------------------------------------------
+TIME_BOUND_S = 1e9  # |time_s| ≤ 1e9 s (~31 years); negative allowed for spin-up clocks
+STEP_MAX = 2**53  # steps are exact in float64 and int64
+ITERATION_MAX = 2**31 - 1
+POWER_MAX_W = 1e9  # one turbine
+FARM_POWER_MAX_W = 1e11  # a whole farm (reference signals)
+THRUST_MAX_N = 1e8
+CT_MAX = 10.0  # C'_T (disk-based thrust coefficient) of any sane turbine is far below
+WIND_MAX_MS = 100.0
+ITERATE_MAX = 1e20  # ADMM internals (duals, targets, residual parts): finite and sane only
+RHO_MIN, RHO_MAX = 1e-30, 1e30
+MAX_EXTRAS = 256  # length of AdmmIterate.extras
+MAX_GROUP = 8  # number of arrays in AdmmBroadcast.arrays
+
+
+class Kind(enum.IntEnum):
+    """Message kind codes on the wire (byte 6 of the header). Never renumber; only append."""
+
+    MEASUREMENT = 1
+    SETPOINT = 2
+    REFERENCE = 3
+    STEP_DATA = 4
+    ADMM_ITERATE = 5
+    ADMM_BROADCAST = 6
+    VERIFICATION = 7
+    CONTROL = 8
+
+
+class Command(enum.IntEnum):
+    """Lifecycle commands carried by :class:`Control`."""
+
+    START = 1  # deployment configured: roles may initialise
+    STEP = 2  # barrier: everyone proceeds with step ``step``
+    STOP = 3  # orderly shutdown
+    READY = 4  # a role reports it is ready for step ``step`` (turbine id or −1)
+
+
+# ---- message types (immutable; arrays are read-only float64 views after decoding) -------------
+@dataclass(frozen=True, eq=False)
+class Measurement:
+    """Plant → agent i: what turbine i measured at the end of step ``step``."""
+
+    KIND: ClassVar[Kind] = Kind.MEASUREMENT
+    step: int
+    time_s: float
+    turbine: int
+    power_W: float
+    thrust_N: float
+    ct_applied: float
+    ct_command: float
+    U_disk_ms: float
+
+
+@dataclass(frozen=True, eq=False)
+class Setpoint:
+    """Agent i (or a central controller) → plant: the command for step ``step``."""
+
+    KIND: ClassVar[Kind] = Kind.SETPOINT
+    step: int
+    time_s: float
+    turbine: int
+    power_setpoint_W: float
+    ct_command: float
+
+
+@dataclass(frozen=True, eq=False)
+class Reference:
+    """Reference role → aggregator/agents: the farm power reference over the horizon."""
+
+    KIND: ClassVar[Kind] = Kind.REFERENCE
+    step: int
+    time_s: float
+    p_ref_W: np.ndarray  # (M,) P_ref(k), k = 1..M
+    p_cmd_W: float
+    f_Hz: float
+    dfdt_Hz_per_s: float
+
+
+@dataclass(frozen=True, eq=False)
+class StepData:
+    """Agent i → aggregator: the QP data the agent used at step ``step`` (for verification)."""
+
+    KIND: ClassVar[Kind] = Kind.STEP_DATA
+    step: int
+    time_s: float
+    turbine: int
+    U_ms: float
+    ct_filtered: float
+    ct_prev: float
+
+
+@dataclass(frozen=True, eq=False)
+class AdmmIterate:
+    """Agent i → aggregator: the local ADMM iterate of iteration ``iteration``."""
+
+    KIND: ClassVar[Kind] = Kind.ADMM_ITERATE
+    step: int
+    iteration: int
+    time_s: float
+    turbine: int
+    power_W: np.ndarray  # (M,) P_i(k)
+    mean_force_N: np.ndarray  # (M,) the agent's copy m_i of the mean force
+    ct: np.ndarray  # (M,) commanded C'_T c_i(k), k = 0..M-1
+    extras: np.ndarray  # (0..MAX_EXTRAS,) algorithm-defined scalars (e.g. residual parts)
+
+
+@dataclass(frozen=True, eq=False)
+class AdmmBroadcast:
+    """Aggregator → agents: what every agent needs for the next local solve.
+
+    ``arrays`` is a tuple of 1..MAX_GROUP arrays of shape (M,) whose meaning (e.g. power-shift
+    target, mean-force target) is defined by the ADMM implementation; it may keep a NamedTuple
+    and send ``tuple(nt)`` / rebuild ``NT(*msg.arrays)``.
+    """
+
+    KIND: ClassVar[Kind] = Kind.ADMM_BROADCAST
+    step: int
+    iteration: int
+    time_s: float
+    done: bool
+    rho: float
+    rho_m: float
+    arrays: tuple[np.ndarray, ...]
+
+
+@dataclass(frozen=True, eq=False)
+class Verification:
+    """Aggregator → recorder: distributed vs centralized answer at step ``step``."""
+
+    KIND: ClassVar[Kind] = Kind.VERIFICATION
+    step: int
+    iteration: int  # ADMM iterations used
+    time_s: float
+    converged: bool
+    primal_residual: float
+    dual_residual: float
+    max_ct_gap: float
+    rel_objective_gap: float
+    admm_wall_s: float
+    central_wall_s: float
+
+
+@dataclass(frozen=True, eq=False)
+class Control:
+    """Launcher/plant → all (or a role → launcher for READY): lifecycle and step barrier."""
+
+    KIND: ClassVar[Kind] = Kind.CONTROL
+    step: int
+    time_s: float
+    command: Command
+    turbine: int = -1  # −1: not from/for a turbine
+
+
+Message = (Measurement | Setpoint | Reference | StepData | AdmmIterate | AdmmBroadcast
+           | Verification | Control)
+
+
+# ---- the table -------------------------------------------------------------------------------
+Convert = Literal["float", "int", "bool", "command"]
+
+
+@dataclass(frozen=True)
+class ScalarSpec:
+    """A scalar field stored in array 0: closed bounds [lo, hi] in ``unit``."""
+
+    name: str
+    lo: float
+    hi: float
+    unit: str = ""
+    convert: Convert = "float"
+
+
+@dataclass(frozen=True)
+class ArraySpec:
+    """A float64 array field; ``length`` is ``"M"`` (the horizon) or an inclusive range."""
+
+    name: str
+    lo: float
+    hi: float
+    unit: str = ""
+    length: Literal["M"] | tuple[int, int] = "M"
+
+
+@dataclass(frozen=True)
+class KindSpec:
+    """Layout of one kind. ``turbine``: required (0..N-1), none (−1) or optional (either)."""
+
+    cls: type
+    turbine: Literal["required", "none", "optional"]
+    iteration: bool  # header iteration meaningful (else it must be 0)
+    scalars: tuple[ScalarSpec, ...]
+    arrays: tuple[ArraySpec, ...] = ()
+    group: ArraySpec | None = None  # field holding a tuple of equal-length arrays
+    group_count: tuple[int, int] = (0, 0)
+
+
+_CT = (0.0, CT_MAX)
+SPECS: dict[Kind, KindSpec] = {
+    Kind.MEASUREMENT: KindSpec(Measurement, "required", False, (
+        ScalarSpec("power_W", 0.0, POWER_MAX_W, "W"),
+        ScalarSpec("thrust_N", 0.0, THRUST_MAX_N, "N"),
+        ScalarSpec("ct_applied", *_CT),
+        ScalarSpec("ct_command", *_CT),
+        ScalarSpec("U_disk_ms", 0.0, WIND_MAX_MS, "m/s"),
+    )),
+    Kind.SETPOINT: KindSpec(Setpoint, "required", False, (
+        ScalarSpec("power_setpoint_W", 0.0, POWER_MAX_W, "W"),
+        ScalarSpec("ct_command", *_CT),
+    )),
+    # The frequency block's raw output is sent as is (it may dip below 0 in an extreme event);
+    # the QP, not the bus, decides what to do with it.
+    Kind.REFERENCE: KindSpec(Reference, "none", False, (
+        ScalarSpec("p_cmd_W", -FARM_POWER_MAX_W, FARM_POWER_MAX_W, "W"),
+        ScalarSpec("f_Hz", 0.0, 100.0, "Hz"),
+        ScalarSpec("dfdt_Hz_per_s", -100.0, 100.0, "Hz/s"),
+    ), arrays=(ArraySpec("p_ref_W", -FARM_POWER_MAX_W, FARM_POWER_MAX_W, "W"),)),
+    Kind.STEP_DATA: KindSpec(StepData, "required", False, (
+        ScalarSpec("U_ms", 0.0, WIND_MAX_MS, "m/s"),
+        ScalarSpec("ct_filtered", *_CT),
+        ScalarSpec("ct_prev", *_CT),
+    )),
+    # Iterates are solver outputs: a solver tolerance may put them a hair outside physical
+    # bounds, so power and force only need to be sane, C'_T within the physical box.
+    Kind.ADMM_ITERATE: KindSpec(AdmmIterate, "required", True, (), arrays=(
+        ArraySpec("power_W", -POWER_MAX_W, POWER_MAX_W, "W"),
+        ArraySpec("mean_force_N", -THRUST_MAX_N * 10, THRUST_MAX_N * 10, "N"),
+        ArraySpec("ct", -CT_MAX, CT_MAX),
+        ArraySpec("extras", -ITERATE_MAX, ITERATE_MAX, "", (0, MAX_EXTRAS)),
+    )),
+    Kind.ADMM_BROADCAST: KindSpec(AdmmBroadcast, "none", True, (
+        ScalarSpec("done", 0.0, 1.0, "", "bool"),
+        ScalarSpec("rho", RHO_MIN, RHO_MAX),
+        ScalarSpec("rho_m", RHO_MIN, RHO_MAX),
+    ), group=ArraySpec("arrays", -ITERATE_MAX, ITERATE_MAX), group_count=(1, MAX_GROUP)),
+    Kind.VERIFICATION: KindSpec(Verification, "none", True, (
+        ScalarSpec("converged", 0.0, 1.0, "", "bool"),
+        ScalarSpec("primal_residual", 0.0, ITERATE_MAX),
+        ScalarSpec("dual_residual", 0.0, ITERATE_MAX),
+        ScalarSpec("max_ct_gap", 0.0, 2 * CT_MAX),
+        ScalarSpec("rel_objective_gap", -1e6, 1e6),
+        ScalarSpec("admm_wall_s", 0.0, 1e6, "s"),
+        ScalarSpec("central_wall_s", 0.0, 1e6, "s"),
+    )),
+    Kind.CONTROL: KindSpec(Control, "optional", False, (
+        ScalarSpec("command", min(Command), max(Command), "", "command"),
+    )),
+}
+KIND_OF_CLASS: dict[type, Kind] = {spec.cls: kind for kind, spec in SPECS.items()}
+
+
+def schema_table() -> str:
+    """The wire layout of every kind, generated from :data:`SPECS` (one line per field)."""
+    lines = [f"wfdmpc bus schema v{SCHEMA_VERSION}",
+             "header (little-endian, 34 bytes): magic 'WFDM' | u16 version | u8 kind | u8 flags=0"
+             " | i32 turbine | i64 step | i32 iteration | f64 time_s | u16 n_arrays;"
+             " then u32 length per array; then the float64 arrays back to back",
+             f"all kinds: step in [0, {STEP_MAX}], |time_s| ≤ {TIME_BOUND_S:g} s, every float"
+             " finite", ""]
+    for kind, spec in SPECS.items():
+        turb = {"required": "turbine 0..N-1", "none": "turbine −1",
+                "optional": "turbine −1 or 0..N-1"}[spec.turbine]
+        it = f"iteration 0..{ITERATION_MAX}" if spec.iteration else "iteration 0"
+        lines.append(f"{kind.value} {kind.name} ({spec.cls.__name__}): {turb}, {it}")
+        names = ", ".join(s.name for s in spec.scalars) or "(empty)"
+        lines.append(f"    array 0 (length {len(spec.scalars)}): {names}")
+        for s in spec.scalars:
+            lines.append(f"        {s.name:18s} [{s.lo:g}, {s.hi:g}] {s.unit} ({s.convert})")
+        for i, a in enumerate(spec.arrays, start=1):
+            length = "M" if a.length == "M" else f"{a.length[0]}..{a.length[1]}"
+            lines.append(f"    array {i} {a.name:18s} length {length:7s} "
+                         f"[{a.lo:g}, {a.hi:g}] {a.unit}")
+        if spec.group is not None:
+            g, (lo, hi) = spec.group, spec.group_count
+            lines.append(f"    arrays {len(spec.arrays) + 1}.. {g.name}: {lo}..{hi} arrays of "
+                         f"length M, [{g.lo:g}, {g.hi:g}] {g.unit}")
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":
+    print(schema_table())
