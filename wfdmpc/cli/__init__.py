@@ -16,6 +16,7 @@ from wfdmpc.config import ScenarioError
 # subcommand -> module; one line per subcommand, in the order shown by --help.
 COMMANDS: dict[str, str] = {
     "scenarios": "wfdmpc.cli.scenarios",
+    "mpc": "wfdmpc.cli.mpc",
     "run": "wfdmpc.cli.run",
     "bench": "wfdmpc.cli.bench",
 }

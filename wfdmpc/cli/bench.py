@@ -7,6 +7,7 @@ import importlib
 
 # topic -> module exposing register(subparsers) for ``wfdmpc bench TOPIC``.
 BENCHMARKS: dict[str, str] = {
+    "mpc": "wfdmpc.bench.mpc",
 }
 
 

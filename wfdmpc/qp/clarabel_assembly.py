@@ -89,8 +89,9 @@ class FarmConicForm:
         self.H_rate = (2 * self.w.r * D.T @ D)[self.tri_r, self.tri_c]
         H_load = 2 * self.w.w_dynamic * G.T @ G + 2 * self.w.w_equalise * self.L1.T @ self.L1
         self.H_load = H_load[self.tri_r, self.tri_c]
-        self.q_load = 2 * self.w.w_dynamic * G.T @ self.g0 + 2 * self.w.w_equalise * self.L1.T @ self.a1
-        self.const_load = self.w.w_dynamic * self.g0 @ self.g0 + self.w.w_equalise * self.a1 @ self.a1
+        wd, we = self.w.w_dynamic, self.w.w_equalise
+        self.q_load = 2 * wd * G.T @ self.g0 + 2 * we * self.L1.T @ self.a1
+        self.const_load = wd * self.g0 @ self.g0 + we * self.a1 @ self.a1
         # Lower-triangle (k ≥ j) entries of L1: the forced response ĉ(k+1) ← c(j).
         self.low_k, self.low_j = np.tril_indices(m)
         self.L1_low = self.L1[self.low_k, self.low_j]

@@ -17,16 +17,21 @@ import numpy as np
 from wfdmpc.qp.clarabel_assembly import FarmConicForm
 from wfdmpc.qp.instance import QPParameters, QPSolution, QPStepData
 from wfdmpc.qp.prediction import objective_SI
-from wfdmpc.qp.scaling import COST_SCALE, ScaledStep, check_step
+from wfdmpc.qp.scaling import CLARABEL_TOLERANCES, COST_SCALE, ScaledStep, check_step
 from wfdmpc.qp.status import from_clarabel
 
-# Tuned on the 64-turbine, M = 10 benchmark (``wfdmpc bench mpc``); the answers stay within the
-# tests' tolerances. presolve must be off for in-place data updates.
+# Measured on the 64-turbine, M = 10 benchmark (``wfdmpc bench mpc``), against a 1e-13 solution:
+# iterative refinement off: 16 -> 10 ms at the same accuracy; equilibration off: 14 -> 10
+# iterations (the MW/MN scaling already balances the data). presolve must be off (and no structural
+# zeros dropped) for in-place data updates.
 DEFAULT_SETTINGS: dict[str, object] = {
     "verbose": False,
     "presolve_enable": False,
     "input_sparse_dropzeros": False,
     "chordal_decomposition_enable": False,
+    "iterative_refinement_enable": False,
+    "equilibrate_enable": False,
+    **CLARABEL_TOLERANCES,
 }
 
 

@@ -17,7 +17,14 @@ import numpy as np
 
 from wfdmpc.qp.instance import QPParameters, QPSolution, QPStepData, SolveStatus
 from wfdmpc.qp.prediction import lag_matrices, objective_SI
-from wfdmpc.qp.scaling import COST_SCALE, ScaledStep, ScaledWeights, check_step, p_rated_MW
+from wfdmpc.qp.scaling import (
+    CLARABEL_TOLERANCES,
+    COST_SCALE,
+    ScaledStep,
+    ScaledWeights,
+    check_step,
+    p_rated_MW,
+)
 from wfdmpc.qp.status import from_cvxpy
 
 
@@ -33,7 +40,7 @@ class CvxpyFarmQP:
         if n_turbines < 1:
             raise ValueError(f"n_turbines = {n_turbines} is out of range (allowed: ≥ 1)")
         self.params, self.n_turbines = params, n_turbines
-        self.solver_options = {"verbose": False, **(solver_options or {})}
+        self.solver_options = {"verbose": False, **CLARABEL_TOLERANCES, **(solver_options or {})}
         n, m = n_turbines, params.horizon
         a_pow, L = lag_matrices(params)
         self._a_pow = a_pow

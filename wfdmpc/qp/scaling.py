@@ -17,6 +17,12 @@ UNIT_W = 1e6  # solver power unit: 1 MW
 UNIT_N = 1e6  # solver force unit: 1 MN
 COST_SCALE = UNIT_W**2  # J_SI = COST_SCALE * J_scaled (power and force units share the factor)
 
+# Clarabel stops when the duality gap is below tol_gap_abs OR tol_gap_rel·|J|. The unavoidable
+# tracking error makes J large (~1e3 scaled) while the flattest direction (last commands, curvature
+# ~ r) is O(1), so c is only accurate to ~sqrt(gap / r): the default 1e-8 gives c errors ~1e-4.
+# 1e-12 gives ~3e-6 (measured on the 64-turbine benchmark) for one or two more iterations.
+CLARABEL_TOLERANCES: dict[str, float] = {"tol_gap_abs": 1e-12, "tol_gap_rel": 1e-12}
+
 
 @dataclass(frozen=True)
 class ScaledWeights:
