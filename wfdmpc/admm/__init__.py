@@ -1,0 +1,6 @@
+"""Distributed solution of the farm QP by ADMM (DESIGN §5): pure math, no transport.
+
+``agent.AdmmAgent`` (one turbine) and ``coordinator.AdmmCoordinator`` (the aggregator) talk
+only through the plain messages of ``messages``; ``inprocess.InProcessADMM`` runs both in one
+process under the FarmQPSolver contract.
+"""

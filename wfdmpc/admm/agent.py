@@ -1,0 +1,153 @@
+"""One turbine's side of the ADMM (DESIGN §5): local QP, own state, own Anderson memory.
+
+The agent never sees another turbine's data: it gets the O(M) broadcast (price λ, consensus mean
+m, Anderson coefficients) and answers with an O(M) ``LocalIterate``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from wfdmpc.admm.anderson import LocalSecants
+from wfdmpc.admm.local_qp import LocalQP, curvature_rho, mean_force_penalty
+from wfdmpc.admm.messages import Broadcast, LocalIterate
+from wfdmpc.admm.settings import AdmmSettings
+from wfdmpc.qp.instance import QPParameters
+from wfdmpc.qp.scaling import UNIT_N, UNIT_W
+
+
+def _shift(v: np.ndarray) -> np.ndarray:
+    """Move a horizon one step on: drop k = 1, repeat the last entry."""
+    return np.concatenate([v[1:], v[-1:]])
+
+
+class AdmmAgent:
+    """Turbine ``turbine``'s ADMM agent for a farm of ``n_turbines`` (solver units inside)."""
+
+    def __init__(self, params: QPParameters, turbine: int, n_turbines: int,
+                 settings: AdmmSettings | None = None) -> None:
+        if not 0 <= turbine < n_turbines:
+            raise ValueError(f"turbine = {turbine} is out of range (allowed: 0..{n_turbines - 1})")
+        self.params, self.turbine, self.n_turbines = params, turbine, n_turbines
+        self.settings = settings or AdmmSettings()
+        self.qp = LocalQP(params)
+        self.M = params.horizon
+        self.step = -1
+        self._state: np.ndarray | None = None  # final state of the last step, for warm starts
+        self._last_y: np.ndarray | None = None
+        self._rho_prev: float | None = None
+        self._history: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self._commands: np.ndarray | None = None
+
+    # -- step start -----------------------------------------------------------------------
+    def begin_step(self, step: int, U_ms: float, ct_filtered: float, ct_prev: float,
+                   warm: bool = True) -> LocalIterate:
+        """Set the local QP up for this step and announce the initial state (``evaluated`` False).
+
+        The agent picks its own power penalty ρ_i (ĉ units) from its own curvature
+        (``curvature_rho``) times ``rho_factor``, or ``rho0``; ρ_m = rho_m_factor · 2 w_e is
+        common to all agents. The aggregator learns α_i²/ρ_i from the iterate.
+        """
+        p = self.params
+        for name, value in (("U_ms", U_ms), ("ct_filtered", ct_filtered), ("ct_prev", ct_prev)):
+            if not np.isfinite(value):
+                raise ValueError(f"{name} = {value!r} must be finite")
+        if U_ms < 0:
+            raise ValueError(f"U_ms = {U_ms!r} is out of range (allowed: ≥ 0 m/s)")
+        self.step = int(step)
+        self.alpha = p.kappa_P * U_ms**3 / UNIT_W
+        self.beta = p.kappa_F * U_ms**2 / UNIT_N
+        s_set = self.settings
+        self.rho = (s_set.rho0 if s_set.rho0 is not None
+                    else s_set.rho_factor * curvature_rho(self.qp, np.array([self.beta])))
+        self.rho_m = mean_force_penalty(p, s_set)
+        self.qp.setup(self.alpha, self.beta, ct_filtered, ct_prev, self.rho, self.rho_m)
+        M = self.M
+        if warm and self._state is not None and self.settings.warm_start:
+            sP, sm = self._state[:M].copy(), self._state[M:].copy()
+            if self._rho_prev is not None and self._last_y is not None \
+                    and self._rho_prev != self.rho:
+                # s = z + u with u scaled by 1/ρ: keep the unscaled dual ρu across a change of ρ
+                y = self._last_y
+                sP = y[:M] + (sP - y[:M]) * self._rho_prev / self.rho
+                sm = y[M:] + (sm - y[M:]) * self._rho_prev / self.rho
+            sP, sm = _shift(sP), _shift(sm)
+        else:
+            # cold: the filter's response to holding the last command, own thrust as the mean
+            c_hold = float(np.clip(ct_prev, p.ct_min, p.ct_max))
+            sP = self.qp.g + self.qp.G @ np.full(M, c_hold)
+            sm = self.beta * sP
+        weight = np.concatenate([np.full(M, self.rho), np.full(M, self.rho_m)])
+        memory = s_set.anderson_memory if s_set.acceleration == "anderson" else 0
+        self.secants = LocalSecants(memory, weight)
+        state = np.concatenate([sP, sm])
+        self.secants.reset(state)
+        self._history = {}
+        self._commands = None
+        return LocalIterate(
+            step=self.step, iteration=-1, turbine=self.turbine, evaluated=False,
+            power_W=np.full(M, np.nan), mean_force_N=np.full(M, np.nan),
+            state_power_W=self.alpha * sP * UNIT_W, state_force_N=sm * UNIT_N,
+            gain_power_W=self.alpha * UNIT_W, price_gain=self.alpha**2 / self.rho)
+
+    # -- one iteration ----------------------------------------------------------------------
+    def iterate(self, broadcast: Broadcast) -> LocalIterate:
+        """Mix the state, solve the local QP against the broadcast targets, report."""
+        b = broadcast
+        if b.step != self.step:
+            raise ValueError(f"broadcast for step {b.step}, agent is at step {self.step}")
+        if b.done:
+            self._finish(b)
+            raise RuntimeError("iterate() called with a 'done' broadcast; use commands()")
+        M, s_set = self.M, self.settings
+        if b.restart:
+            self.secants.clear()
+        s = self.secants.mix(np.asarray(b.mix, dtype=float))
+        sP, sm = s[:M], s[M:]
+        price = np.asarray(b.price, dtype=float)
+        m = np.asarray(b.mean_force_N, dtype=float) / UNIT_N
+        # aggregator's prox at s, evaluated locally from the broadcast (sharing closed form)
+        y = sP + self.alpha * price / self.rho
+        c, x, m_i = self.qp.solve(2.0 * y - sP, 2.0 * m - sm)
+        r = np.concatenate([x - y, m_i - m])  # primal residual A x + B z
+        f = s_set.over_relaxation * r
+        T = s + f
+        row, rhs = self.secants.push(T, f)
+        self._history[b.iteration] = (c, T)
+        self._last_y = np.concatenate([y, m])
+        u_P, u_m = sP - y, sm - m  # scaled duals
+        rho, rho_m = self.rho, self.rho_m
+        G = self.qp.G
+        return LocalIterate(
+            step=self.step, iteration=b.iteration, turbine=self.turbine, evaluated=True,
+            power_W=self.alpha * x * UNIT_W, mean_force_N=m_i * UNIT_N,
+            state_power_W=self.alpha * T[:M] * UNIT_W, state_force_N=T[M:] * UNIT_N,
+            gain_power_W=self.alpha * UNIT_W, price_gain=self.alpha**2 / self.rho, gram_row=row, gram_rhs=rhs,
+            residual_sq=float(r @ r),
+            dual_sq=float(np.sum((rho * G.T @ r[:M]) ** 2) + np.sum((rho_m * r[M:]) ** 2)),
+            x_sq=float(x @ x + m_i @ m_i), z_sq=float(y @ y + m @ m),
+            dual_var_sq=float(np.sum((rho * G.T @ u_P) ** 2) + np.sum((rho_m * u_m) ** 2)),
+            fixed_point_sq=float(f @ (self.secants.weight * f)))
+
+    def _finish(self, b: Broadcast) -> None:
+        if b.select_iteration not in self._history:
+            raise ValueError(f"no local iterate {b.select_iteration} in step {self.step}")
+        c, T = self._history[b.select_iteration]
+        self._commands = c
+        self._state = T
+        self._rho_prev = self.rho
+
+    def finish(self, broadcast: Broadcast) -> np.ndarray:
+        """Accept the final broadcast: keep the selected iterate as commands and warm state."""
+        if not broadcast.done:
+            raise ValueError("finish() needs a broadcast with done = True")
+        self._finish(broadcast)
+        return self.commands()
+
+    def commands(self) -> np.ndarray:
+        """The step's commands c_i(k), k = 0..M−1 (C'_T), shape (M,)."""
+        if self._commands is None:
+            if not self._history:
+                raise RuntimeError("no commands yet: run the step to a 'done' broadcast")
+            return self._history[max(self._history)][0].copy()
+        return self._commands.copy()

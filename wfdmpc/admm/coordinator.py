@@ -1,0 +1,171 @@
+"""The aggregator's side of the ADMM (DESIGN §5): sharing z-update, consensus mean, stopping.
+
+The aggregator owns (z_1..z_N, m). With the agents' states s_i = z_i + u_i it needs only two
+sums per iteration: Σ α_i s_P,i (a power, (M,)) and Σ s_m,i ((M,)). The z-update of the sharing
+problem min q‖P_ref − Σ z_i‖² + Σ ρ_i/2 ‖z_i/α_i − s_P,i‖² has the closed form
+z_i = α_i s_P,i + α_i² λ/ρ_i with the price λ = 2q (P_ref − Σ α s_P) / (1 + 2q Σ α_i²/ρ_i),
+and the consensus update is m = mean_i s_m,i. It broadcasts (λ, m, Anderson γ): O(M) numbers.
+
+Stopping (Boyd et al. 2011 §3.3) is tested at the point (x^{k+1}, z^k, y^k) that the agents just
+computed: there the aggregator's optimality holds exactly, so the primal residual x − z and
+the dual residual ρ Aᵀ(x − z) certify the commands the agents hold.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from wfdmpc.admm.anderson import GlobalMixer
+from wfdmpc.admm.messages import Broadcast, LocalIterate
+from wfdmpc.admm.settings import AdmmSettings
+from wfdmpc.qp.instance import QPParameters, SolveStatus
+from wfdmpc.qp.scaling import UNIT_N, UNIT_W, ScaledWeights
+
+
+@dataclass
+class AdmmStats:
+    """One step's record: residual histories (solver units), restarts, stop reason."""
+
+    iterations: int = 0
+    status: SolveStatus = SolveStatus.ERROR
+    selected_iteration: int = -1
+    primal: list[float] = field(default_factory=list)
+    dual: list[float] = field(default_factory=list)
+    eps_primal: list[float] = field(default_factory=list)
+    eps_dual: list[float] = field(default_factory=list)
+    fixed_point: list[float] = field(default_factory=list)
+    restarts: int = 0
+    mean_rho: float = math.nan
+    wall_s: float = 0.0
+
+
+class AdmmCoordinator:
+    """Aggregator of ``n_turbines`` agents; one ``begin_step`` then ``update`` until done."""
+
+    def __init__(self, params: QPParameters, n_turbines: int,
+                 settings: AdmmSettings | None = None) -> None:
+        if n_turbines < 1:
+            raise ValueError(f"n_turbines = {n_turbines} is out of range (allowed: ≥ 1)")
+        self.params, self.n_turbines = params, n_turbines
+        self.settings = settings or AdmmSettings()
+        self.q = ScaledWeights.of(params).q
+        self.M = params.horizon
+        self.step = -1
+        self.stats = AdmmStats()
+        self.history: list[AdmmStats] = []
+
+    def begin_step(self, step: int, p_ref_W: np.ndarray, live: set[int] | None = None) -> None:
+        """Start step ``step`` for reference P_ref(k), k = 1..M (W), with agents ``live``."""
+        p_ref_W = np.asarray(p_ref_W, dtype=float)
+        if p_ref_W.shape != (self.M,) or not np.all(np.isfinite(p_ref_W)):
+            raise ValueError(f"p_ref_W must be {self.M} finite values (W), got {p_ref_W.shape}")
+        live = set(range(self.n_turbines)) if live is None else {int(i) for i in live}
+        if not live or not live <= set(range(self.n_turbines)):
+            raise ValueError(f"live = {sorted(live)} must be a non-empty subset of "
+                             f"0..{self.n_turbines - 1}")
+        self.step, self.live = int(step), live
+        self.p_ref_MW = p_ref_W / UNIT_W
+        self.mixer = GlobalMixer(self._memory(),
+                                 self.settings.anderson_regularization)
+        self.stats = AdmmStats()
+        self.history.append(self.stats)
+        self._t0 = time.perf_counter()
+        self._k = -1  # last evaluated iteration
+        self._best: tuple[float, int] = (math.inf, -1)
+        self._best_fp = math.inf
+
+    # -- helpers ----------------------------------------------------------------------------
+    def _memory(self) -> int:
+        return self.settings.anderson_memory if self.settings.acceleration == "anderson" else 0
+
+    def _broadcast(self, state_sum: np.ndarray, gamma: np.ndarray, restart: bool) -> Broadcast:
+        M = self.M
+        price = 2.0 * self.q * (self.p_ref_MW - state_sum[:M]) \
+            / (1.0 + 2.0 * self.q * self._price_gain)
+        mean = state_sum[M:] / len(self.live)
+        return Broadcast(step=self.step, iteration=self._k + 1, price=price,
+                         mean_force_N=mean * UNIT_N, mix=gamma, restart=restart, done=False,
+                         select_iteration=-1)
+
+    def _done(self, status: SolveStatus, select: int) -> Broadcast:
+        self.stats.status, self.stats.selected_iteration = status, select
+        self.stats.wall_s = time.perf_counter() - self._t0
+        return Broadcast(step=self.step, iteration=self._k + 1, price=np.zeros(self.M),
+                         mean_force_N=np.zeros(self.M), mix=np.zeros(0), restart=False,
+                         done=True, select_iteration=select)
+
+    def _collect(self, iterates: dict[int, LocalIterate]) -> list[LocalIterate]:
+        missing = self.live - set(iterates)
+        if missing:
+            raise ValueError(f"no iterate from live turbines {sorted(missing)}")
+        out = []
+        for i in sorted(self.live):
+            it = iterates[i]
+            if it.turbine != i or it.step != self.step or it.iteration != self._k + (
+                    1 if it.evaluated else 0):
+                raise ValueError(f"iterate of turbine {it.turbine} (step {it.step}, iteration "
+                                 f"{it.iteration}) does not match turbine {i}, step "
+                                 f"{self.step}, iteration {self._k + 1}")
+            out.append(it)
+        return out
+
+    # -- the iteration ----------------------------------------------------------------------
+    def update(self, iterates: dict[int, LocalIterate]) -> Broadcast:
+        """Consume the live agents' iterates, return the next broadcast (or a 'done' one)."""
+        its = self._collect(iterates)
+        s_set, M = self.settings, self.M
+        T_sum = np.concatenate([sum(it.state_power_W for it in its) / UNIT_W,
+                                sum(it.state_force_N for it in its) / UNIT_N])
+        self._price_gain = float(sum(it.price_gain for it in its))
+        if not its[0].evaluated:
+            if any(it.evaluated for it in its):
+                raise ValueError("mixed initial and evaluated iterates")
+            self.mixer.reset(T_sum)
+            self.stats.mean_rho = float(np.mean([it.gain_power_W**2 / UNIT_W**2 / it.price_gain
+                                                 for it in its]))
+            return self._broadcast(T_sum, np.zeros(0), restart=False)
+        self._k += 1
+        k, st = self._k, self.stats
+        st.iterations = k + 1
+        row = sum(it.gram_row for it in its)
+        rhs = sum(it.gram_rhs for it in its)
+        self.mixer.push(T_sum, np.asarray(row, dtype=float))
+        n_live = len(its)
+        p = n = 2 * M * n_live
+        r = math.sqrt(sum(it.residual_sq for it in its))
+        d = math.sqrt(sum(it.dual_sq for it in its))
+        eps_p = math.sqrt(p) * s_set.eps_abs + s_set.eps_rel * math.sqrt(
+            max(sum(it.x_sq for it in its), sum(it.z_sq for it in its)))
+        eps_d = math.sqrt(n) * s_set.eps_abs + s_set.eps_rel * math.sqrt(
+            sum(it.dual_var_sq for it in its))
+        fp = math.sqrt(sum(it.fixed_point_sq for it in its))
+        st.primal.append(r)
+        st.dual.append(d)
+        st.eps_primal.append(eps_p)
+        st.eps_dual.append(eps_d)
+        st.fixed_point.append(fp)
+        score = max(r / max(eps_p, 1e-300), d / max(eps_d, 1e-300))
+        if score < self._best[0]:
+            self._best = (score, k)
+        if r <= eps_p and d <= eps_d:
+            return self._done(SolveStatus.OPTIMAL, k)
+        if k + 1 >= s_set.max_iterations:
+            return self._done(SolveStatus.MAX_ITERATIONS, self._best[1])
+        if time.perf_counter() - self._t0 >= s_set.max_wall_s:
+            return self._done(SolveStatus.TIME_LIMIT, self._best[1])
+        restart = fp > s_set.safeguard * self._best_fp
+        self._best_fp = min(self._best_fp, fp)
+        if restart:
+            # the accelerated point went bad: forget the secants, take a plain ADMM step
+            self.mixer.clear()
+            st.restarts += 1
+            gamma = np.zeros(0)
+        elif s_set.acceleration == "anderson":
+            gamma = self.mixer.coefficients(np.asarray(rhs, dtype=float))
+        else:
+            gamma = np.zeros(0)
+        return self._broadcast(self.mixer.mix(gamma), gamma, restart=restart)

@@ -1,0 +1,143 @@
+"""One turbine's ADMM subproblem (DESIGN §5) in solver units, solved exactly by Clarabel.
+
+Turbine i with power gain α = κ_P U³ (MW per unit C'_T), thrust gain β = κ_F U² (MN), present
+filtered C'_T ĉ0 and last command c_prev. Decision c (M,), c(k) for k = 0..M−1; the predicted
+filtered C'_T x = ĉ(1..M) = g + G c with g = a^k ĉ0 and G the lag's lower-triangular matrix.
+
+The agent minimises, over c and its copy m_i of the mean thrust,
+
+    w_d β² ‖E x − e₁ĉ0‖² + r ‖E c − e₁c_prev‖² + w_e ‖β x − m_i‖²
+      + ρ/2 ‖x − t_P‖² + ρ_m/2 ‖m_i − t_m‖²
+
+subject to the box, the rate limit (k = 0 against c_prev) and optionally α x ≤ P_rated, where E
+is the first difference, t_P (ĉ units) and t_m (MN) are the targets ADMM hands in. The power
+coupling is written in ĉ units (P_i = α x): this is the per-turbine scaling of DESIGN §5, so one
+ρ fits every turbine whatever its wind speed. m_i is eliminated in closed form, leaving a QP in
+M variables whose Hessian and constraints are fixed over a step; only its linear term changes
+between iterations, so the Clarabel solver is set up once per step and updated.
+"""
+
+from __future__ import annotations
+
+import clarabel
+import numpy as np
+import scipy.sparse as sp
+
+from wfdmpc.admm.settings import AdmmSettings
+from wfdmpc.qp.instance import QPParameters
+from wfdmpc.qp.prediction import lag_matrices
+from wfdmpc.qp.scaling import ScaledWeights, p_rated_MW
+
+
+class LocalInfeasible(RuntimeError):
+    """The turbine's own constraints admit no command sequence (e.g. c_prev far outside the box)."""
+
+
+def _first_difference(m: int) -> np.ndarray:
+    """E (M, M): (E v)(k) = v(k) − v(k−1) with v(−1) taken out (it enters through e₁)."""
+    return np.eye(m) - np.eye(m, k=-1)
+
+
+class LocalQP:
+    """The agent's QP for one turbine; ``setup`` once per step, then ``solve`` per iteration."""
+
+    def __init__(self, params: QPParameters) -> None:
+        self.params = params
+        self.weights = ScaledWeights.of(params)
+        m = params.horizon
+        a_pow, L = lag_matrices(params)
+        self.a_pow = a_pow[1:]  # (M,) a^k, k = 1..M
+        self.G = L[1:, :]  # (M, M) x = a_pow ĉ0 + G c
+        self.E = _first_difference(m)
+        self.EG = self.E @ self.G
+        self.p_rated_MW = p_rated_MW(params)
+        rows = [np.eye(m), -np.eye(m), self.E, -self.E]
+        if self.p_rated_MW is not None:
+            rows.append(self.G)
+        self.A = sp.csc_matrix(np.vstack(rows))
+        self.settings = clarabel.DefaultSettings()
+        self.settings.verbose = False
+        self.settings.tol_gap_abs = 1e-10
+        self.settings.tol_gap_rel = 1e-10
+        self.settings.tol_feas = 1e-10
+        self.solver: clarabel.DefaultSolver | None = None
+        self.kappa_m = 0.0
+
+    def hessian_x(self, beta_MN: float) -> np.ndarray:
+        """Curvature (M, M) of the turbine's own cost as a function of x = ĉ(1..M)."""
+        w = self.weights
+        Ginv = np.linalg.inv(self.G)
+        H_c = 2.0 * (w.w_dynamic * beta_MN**2 * self.EG.T @ self.EG + w.r * self.E.T @ self.E)
+        return Ginv.T @ H_c @ Ginv + 2.0 * w.w_equalise * beta_MN**2 * np.eye(self.G.shape[0])
+
+    def setup(self, power_gain_MW: float, thrust_gain_MN: float, ct_filtered: float,
+              ct_prev: float, rho: float, rho_m: float) -> None:
+        """Build the step's Hessian and constraint bounds (solver units, see module doc)."""
+        p, w = self.params, self.weights
+        alpha, beta = float(power_gain_MW), float(thrust_gain_MN)
+        self.alpha, self.beta, self.rho, self.rho_m = alpha, beta, rho, rho_m
+        m = p.horizon
+        g = self.a_pow * ct_filtered
+        self.g = g
+        e1 = np.zeros(m)
+        e1[0] = 1.0
+        we = w.w_equalise
+        # min_m w_e‖y − m‖² + ρ_m/2‖m − t‖² = κ_m‖y − t‖², minimiser (2 w_e y + ρ_m t)/(2 w_e + ρ_m)
+        self.kappa_m = we * rho_m / (2.0 * we + rho_m) if we > 0 else 0.0
+        GtG = self.G.T @ self.G
+        H = 2.0 * (w.w_dynamic * beta**2 * self.EG.T @ self.EG + w.r * self.E.T @ self.E
+                   + self.kappa_m * beta**2 * GtG) + rho * GtG
+        dyn_off = self.E @ g - e1 * ct_filtered
+        self.h0 = (2.0 * w.w_dynamic * beta**2 * self.EG.T @ dyn_off
+                   - 2.0 * w.r * self.E.T @ (e1 * ct_prev)
+                   + 2.0 * self.kappa_m * beta**2 * self.G.T @ g + rho * self.G.T @ g)
+        rate = np.full(m, p.dct_max)
+        b = [np.full(m, p.ct_max), np.full(m, -p.ct_min), rate + e1 * ct_prev,
+             rate - e1 * ct_prev]
+        if self.p_rated_MW is not None:
+            b.append(self.p_rated_MW / max(alpha, 1e-300) - g)
+        P = sp.csc_matrix(np.triu(H))
+        cones = [clarabel.NonnegativeConeT(self.A.shape[0])]
+        self.solver = clarabel.DefaultSolver(P, self.h0, self.A, np.concatenate(b), cones,
+                                             self.settings)
+
+    def solve(self, target_x: np.ndarray, target_m_MN: np.ndarray
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Minimise for targets t_P (ĉ, (M,)) and t_m (MN, (M,)).
+
+        Returns c (M,), x = ĉ(1..M) (M,) and the mean-thrust copy m_i (MN, (M,)).
+        """
+        if self.solver is None:
+            raise RuntimeError("LocalQP.solve called before setup")
+        lin = self.h0 - self.G.T @ (self.rho * target_x
+                                    + 2.0 * self.kappa_m * self.beta * target_m_MN)
+        self.solver.update(q=lin)
+        sol = self.solver.solve()
+        status = str(sol.status)
+        if status not in ("Solved", "AlmostSolved"):
+            raise LocalInfeasible(f"local QP status {status}")
+        c = np.asarray(sol.x, dtype=float)
+        x = self.g + self.G @ c
+        we = self.weights.w_equalise
+        if we > 0:
+            m_i = (2.0 * we * self.beta * x + self.rho_m * target_m_MN) / (2.0 * we + self.rho_m)
+        else:
+            m_i = np.array(target_m_MN, dtype=float)
+        return c, x, m_i
+
+
+def curvature_rho(qp: LocalQP, thrust_gains_MN: np.ndarray) -> float:
+    """ρ from the local curvature: the geometric mean of the extreme eigenvalues of the
+    turbines' own Hessian in ĉ units, averaged over the turbines (≥ 1e-9)."""
+    lo, hi = [], []
+    for beta in np.unique(np.round(np.asarray(thrust_gains_MN, dtype=float), 6)):
+        ev = np.linalg.eigvalsh(qp.hessian_x(float(beta)))
+        lo.append(max(ev[0], 1e-12))
+        hi.append(ev[-1])
+    return max(float(np.sqrt(np.mean(lo) * np.mean(hi))), 1e-9)
+
+
+def mean_force_penalty(params: QPParameters, settings: AdmmSettings) -> float:
+    """ρ_m (MN⁻²) = rho_m_factor · 2 w_e; 1 when w_e = 0 (the consensus then carries no cost)."""
+    we = ScaledWeights.of(params).w_equalise
+    return settings.rho_m_factor * 2.0 * we if we > 0 else 1.0
