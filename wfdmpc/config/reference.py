@@ -69,7 +69,10 @@ class FrequencyConfig(Section):
                               ge=0.0, le=100.0)
     droop_R_pu: float = field(0.05, doc="built-in grid: governor droop of the other units",
                               gt=0.0, le=1.0)
-    governor_tau_s: float = field(8.0, doc="built-in grid: governor/turbine time constant",
+    # 1 s: with the single-lag governor a slower lag is under-damped (ζ = 0.22 at 8 s) and
+    # the frequency overshoots above f0 after a loss, which real grids do not show
+    governor_tau_s: float = field(1.0, doc="built-in grid: governor/turbine time constant "
+                                  "(a 5 % loss gives a 49.80 Hz nadir at 1 s, 49.55 Hz at 8 s)",
                                   unit="s", gt=0.0, le=600.0)
     event_time_s: float = field(100.0, doc="built-in grid: time of the generation loss "
                                 "(from the start of the controlled window)", unit="s", ge=0.0,

@@ -30,7 +30,7 @@ class SwingGrid:
     inertia_H_s: float = 5.0
     damping_pu: float = 1.0
     droop_R_pu: float = 0.05
-    governor_tau_s: float = 8.0
+    governor_tau_s: float = 1.0
 
     def __post_init__(self) -> None:
         for name in ("f0_Hz", "inertia_H_s", "droop_R_pu", "governor_tau_s"):
