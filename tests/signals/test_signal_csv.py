@@ -106,3 +106,12 @@ def test_relative_paths_resolve_against_base_dir(tmp_path):
     ref = GridReference.from_config(_cfg(power="p.csv"), duration_s=10.0, h_s=1.0,
                                     available_power_W=0.0, base_dir=tmp_path)
     assert ref.at(3.0).p_cmd_W == 5e6
+
+
+def test_preview_past_the_run_holds_a_csv_at_its_last_value(tmp_path):
+    _write(tmp_path, "time_s,power_W\n0,5e6\n100,7e6\n", "p.csv")
+    ref = GridReference.from_config(_cfg(power="p.csv"), duration_s=100.0, h_s=1.0,
+                                    available_power_W=0.0, base_dir=tmp_path, preview_s=11.0)
+    assert ref.at(105.0).p_cmd_W == 7e6 and ref.duration_s == 111.0
+    with pytest.raises(ValueError, match="window"):
+        ref.at(112.0)

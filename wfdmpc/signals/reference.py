@@ -51,7 +51,7 @@ def _resolve(source: str, base_dir: Path | None) -> Path:
 
 
 class GridReference:
-    """P_ref(t) over a controlled window ``[0, duration_s]`` (see module doc)."""
+    """P_ref(t) over a window ``[0, duration_s]`` (run plus preview; see module doc)."""
 
     def __init__(self, cfg: ReferenceConfig, *, duration_s: float, h_s: float,
                  pmu_f_Hz: NDArray[np.float64], p_cmd: TimeSeries | None,
@@ -70,16 +70,24 @@ class GridReference:
 
     @classmethod
     def from_config(cls, cfg: ReferenceConfig, *, duration_s: float, h_s: float,
-                    available_power_W: float, base_dir: Path | None = None) -> GridReference:
+                    available_power_W: float, base_dir: Path | None = None,
+                    preview_s: float = 0.0) -> GridReference:
         """Build the signals of a run of ``duration_s`` with control step ``h_s``.
 
         ``available_power_W`` is the farm's greedy (available) power, used by the built-in
         command. Relative CSV paths are resolved against ``base_dir`` (e.g. the scenario file's
-        folder) when given, else against the working directory.
+        folder) when given, else against the working directory. ``preview_s`` extends the
+        window that may be queried past the run (e.g. ``(M + 1)·h`` for the last horizon and
+        the last recorded sample): built-in signals simply continue, CSV files must still only
+        cover ``[0, duration_s]`` and are held at their last value after it.
         """
         for name, value in (("duration_s", duration_s), ("h_s", h_s)):
             if not (math.isfinite(value) and value > 0.0):
                 raise ValueError(f"{name} must be a finite number > 0; got {value}")
+        if not (math.isfinite(preview_s) and preview_s >= 0.0):
+            raise ValueError(f"preview_s must be a finite number ≥ 0 s; got {preview_s}")
+        run_s = duration_s
+        duration_s = run_s + preview_s  # the window that can be queried
         if not (math.isfinite(available_power_W) and available_power_W >= 0.0):
             raise ValueError(f"available_power_W must be a finite number ≥ 0 W; got "
                              f"{available_power_W}")
@@ -98,7 +106,7 @@ class GridReference:
                 _resolve(fc.source, base_dir), "frequency_Hz",
                 lower=fc.f0_Hz * (1.0 - _FREQUENCY_CSV_BAND),
                 upper=fc.f0_Hz * (1.0 + _FREQUENCY_CSV_BAND))
-            check_coverage(series, 0.0, duration_s)
+            check_coverage(series, 0.0, run_s)
             pmu_f = interpolate(series, pmu_times)
         p_cmd: TimeSeries | None = None
         regd: NDArray[np.float64] | None = None
@@ -107,7 +115,7 @@ class GridReference:
                                     hold_s=pc.hold_s, bandwidth_Hz=pc.bandwidth_Hz, seed=pc.seed)
         else:
             p_cmd = load_series_csv(_resolve(pc.source, base_dir), "power_W", lower=0.0)
-            check_coverage(p_cmd, 0.0, duration_s)
+            check_coverage(p_cmd, 0.0, run_s)
         return cls(cfg, duration_s=duration_s, h_s=h_s, pmu_f_Hz=pmu_f, p_cmd=p_cmd,
                    regd=regd, available_power_W=available_power_W)
 
