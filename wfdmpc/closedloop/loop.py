@@ -79,8 +79,8 @@ def run_closed_loop(scenario: Scenario, out_dir: Path, *, mode: str | None = Non
     steps = scenario.controlled_steps
     available_W = float(np.sum(farm.available_power_W()))
     reference = GridReference.from_config(
-        scenario.reference, duration_s=scenario.run.duration_s + (params.horizon + 1) * h,
-        h_s=h, available_power_W=available_W)
+        scenario.reference, duration_s=scenario.run.duration_s, h_s=h,
+        available_power_W=available_W, preview_s=(params.horizon + 1) * h)
     controller = make_controller(scenario, params, n, mode)
     observer = observer or MeasuredObserver()
     sensors = Sensors(scenario.sensors)
