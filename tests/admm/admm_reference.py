@@ -46,7 +46,7 @@ def reference_solve(p: QPParameters, d: QPStepData) -> tuple[np.ndarray, float]:
 
 def objective_reference(p: QPParameters, d: QPStepData, ct: np.ndarray) -> float:
     """J in SI units of commands ``ct`` (N, M), by a direct loop over k (independent code)."""
-    N, M = ct.shape
+    M = ct.shape[1]
     area = math.pi * p.diameter_m**2 / 4
     a = math.exp(-p.h_s / p.tau_s) if p.tau_s > 0 else 0.0
     kP = p.powerscale * 0.5 * p.rho * area * d.U_ms**3
