@@ -116,3 +116,8 @@ def constraint_violations(
         power_W = predict(params, data, ct).power_W[:, 1:]
         out["rated_power_W"] = float(np.max(power_W - params.p_rated_W, initial=0.0))
     return {k: max(v, 0.0) for k, v in out.items()}
+
+
+def setpoints_W(params: QPParameters, data: QPStepData, ct: np.ndarray) -> np.ndarray:
+    """Power setpoints sent to the turbines, P_i* = κ_P U_i³ ĉ_i(1) (paper eq. 12), shape (N,)."""
+    return predict(params, data, ct).power_W[:, 1]
