@@ -101,6 +101,7 @@ class Endpoint:
         self.keys = keys
         self.role = role
         self.ident = check_chunk(str(ident), "id")
+        self.settings = settings
         self.limits = limits
         self.alive_key = keys.alive(role, self.ident)
         self._zenoh = zenoh
@@ -132,6 +133,20 @@ class Endpoint:
                 express=self._express)
             self._publishers[key] = pub
         return pub
+
+    def wait_subscribers(self, key: str, timeout_s: float) -> bool:
+        """Block until some subscriber matches ``key`` (True) or ``timeout_s`` passes (False).
+
+        Zenoh drops what is put before a subscription has propagated; a role that must not
+        lose its first message (e.g. the first broadcast) waits here first.
+        """
+        pub = self._publisher(key)
+        deadline = time.monotonic() + timeout_s
+        while not pub.matching_status.matching:
+            if time.monotonic() >= deadline:
+                return False
+            time.sleep(0.005)
+        return True
 
     def publish(self, key: str, message: Message) -> None:
         """Encode (with full validation against ``limits``) and put ``message`` on ``key``."""
