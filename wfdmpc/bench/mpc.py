@@ -61,21 +61,23 @@ def run_benchmark(n_turbines: int = 64, horizon: int = 10, steps: int = 60, skip
     """Median solve time per method on the same closed-loop data; the first is the default."""
     params = QPParameters(horizon=horizon, w=1e3, s=0.5)
     sequence = closed_loop_steps(params, n_turbines, steps)
-    results: dict[str, dict] = {}
-    answers: dict[str, np.ndarray] = {}
-    for method in methods:
-        solver = _make(method, params, n_turbines)
-        times, iters, cts = [], [], []
-        for data in sequence:
+    solvers = {method: _make(method, params, n_turbines) for method in methods}
+    times = {method: [] for method in methods}
+    iters = {method: [] for method in methods}
+    cts = {method: [] for method in methods}
+    # Interleaved per step, so that load from other processes hits every method alike.
+    for data in sequence:
+        for method, solver in solvers.items():
             t0 = time.perf_counter()
             sol = solver.solve(data)
-            times.append(time.perf_counter() - t0)
-            iters.append(sol.iterations)
-            cts.append(sol.ct)
-        results[method] = {"solve_s_median": float(np.median(times[skip:])),
-                           "solve_s_max": float(np.max(times[skip:])),
-                           "iterations_median": float(np.median(iters[skip:]))}
-        answers[method] = np.stack(cts[skip:])
+            times[method].append(time.perf_counter() - t0)
+            iters[method].append(sol.iterations)
+            cts[method].append(sol.ct)
+    results = {method: {"solve_s_median": float(np.median(times[method][skip:])),
+                        "solve_s_max": float(np.max(times[method][skip:])),
+                        "iterations_median": float(np.median(iters[method][skip:]))}
+               for method in methods}
+    answers = {method: np.stack(cts[method][skip:]) for method in methods}
     first = methods[0]
     out = {"turbines": n_turbines, "horizon": horizon,
            "solve_s_median": results[first]["solve_s_median"], "method": first,
