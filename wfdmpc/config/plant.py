@@ -5,9 +5,29 @@ Every WFSim case parameter is settable here, under the keys WFSim users know (DE
 
 from __future__ import annotations
 
+import math
+from typing import Literal
+
 from pydantic import model_validator
 
 from wfdmpc.config.base import Section, field
+
+
+def nearest_node(coord_m: float, spacing_m: float, count: int) -> int:
+    """Index of the node of ``linspace(0, (count-1)*spacing_m, count)`` nearest to ``coord_m``.
+
+    Ties go to the lower index (MATLAB's ``min`` picks the earliest entry, and WFSim uses it to
+    place rotors), so plant and config agree on which cells a rotor covers.
+    """
+    k = math.ceil(coord_m / spacing_m - 0.5)  # round half down
+    return min(max(k, 0), count - 1)
+
+
+def rotor_rows(y_m: float, diameter_m: float, spacing_m: float, count: int) -> range:
+    """Primary-grid rows covered by a rotor at ``y_m`` (nearest to y-D/2 .. nearest to y+D/2)."""
+    lo = nearest_node(y_m - diameter_m / 2, spacing_m, count)
+    hi = nearest_node(y_m + diameter_m / 2, spacing_m, count)
+    return range(lo, hi + 1)
 
 
 class MeshConfig(Section):
@@ -92,11 +112,25 @@ class TimeConfig(Section):
         "farm)", unit="s", ge=0.0, le=1e5)
 
 
+class NumericsConfig(Section):
+    stress_stencil: Literal["symmetric", "wfsim"] = field(
+        "symmetric", doc="mixing-length stress stencil: 'symmetric' (mirror-symmetric in y) or "
+        "'wfsim' (WFSim's own: south-face gradient of u taken one node downstream)")
+    first_step_relaxation: float = field(
+        1.0, doc="share of the first step's solution kept when starting from uniform flow "
+        "(WFSim: 0.1; 1 = none)", gt=0.0, le=1.0)
+    outer_iterations: int = field(
+        1, doc="momentum/pressure-correction passes per step at a fixed linearisation (1 = "
+        "incremental projection; more converge to WFSim's coupled solve)", ge=1, le=20)
+
+
 class PlantConfig(Section):
     mesh: MeshConfig
     site: SiteConfig
     turbines: TurbinesConfig
     time: TimeConfig = field(default_factory=TimeConfig, doc="time stepping")
+    numerics: NumericsConfig = field(default_factory=NumericsConfig,
+                                     doc="flow-solver choices (defaults are the project's model)")
 
     @model_validator(mode="after")
     def _turbines_fit(self) -> PlantConfig:
@@ -119,4 +153,20 @@ class PlantConfig(Section):
             raise ValueError(
                 f"mesh too coarse along x: dx = Lx/(Nx-1) = {m.dx_m:.1f} m exceeds D = "
                 f"{t.diameter} m (need Nx ≥ {int(m.Lx / t.diameter) + 2})")
+        # The rotor's cells must be unknowns of the flow solver: its x column at least two nodes
+        # from the inflow (node 1 carries the inflow value) and one from the outflow, its rows
+        # off the two side rows of ghost values.
+        for i, (x, y) in enumerate(zip(t.x, t.y, strict=True)):
+            col = nearest_node(x, m.dx_m, m.Nx)
+            if not (2 <= col <= m.Nx - 2):
+                raise ValueError(
+                    f"turbines.x[{i}] = {x} m is too close to the inflow or outflow boundary: its "
+                    f"rotor column is node {col}, allowed nodes 2..{m.Nx - 2} (x between about "
+                    f"{1.5 * m.dx_m:.1f} m and {m.Lx - 1.5 * m.dx_m:.1f} m)")
+            rows = rotor_rows(y, t.diameter, m.dy_m, m.Ny)
+            if rows.start < 1 or rows.stop - 1 > m.Ny - 2:
+                raise ValueError(
+                    f"turbines.y[{i}] = {y} m puts rotor rows {rows.start}..{rows.stop - 1} on the "
+                    f"side boundary (allowed rows 1..{m.Ny - 2}); move it at least one cell "
+                    f"(dy = {m.dy_m:.1f} m) further from the side")
         return self
