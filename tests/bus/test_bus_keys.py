@@ -102,3 +102,13 @@ def test_foreign_or_malformed_keys_do_not_parse(key: str) -> None:
 def test_turbine_of_refuses_farm_wide_keys() -> None:
     with pytest.raises(ValueError, match="not a per-turbine key"):
         KEYS.turbine_of(KEYS.reference())
+
+
+def test_probe_keys_for_diagnostics() -> None:
+    key = KEYS.probe("ping")
+    assert key == "wfdmpc/farm-A_1/probe/ping"
+    info = KEYS.parse(key)
+    assert (info.topic, info.ident) == ("probe", "ping")
+    assert _matches(KEYS.everything(), key)
+    with pytest.raises(ValueError, match="probe name"):
+        KEYS.probe("a/b")

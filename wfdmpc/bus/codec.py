@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import itertools
 import math
-import numbers
 import struct
 from dataclasses import dataclass
 from typing import Any
@@ -73,34 +72,37 @@ class Limits:
                 raise ValueError(f"{name} = {value!r} is out of range (allowed: 1..{hi})")
 
 
-# Per-layout (kind, array lengths) vectors of lower/upper bounds over the whole float block, so
-# one vectorised comparison checks finiteness and bounds together (NaN fails both, inf fails
-# one). Layouts are few (lengths are pinned by M), the cache is capped anyway.
-_LAYOUTS: dict[tuple[Kind, tuple[int, ...]], tuple[np.ndarray, np.ndarray, tuple[int, ...]]] = {}
+# Validated layouts: (kind, array lengths, horizon) -> (lo, hi, start offsets) over the whole
+# float block, so a known layout skips the length checks and one vectorised comparison checks
+# finiteness and bounds together (NaN fails both comparisons, ±inf one). Layouts are few
+# (lengths are pinned by M); the cache is capped anyway.
+_Layout = tuple[np.ndarray, np.ndarray, tuple[int, ...]]
+_LAYOUTS: dict[tuple[Kind, tuple[int, ...], int | None], _Layout] = {}
 _MAX_LAYOUTS = 512
 
 
-def _layout(kind: Kind, spec: KindSpec, lengths: tuple[int, ...]
-            ) -> tuple[np.ndarray, np.ndarray, tuple[int, ...]]:
-    """(lo, hi, start offsets) of a validated layout; start offsets end with the total."""
-    key = (kind, lengths)
+def _layout(kind: Kind, spec: KindSpec, lengths: tuple[int, ...],
+            limits: Limits | None) -> _Layout:
+    """(lo, hi, start offsets) of a layout after checking its lengths; starts end with the total."""
+    key = (kind, lengths, limits.horizon if limits is not None else None)
     hit = _LAYOUTS.get(key)
     if hit is not None:
         return hit
+    _check_lengths(kind, spec, lengths, limits)
     lo = [s.lo for s in spec.scalars]
     hi = [s.hi for s in spec.scalars]
     for a, length in zip(_array_specs(spec, len(lengths)), lengths[1:], strict=True):
         lo += [a.lo] * length
         hi += [a.hi] * length
-    starts = (0, *np.cumsum(lengths).tolist())
-    entry = (np.array(lo), np.array(hi), tuple(int(x) for x in starts))
+    starts = (0, *itertools.accumulate(lengths))
+    entry = (np.array(lo), np.array(hi), starts)
     if len(_LAYOUTS) < _MAX_LAYOUTS:
         _LAYOUTS[key] = entry
     return entry
 
 
 def _as_int(value: Any, what: str, code: str) -> int:
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+    if isinstance(value, bool) or not isinstance(value, int | np.integer):
         raise BadMessage(code, f"{what} = {value!r} must be an integer")
     return int(value)
 
@@ -161,10 +163,10 @@ def _check_lengths(kind: Kind, spec: KindSpec, lengths: tuple[int, ...],
                              f"(allowed: {a.length[0]}..{a.length[1]})")
 
 
-def _check_values(kind: Kind, spec: KindSpec, data: np.ndarray,
-                  lengths: tuple[int, ...]) -> list[np.ndarray]:
+def _check_values(kind: Kind, spec: KindSpec, data: np.ndarray, layout: _Layout
+                  ) -> list[np.ndarray]:
     """Check finiteness and bounds of the float block; return it split into arrays."""
-    lo, hi, starts = _layout(kind, spec, lengths)
+    lo, hi, starts = layout
     parts = [data[a:b] for a, b in itertools.pairwise(starts)]
     if bool(np.logical_and(data >= lo, data <= hi).all()):
         return parts
@@ -223,13 +225,13 @@ def encode(msg: Message, limits: Limits | None = None) -> bytes:
         if p.ndim != 1:
             raise BadMessage("length", f"{kind.name}: arrays must be 1-D; got shape {p.shape}")
     _check_count(kind, spec, len(parts))
-    lengths = tuple(p.size for p in parts)
-    _check_lengths(kind, spec, lengths, limits)
+    layout = _layout(kind, spec, tuple(p.size for p in parts), limits)
     data = np.concatenate(parts)
-    _check_values(kind, spec, data, lengths)
+    _check_values(kind, spec, data, layout)
     head = HEADER.pack(MAGIC, SCHEMA_VERSION, kind.value, 0, turbine, step, iteration, time_s,
                        len(parts))
-    payload = b"".join((head, struct.pack(f"<{len(parts)}I", *lengths), data.tobytes()))
+    lengths = np.diff(layout[2]).astype("<u4").tobytes()
+    payload = b"".join((head, lengths, data.tobytes()))
     if len(payload) > MAX_PAYLOAD_BYTES:
         raise BadMessage("size", f"{kind.name}: {len(payload)} bytes (allowed: "
                          f"≤ {MAX_PAYLOAD_BYTES})")
@@ -281,14 +283,14 @@ def decode(payload: bytes | bytearray | memoryview, limits: Limits,
         raise BadMessage("size", f"{kind.name}: truncated in the array lengths "
                          f"({size} < {offset} bytes)")
     lengths = struct.unpack_from(f"<{n_arrays}I", payload, HEADER.size)
-    _check_lengths(kind, spec, lengths, limits)
-    n_values = sum(lengths)
+    layout = _layout(kind, spec, lengths, limits)
+    n_values = layout[2][-1]
     expected = offset + 8 * n_values
     if size != expected:
         what = "truncated" if size < expected else "oversized (trailing bytes)"
         raise BadMessage("size", f"{kind.name}: {what}: {size} bytes, header says {expected}")
     data = np.frombuffer(payload, dtype="<f8", count=n_values, offset=offset)
-    parts = _check_values(kind, spec, data, lengths)
+    parts = _check_values(kind, spec, data, layout)
     fields: dict[str, Any] = {"step": step, "time_s": time_s}
     if spec.turbine != "none":
         fields["turbine"] = turbine

@@ -106,7 +106,10 @@ class Endpoint:
         self.alive_key = keys.alive(role, self.ident)
         self._zenoh = zenoh
         self._express = express
-        self._queue: queue.Queue[Event] = queue.Queue(maxsize=queue_size)
+        # SimpleQueue (C) hands events over about twice as fast as queue.Queue; the cap is
+        # enforced by hand in _push (only callbacks put, so qsize() is exact enough).
+        self._queue: queue.SimpleQueue[Event] = queue.SimpleQueue()
+        self._queue_size = queue_size
         self._lock = threading.Lock()
         self._counters = BusCounters()
         self._alive: dict[str, tuple[str, str]] = {}
@@ -216,11 +219,11 @@ class Endpoint:
 
     # ---- callbacks (Zenoh threads: no Zenoh calls, never raise) ---------------------------
     def _push(self, event: Event) -> None:
-        try:
-            self._queue.put_nowait(event)
-        except queue.Full:
+        if self._queue.qsize() >= self._queue_size:
             with self._lock:
                 self._counters.dropped_queue_full += 1
+            return
+        self._queue.put(event)
 
     def _count_bad(self, key: str, code: str, reason: str) -> None:
         with self._lock:

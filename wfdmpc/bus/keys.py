@@ -22,6 +22,7 @@ wfdmpc/<farm>/control             CONTROL         launcher / plant → all    no
 wfdmpc/<farm>/log/<role>/<id>     UTF-8 text      any process → recorder    no
 wfdmpc/<farm>/result/<role>/<id>  UTF-8 (JSON)    any process → launcher    no
 wfdmpc/<farm>/alive/<role>/<id>   liveliness      every live process        no
+wfdmpc/<farm>/probe/<name>        free bytes      diagnostics (bench)       no
 ================================  ==============  ========================  ===========
 
 Selectors (for subscribers): ``*`` matches one chunk, ``**`` any number of chunks; e.g.
@@ -37,8 +38,9 @@ from typing import Final
 
 ROOT: Final = "wfdmpc"
 
-# Roles that declare a liveliness token. The launcher/recorder are processes too.
-ROLES: Final = ("plant", "agent", "aggregator", "reference", "launcher", "recorder")
+# Roles that declare a liveliness token. The launcher/recorder are processes too; "tool" is any
+# diagnostic process (benchmarks, monitors).
+ROLES: Final = ("plant", "agent", "aggregator", "reference", "launcher", "recorder", "tool")
 
 _CHUNK = re.compile(r"[A-Za-z0-9_-]+")
 _INDEX = re.compile(r"0|[1-9][0-9]*")
@@ -139,6 +141,10 @@ class FarmKeys:
     def result(self, role: str, ident: str | int) -> str:
         return f"{self.prefix}/result/{check_chunk(role, 'role')}/{check_chunk(str(ident), 'id')}"
 
+    def probe(self, name: str) -> str:
+        """Diagnostics key (round-trip benchmarks); payloads there are not schema messages."""
+        return f"{self.prefix}/probe/{check_chunk(name, 'probe name')}"
+
     def alive(self, role: str, ident: str | int) -> str:
         """Liveliness token key of process (``role``, ``ident``); ``role`` one of :data:`ROLES`."""
         if role not in ROLES:
@@ -191,6 +197,8 @@ class FarmKeys:
         if not key.startswith(head):
             raise ValueError(f"key {key!r} is not under this farm's prefix {head!r}")
         parts = key[len(head):].split("/")
+        if len(parts) == 2 and parts[0] == "probe" and _CHUNK.fullmatch(parts[1]):
+            return KeyInfo(topic="probe", ident=parts[1])
         if len(parts) == 3 and parts[0] in ("alive", "log", "result"):
             role, ident = parts[1], parts[2]
             if _CHUNK.fullmatch(role) is None or _CHUNK.fullmatch(ident) is None:
