@@ -15,8 +15,10 @@ with :meth:`Endpoint.recv` / :meth:`Endpoint.drain`; liveliness changes of the o
 (with history, so tokens that existed before we joined are reported too) come through the same
 queue, so one blocking ``recv`` wakes on data and on a peer's death alike.
 
-Nothing here knows about ADMM or the plant. Always close the endpoint (context manager): a
-session with callback subscribers that is not closed keeps the process from exiting.
+A session also receives its own publications on keys it subscribes to (Zenoh's default
+origin); roles subscribe only to what others publish. Nothing here knows about ADMM or the
+plant. Always close the endpoint (context manager): a session with callback subscribers that is
+not closed keeps the process from exiting.
 """
 
 from __future__ import annotations
