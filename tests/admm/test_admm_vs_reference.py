@@ -45,11 +45,14 @@ def violations(p: QPParameters, d: QPStepData, ct: np.ndarray) -> float:
 @pytest.mark.parametrize("w", [0.0, 1e3])
 @pytest.mark.parametrize("s", [0.0, 0.5, 1.0])
 @pytest.mark.parametrize("rated", [None, 5e6])
-def test_matches_centralized_random(N: int, w: float, s: float, rated: float | None) -> None:
+@pytest.mark.parametrize("backend", ["daqp", "clarabel"])
+def test_matches_centralized_random(N: int, w: float, s: float, rated: float | None,
+                                    backend: str) -> None:
     p = QPParameters(w=w, s=s, p_rated_W=rated)
     d = random_instance(p, N, seed=N * 100 + int(w) + int(10 * s) + (7 if rated else 0))
     c_ref, J_ref = reference_solve(p, d)
-    sol = InProcessADMM(p, N, SETTINGS).solve(d)
+    settings = AdmmSettings(eps_rel=1e-6, max_wall_s=120.0, local_solver=backend)
+    sol = InProcessADMM(p, N, settings).solve(d)
     assert sol.status is SolveStatus.OPTIMAL
     assert violations(p, d, sol.ct) <= 1e-7
     J = objective_reference(p, d, sol.ct)

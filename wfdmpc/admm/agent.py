@@ -30,7 +30,7 @@ class AdmmAgent:
             raise ValueError(f"turbine = {turbine} is out of range (allowed: 0..{n_turbines - 1})")
         self.params, self.turbine, self.n_turbines = params, turbine, n_turbines
         self.settings = settings or AdmmSettings()
-        self.qp = LocalQP(params)
+        self.qp = LocalQP(params, self.settings.local_solver)
         self.M = params.horizon
         self.step = -1
         self._state: np.ndarray | None = None  # final state of the last step, for warm starts
@@ -117,7 +117,8 @@ class AdmmAgent:
         self._last_y = np.concatenate([y, m])
         u_P, u_m = sP - y, sm - m  # scaled duals
         rho, rho_m = self.rho, self.rho_m
-        G = self.qp.G
+        GtrP = self.qp.G.T @ r[:M]
+        Gtu = self.qp.G.T @ u_P
         return LocalIterate(
             step=self.step, iteration=b.iteration, turbine=self.turbine, evaluated=True,
             power_W=self.alpha * x * UNIT_W, mean_force_N=m_i * UNIT_N,
@@ -125,9 +126,9 @@ class AdmmAgent:
             gain_power_W=self.alpha * UNIT_W, price_gain=self.alpha**2 / self.rho,
             gram_row=row, gram_rhs=rhs,
             residual_sq=float(r @ r),
-            dual_sq=float(np.sum((rho * G.T @ r[:M]) ** 2) + np.sum((rho_m * r[M:]) ** 2)),
+            dual_sq=float(rho**2 * (GtrP @ GtrP) + rho_m**2 * (r[M:] @ r[M:])),
             x_sq=float(x @ x + m_i @ m_i), z_sq=float(y @ y + m @ m),
-            dual_var_sq=float(np.sum((rho * G.T @ u_P) ** 2) + np.sum((rho_m * u_m) ** 2)),
+            dual_var_sq=float(rho**2 * (Gtu @ Gtu) + rho_m**2 * (u_m @ u_m)),
             fixed_point_sq=float(f @ (self.secants.weight * f)))
 
     def _finish(self, b: Broadcast) -> None:

@@ -16,20 +16,22 @@ import numpy as np
 
 
 class LocalSecants:
-    """An agent's memory of its own part of ΔT and ΔF (vectors of the agent's state size)."""
+    """An agent's memory of its own part of ΔT and ΔF (rows, oldest first, of its state size)."""
 
     def __init__(self, memory: int, weight: np.ndarray) -> None:
         self.memory = memory
         self.weight = np.asarray(weight, dtype=float)  # inner-product weights (ρ per entry)
-        self.dT: deque[np.ndarray] = deque(maxlen=memory)
-        self.dF: deque[np.ndarray] = deque(maxlen=memory)
+        n = self.weight.size
+        self._dT = np.zeros((memory, n))
+        self._dF = np.zeros((memory, n))
+        self._wdF = np.zeros((memory, n))  # weight * dF, kept to save a product per iteration
+        self.count = 0
         self.last_T: np.ndarray | None = None
         self.last_F: np.ndarray | None = None
 
     def clear(self) -> None:
         """Drop the differences (the last evaluation stays as the base of the next one)."""
-        self.dT.clear()
-        self.dF.clear()
+        self.count = 0
 
     def reset(self, state: np.ndarray) -> None:
         """Start a step: ``state`` plays the role of T(s⁻¹); no residual yet."""
@@ -39,23 +41,29 @@ class LocalSecants:
     def mix(self, gamma: np.ndarray) -> np.ndarray:
         """The next state T(s) − ΔT γ (γ empty: plain step T(s))."""
         assert self.last_T is not None
-        s = self.last_T.copy()
-        for g, dT in zip(gamma, self.dT, strict=True):
-            s -= g * dT
-        return s
+        if gamma.size != self.count and gamma.size != 0:
+            raise ValueError(f"{gamma.size} Anderson coefficients for {self.count} differences")
+        if gamma.size == 0:
+            return self.last_T.copy()
+        return self.last_T - gamma @ self._dT[:self.count]
 
     def push(self, T: np.ndarray, F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Record an evaluation; return the local Gram row of the new ΔF and ⟨ΔF_j, F⟩."""
-        if self.last_F is not None:
-            self.dT.append(T - self.last_T)
-            self.dF.append(F - self.last_F)
+        if self.last_F is not None and self.memory > 0:
+            if self.count == self.memory:  # drop the oldest
+                for buf in (self._dT, self._dF, self._wdF):
+                    buf[:-1] = buf[1:]
+                self.count -= 1
+            k = self.count
+            self._dT[k] = T - self.last_T
+            self._dF[k] = F - self.last_F
+            self._wdF[k] = self.weight * self._dF[k]
+            self.count += 1
         self.last_T, self.last_F = T.copy(), F.copy()
-        if not self.dF:
+        if self.count == 0:
             return np.zeros(0), np.zeros(0)
-        wnew = self.weight * self.dF[-1]
-        row = np.array([float(wnew @ d) for d in self.dF])
-        rhs = np.array([float((self.weight * d) @ F) for d in self.dF])
-        return row, rhs
+        wdF = self._wdF[:self.count]
+        return self._dF[:self.count] @ wdF[-1], wdF @ F
 
 
 class GlobalMixer:

@@ -14,10 +14,17 @@ is the first difference, t_P (ĉ units) and t_m (MN) are the targets ADMM hands 
 coupling is written in ĉ units (P_i = α x): this is the per-turbine scaling of DESIGN §5, so one
 ρ fits every turbine whatever its wind speed. m_i is eliminated in closed form, leaving a QP in
 M variables whose Hessian and constraints are fixed over a step; only its linear term changes
-between iterations, so the Clarabel solver is set up once per step and updated.
+between iterations, so the solver is set up once per step and updated.
+
+Two exact backends: DAQP (a dual active-set solver for small dense QPs; it keeps the active set
+between iterations, ≈ 15 µs per solve at M = 10, optimal to machine precision) and Clarabel
+(interior point, ≈ 0.1–0.2 ms, tolerances 1e-10). "auto" uses DAQP when it is installed.
 """
 
 from __future__ import annotations
+
+import importlib.util
+from typing import Literal
 
 import clarabel
 import numpy as np
@@ -38,11 +45,25 @@ def _first_difference(m: int) -> np.ndarray:
     return np.eye(m) - np.eye(m, k=-1)
 
 
+Backend = Literal["auto", "daqp", "clarabel"]
+_NO_BOUND = 1e30  # DAQP's "no lower bound"
+
+
+def resolve_backend(backend: Backend) -> str:
+    """The backend "auto" stands for: DAQP if importable, else Clarabel."""
+    if backend not in ("auto", "daqp", "clarabel"):
+        raise ValueError(f"local QP backend = {backend!r} (allowed: 'auto', 'daqp', 'clarabel')")
+    if backend == "auto":
+        return "daqp" if importlib.util.find_spec("daqp") is not None else "clarabel"
+    return backend
+
+
 class LocalQP:
     """The agent's QP for one turbine; ``setup`` once per step, then ``solve`` per iteration."""
 
-    def __init__(self, params: QPParameters) -> None:
+    def __init__(self, params: QPParameters, backend: Backend = "auto") -> None:
         self.params = params
+        self.backend = resolve_backend(backend)
         self.weights = ScaledWeights.of(params)
         m = params.horizon
         a_pow, L = lag_matrices(params)
@@ -61,7 +82,10 @@ class LocalQP:
         self.settings.tol_gap_rel = 1e-10
         self.settings.tol_feas = 1e-10
         self.solver: clarabel.DefaultSolver | None = None
+        self.daqp = None
         self.kappa_m = 0.0
+        # DAQP form: simple bounds on c, then rate rows E c and (optionally) cap rows G c
+        self.A_daqp = np.vstack([self.E] + ([self.G] if self.p_rated_MW is not None else []))
 
     def hessian_x(self, beta_MN: float) -> np.ndarray:
         """Curvature (M, M) of the turbine's own cost as a function of x = ĉ(1..M)."""
@@ -96,10 +120,26 @@ class LocalQP:
              rate - e1 * ct_prev]
         if self.p_rated_MW is not None:
             b.append(self.p_rated_MW / max(alpha, 1e-300) - g)
+        if self.backend == "daqp":
+            self._setup_daqp(H, b)
+            return
         P = sp.csc_matrix(np.triu(H))
         cones = [clarabel.NonnegativeConeT(self.A.shape[0])]
         self.solver = clarabel.DefaultSolver(P, self.h0, self.A, np.concatenate(b), cones,
                                              self.settings)
+
+    def _setup_daqp(self, H: np.ndarray, b: list[np.ndarray]) -> None:
+        import daqp  # optional dependency, see resolve_backend
+
+        upper = [b[0], b[2]] + ([b[4]] if self.p_rated_MW is not None else [])
+        lower = [-b[1], -b[3]] + ([np.full(self.G.shape[0], -_NO_BOUND)]
+                                  if self.p_rated_MW is not None else [])
+        self._daqp_bounds = (np.concatenate(upper), np.concatenate(lower))
+        self.daqp = daqp.Model()
+        # exact active-set solve: no proximal regularisation (H is positive definite, r > 0),
+        # constraint tolerance far below the 1e-3 C'_T the verification allows
+        self.daqp.settings = {"eps_prox": 0.0, "primal_tol": 1e-10}
+        self.daqp.setup(H, self.h0, self.A_daqp, *self._daqp_bounds)
 
     def solve(self, target_x: np.ndarray, target_m_MN: np.ndarray
               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -107,16 +147,23 @@ class LocalQP:
 
         Returns c (M,), x = ĉ(1..M) (M,) and the mean-thrust copy m_i (MN, (M,)).
         """
-        if self.solver is None:
+        if self.solver is None and self.daqp is None:
             raise RuntimeError("LocalQP.solve called before setup")
         lin = self.h0 - self.G.T @ (self.rho * target_x
                                     + 2.0 * self.kappa_m * self.beta * target_m_MN)
-        self.solver.update(q=lin)
-        sol = self.solver.solve()
-        status = str(sol.status)
-        if status not in ("Solved", "AlmostSolved"):
-            raise LocalInfeasible(f"local QP status {status}")
-        c = np.asarray(sol.x, dtype=float)
+        if self.daqp is not None:
+            self.daqp.update(f=lin)
+            c, _, exitflag, _ = self.daqp.solve()
+            if exitflag != 1:
+                raise LocalInfeasible(f"local QP (DAQP) exit flag {exitflag}")
+            c = np.asarray(c, dtype=float)
+        else:
+            self.solver.update(q=lin)
+            sol = self.solver.solve()
+            status = str(sol.status)
+            if status not in ("Solved", "AlmostSolved"):
+                raise LocalInfeasible(f"local QP status {status}")
+            c = np.asarray(sol.x, dtype=float)
         x = self.g + self.G @ c
         we = self.weights.w_equalise
         if we > 0:

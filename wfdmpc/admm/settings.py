@@ -33,6 +33,8 @@ class AdmmSettings:
     safeguard: an accelerated residual larger than safeguard × the best residual of the step
         restarts the acceleration from a plain step, > 1 (default 10).
     warm_start: start each step from the previous step's time-shifted state.
+    local_solver: the agents' exact QP backend, "auto" (DAQP when installed, else Clarabel),
+        "daqp" or "clarabel".
     """
 
     eps_abs: float = 1e-7
@@ -48,6 +50,7 @@ class AdmmSettings:
     anderson_regularization: float = 1e-10
     safeguard: float = 10.0
     warm_start: bool = True
+    local_solver: Literal["auto", "daqp", "clarabel"] = "auto"
 
     def __post_init__(self) -> None:
         checks = [
@@ -66,6 +69,8 @@ class AdmmSettings:
              and 1 <= self.anderson_memory <= 20, "an integer in [1, 20]"),
             ("anderson_regularization", self.anderson_regularization >= 0, "≥ 0"),
             ("safeguard", self.safeguard > 1, "> 1"),
+            ("local_solver", self.local_solver in ("auto", "daqp", "clarabel"),
+             "'auto', 'daqp' or 'clarabel'"),
         ]
         for name, ok, allowed in checks:
             value = getattr(self, name)
