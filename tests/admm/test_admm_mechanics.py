@@ -125,3 +125,24 @@ def test_sequence_feeds_back_the_applied_command() -> None:
     assert np.allclose(d1.p_ref_W[:-1], d0.p_ref_W[1:])  # the reference moves one step on
     with pytest.raises(ValueError, match="shape"):
         seq.advance(ct[:, :3])
+
+
+def test_safeguard_restarts_keep_both_sides_consistent() -> None:
+    """A hair-trigger safeguard restarts the acceleration often; agents and aggregator must
+    drop their memories in step (a mismatch raises) and still reach the same optimum."""
+    p = QPParameters(w=1e3, s=0.5)
+    d = ClosedLoopSequence(p, 9, seed=6).data()
+    ref = InProcessADMM(p, 9, AdmmSettings(max_wall_s=120.0)).solve(d)
+    solver = InProcessADMM(p, 9, AdmmSettings(safeguard=1.01, max_wall_s=120.0))
+    sol = solver.solve(d)
+    assert solver.last_stats.restarts >= 1
+    assert sol.status is SolveStatus.OPTIMAL
+    assert np.max(np.abs(sol.ct - ref.ct)) < 1e-4
+
+
+def test_wall_time_cap_reports_time_limit() -> None:
+    p = QPParameters()
+    d = ClosedLoopSequence(p, 3, seed=1).data()
+    sol = InProcessADMM(p, 3, AdmmSettings(max_wall_s=1e-9)).solve(d)
+    assert sol.status is SolveStatus.TIME_LIMIT and sol.iterations == 1
+    assert sol.status.usable and np.all(np.isfinite(sol.ct))

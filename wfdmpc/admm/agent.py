@@ -36,7 +36,8 @@ class AdmmAgent:
         self._state: np.ndarray | None = None  # final state of the last step, for warm starts
         self._last_y: np.ndarray | None = None
         self._rho_prev: float | None = None
-        self._history: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        # iteration -> (commands c, state T(s), aggregator point z) of this step
+        self._history: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
         self._commands: np.ndarray | None = None
 
     # -- step start -----------------------------------------------------------------------
@@ -97,8 +98,7 @@ class AdmmAgent:
         if b.step != self.step:
             raise ValueError(f"broadcast for step {b.step}, agent is at step {self.step}")
         if b.done:
-            self._finish(b)
-            raise RuntimeError("iterate() called with a 'done' broadcast; use commands()")
+            raise ValueError("iterate() got a 'done' broadcast; pass it to finish()")
         M, s_set = self.M, self.settings
         if b.restart:
             self.secants.clear()
@@ -113,8 +113,7 @@ class AdmmAgent:
         f = s_set.over_relaxation * r
         T = s + f
         row, rhs = self.secants.push(T, f)
-        self._history[b.iteration] = (c, T)
-        self._last_y = np.concatenate([y, m])
+        self._history[b.iteration] = (c, T, np.concatenate([y, m]))
         u_P, u_m = sP - y, sm - m  # scaled duals
         rho, rho_m = self.rho, self.rho_m
         GtrP = self.qp.G.T @ r[:M]
@@ -134,9 +133,8 @@ class AdmmAgent:
     def _finish(self, b: Broadcast) -> None:
         if b.select_iteration not in self._history:
             raise ValueError(f"no local iterate {b.select_iteration} in step {self.step}")
-        c, T = self._history[b.select_iteration]
-        self._commands = c
-        self._state = T
+        c, T, y = self._history[b.select_iteration]
+        self._commands, self._state, self._last_y = c, T, y
         self._rho_prev = self.rho
 
     def finish(self, broadcast: Broadcast) -> np.ndarray:
