@@ -99,7 +99,7 @@ class FlowSolver:
         old = (u.copy(), v.copy(), p.copy()) if relaxation < 1.0 else None
         su = u_system(u, v, u, self.lm_m, g, self.rho, self.dt_star_s, force_u_N[g.u_block],
                       self.stencil)
-        sv = v_system(u, v, v, self.lm_m, g, self.rho, self.dt_star_s)
+        sv = v_system(u, v, v, self.lm_m, g, self.rho, self.dt_star_s, self.stencil)
         stats = None
         for _ in range(self.outer_iterations):
             xu, nu, ru = self._solve(su, u_pressure_force(p, g), u[g.u_block])

@@ -8,8 +8,9 @@ with face fluxes from the previous iterate (Picard), mixing-length stress, no mo
 with ``a_nb = max(∓F_face, 0)`` and ``aP = Σ a_nb + (F_e - F_w + F_n - F_s) + T_n + T_s + a_t``.
 The mixing-length stress ``∂/∂y(ρ l_m² |∂u/∂y| ∂u/∂y)`` enters as
 ``T_n = ρ l_m² Δx/Δy² |u_N - u_P|`` (and ``T_s`` likewise) with ``l_m`` taken at the node, for
-both faces, as WFSim does (see :func:`u_system` for the one place where WFSim's stencil is not
-mirror-symmetric). The v equation is the mirror image with ``∂/∂x(ρ l_m² |∂v/∂x| ∂v/∂x)``.
+both faces, as WFSim does (see :func:`u_system` and :func:`v_system` for the two places where
+WFSim's stencil is not mirror-symmetric in y). The v equation is the mirror image with
+``∂/∂x(ρ l_m² |∂v/∂x| ∂v/∂x)``.
 
 Boundaries (folded into the coefficients, as WFSim's ``BoundaryConditions``): inflow Dirichlet
 through the west link of the first unknown column; zero gradient at the outflow and both sides
@@ -95,8 +96,11 @@ def u_system(u: np.ndarray, v: np.ndarray, u_old: np.ndarray, lm_m: np.ndarray, 
 
 
 def v_system(u: np.ndarray, v: np.ndarray, v_old: np.ndarray, lm_m: np.ndarray, grid: Grid,
-             rho: float, dt_star_s: float) -> MomentumSystem:
-    """v-momentum on the v block (no lateral rotor force: no yaw)."""
+             rho: float, dt_star_s: float, stencil: str = "symmetric") -> MomentumSystem:
+    """v-momentum on the v block (no lateral rotor force: no yaw).
+
+    ``stencil="wfsim"`` uses the mixing length of the u row with the same index (y_j), as WFSim
+    does; ``"symmetric"`` interpolates it to the v row (y_j - dy/2), which keeps mirror symmetry."""
     Nx, Ny, dx, dy = grid.Nx, grid.Ny, grid.dx_m, grid.dy_m
     I, J = grid.v_block
     vP = v[I, J]
@@ -105,7 +109,13 @@ def v_system(u: np.ndarray, v: np.ndarray, v_old: np.ndarray, lm_m: np.ndarray, 
     Fn = 0.5 * rho * dx * (vP + v[I, 3:Ny])
     Fs = 0.5 * rho * dx * (v[I, 1:Ny - 2] + vP)
     aP, aE, aW, aN, aS = _upwind(Fe, Fw, Fn, Fs)
-    c = rho * lm_m[I, J] ** 2 * dy / dx**2
+    if stencil == "wfsim":
+        lm_v = lm_m[I, J]
+    elif stencil == "symmetric":
+        lm_v = 0.5 * (lm_m[I, J] + lm_m[I, 1:Ny - 2])
+    else:
+        raise ValueError(f"stencil must be 'symmetric' or 'wfsim', got {stencil!r}")
+    c = rho * lm_v**2 * dy / dx**2
     Te = c * np.abs(v[2:Nx, J] - vP)
     Tw = c * np.abs(v[0:Nx - 2, J] - vP)
     aE += Te

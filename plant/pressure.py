@@ -25,13 +25,17 @@ from scipy.sparse.linalg import splu
 from plant.grid import Grid
 from plant.momentum import u_pressure_force, v_pressure_force
 
+# WFSim's partial 3-D correction: continuity is ∂u/∂x + 2 ∂v/∂y = 0 (1 would be plain 2-D).
+CONTINUITY_V_FACTOR = 2.0
+
 
 def divergence(u: np.ndarray, v: np.ndarray, grid: Grid) -> np.ndarray:
     """Continuity residual (m²/s per unit depth) on the p block, shape ``(Nx-2, Ny-2)``."""
     Nx, Ny, dx, dy = grid.Nx, grid.Ny, grid.dx_m, grid.dy_m
     div = np.zeros((Nx - 2, Ny - 2))
     div[:Nx - 3, :] += dy * (u[2:Nx - 1, 1:Ny - 1] - u[1:Nx - 2, 1:Ny - 1])
-    div[:, 1:Ny - 3] += 2.0 * dx * (v[1:Nx - 1, 3:Ny - 1] - v[1:Nx - 1, 2:Ny - 2])
+    div[:, 1:Ny - 3] += CONTINUITY_V_FACTOR * dx * (
+        v[1:Nx - 1, 3:Ny - 1] - v[1:Nx - 1, 2:Ny - 2])
     return div
 
 
@@ -84,8 +88,8 @@ def operators(grid: Grid) -> tuple[sp.csr_matrix, sp.csr_matrix]:
     ip, jp = np.meshgrid(np.arange(1, Nx - 2), np.arange(1, Ny - 1), indexing="ij")
     parts += [_triplets(pid[ip, jp], uid[ip + 1, jp], dy), _triplets(pid[ip, jp], uid[ip, jp], -dy)]
     ip, jp = np.meshgrid(np.arange(1, Nx - 1), np.arange(2, Ny - 2), indexing="ij")
-    parts += [_triplets(pid[ip, jp], vid[ip, jp + 1], 2 * dx),
-              _triplets(pid[ip, jp], vid[ip, jp], -2 * dx)]
+    k = CONTINUITY_V_FACTOR * dx
+    parts += [_triplets(pid[ip, jp], vid[ip, jp + 1], k), _triplets(pid[ip, jp], vid[ip, jp], -k)]
     D = sp.coo_matrix(
         (np.concatenate([q[2] for q in parts]),
          (np.concatenate([q[0] for q in parts]), np.concatenate([q[1] for q in parts]))),

@@ -18,6 +18,7 @@ COMMANDS: dict[str, str] = {
     "scenarios": "wfdmpc.cli.scenarios",
     "mpc": "wfdmpc.cli.mpc",
     "run": "wfdmpc.cli.run",
+    "plant": "wfdmpc.cli.plant",
     "bench": "wfdmpc.cli.bench",
 }
 

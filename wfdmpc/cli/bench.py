@@ -7,7 +7,9 @@ import importlib
 
 # topic -> module exposing register(subparsers) for ``wfdmpc bench TOPIC``.
 BENCHMARKS: dict[str, str] = {
+    "plant": "wfdmpc.bench.plant",
     "mpc": "wfdmpc.bench.mpc",
+    "bus": "wfdmpc.bus.bench",
 }
 
 

@@ -115,7 +115,7 @@ class TimeConfig(Section):
 class NumericsConfig(Section):
     stress_stencil: Literal["symmetric", "wfsim"] = field(
         "symmetric", doc="mixing-length stress stencil: 'symmetric' (mirror-symmetric in y) or "
-        "'wfsim' (WFSim's own: south-face gradient of u taken one node downstream)")
+        "'wfsim' (WFSim's own: south-face |du/dy| one node downstream, v uses the u-row l_m)")
     first_step_relaxation: float = field(
         1.0, doc="share of the first step's solution kept when starting from uniform flow "
         "(WFSim: 0.1; 1 = none)", gt=0.0, le=1.0)

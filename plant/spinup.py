@@ -1,0 +1,99 @@
+"""Spin-up to a developed wake state, cached on disk and reused across runs of the same case.
+
+The cache key is the SHA-256 of the plant configuration (canonical JSON) and
+:data:`plant.farm.SOLVER_VERSION`, so any change of the case or of the solver's results gives a
+new entry. Files are written atomically (temporary file + rename in the same directory); a file
+that cannot be read or does not fit the case is ignored and rebuilt.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import os
+import tempfile
+import zipfile
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from plant.farm import SOLVER_VERSION, WindFarm
+
+if TYPE_CHECKING:
+    from wfdmpc.config import PlantConfig
+
+CACHE_ENV = "WFDMPC_CACHE"
+
+
+def default_cache_dir() -> Path:
+    """``$WFDMPC_CACHE`` if set, else ``~/.cache/wfdmpc``."""
+    env = os.environ.get(CACHE_ENV)
+    return Path(env) if env else Path.home() / ".cache" / "wfdmpc"
+
+
+def cache_key(config: PlantConfig) -> str:
+    text = config.model_dump_json() + "\n" + SOLVER_VERSION
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def cache_path(config: PlantConfig, cache_dir: Path | None = None) -> Path:
+    return (cache_dir or default_cache_dir()) / f"plant-spinup-{cache_key(config)[:32]}.npz"
+
+
+def _load(path: Path, farm: WindFarm, key: str) -> bool:
+    """Restore ``farm`` from ``path``; False if the file is missing, unreadable or foreign."""
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            snap = {name: data[name] for name in data.files}
+        if bytes(snap.pop("cache_key")).decode() != key:
+            return False
+        if abs(float(snap["time_s"]) - farm.config.time.spinup_s) > 1e-9:
+            return False
+        farm.restore(snap)
+        return True
+    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile, UnicodeDecodeError):
+        return False
+
+
+def _save_atomic(path: Path, snap: dict[str, np.ndarray], key: str) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.stem, suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            np.savez(f, cache_key=np.frombuffer(key.encode(), dtype=np.uint8), **snap)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+
+
+def spin_up(farm: WindFarm) -> None:
+    """Run ``spinup_s`` of simulated time at ``ct_initial`` (turbulence running)."""
+    steps = round(farm.config.time.spinup_s / farm.config.time.h)
+    ct = np.full(farm.n_turbines, farm.config.turbines.ct_initial)
+    for _ in range(steps):
+        farm.step_ct(ct)
+
+
+def spun_up_farm(config: PlantConfig, cache_dir: Path | None = None) -> WindFarm:
+    """A :class:`WindFarm` (with the C'_T lag) after ``spinup_s``, from the cache if possible.
+
+    The returned farm's clock reads ``spinup_s``; a cache that cannot be written (read-only
+    directory) only costs the spin-up next time.
+    """
+    farm = WindFarm(config, lag=True)
+    if config.time.spinup_s == 0:
+        return farm
+    key = cache_key(config)
+    path = cache_path(config, cache_dir)
+    if path.exists() and _load(path, farm, key):
+        return farm
+    farm = WindFarm(config, lag=True)  # a failed restore may have left partial state
+    spin_up(farm)
+    with contextlib.suppress(OSError):
+        _save_atomic(path, farm.snapshot(), key)
+    return farm
