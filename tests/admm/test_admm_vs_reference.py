@@ -108,3 +108,15 @@ def test_infeasible_local_constraints_reported() -> None:
     sol = InProcessADMM(p, 3, SETTINGS).solve(bad)
     assert sol.status is SolveStatus.INFEASIBLE
     assert not sol.status.usable
+
+
+def test_registered_as_admm_method() -> None:
+    from wfdmpc.qp.registry import make_solver
+
+    p = QPParameters(w=1e3, s=0.5)
+    d = random_instance(p, 4, seed=9)
+    solver = make_solver("admm", p, 4)
+    assert isinstance(solver, InProcessADMM)
+    sol = solver.solve(d)
+    c_ref, _ = reference_solve(p, d)
+    assert sol.status is SolveStatus.OPTIMAL and np.max(np.abs(sol.ct - c_ref)) <= 1e-3
