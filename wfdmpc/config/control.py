@@ -20,7 +20,8 @@ class ControlConfig(Section):
                      "(1 - s)", ge=0.0, le=1.0)
     dct_max: float = field(0.2, doc="largest C'_T command change per step", gt=0.0, le=10.0)
     rated_cap: bool = field(True, doc="constrain predicted power to the rated power")
-    setpoint: Literal["paper-eq12", "command"] = field(
-        "paper-eq12", doc="power setpoint sent to a turbine: 'paper-eq12' = κ_P U³ ĉ(1), the "
-        "model's next-step power (paper eq. 12); 'command' = κ_P U³ c(0), the power of the "
-        "command itself (the turbine's own lag then realises ĉ(1))")
+    setpoint: Literal["command", "paper-eq12"] = field(
+        "command", doc="power setpoint sent to a turbine: 'command' = κ_P U³ c(0), the power of "
+        "the command, which the turbine's own C'_T lag turns into exactly the model's ĉ(1); "
+        "'paper-eq12' = κ_P U³ ĉ(1) (paper eq. 12), which with a lagging turbine applies the lag "
+        "twice")
