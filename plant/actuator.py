@@ -60,8 +60,6 @@ class Rotors:
         self.row = np.asarray(rows, dtype=np.int64)
         self.owner = np.asarray(owner, dtype=np.int64)
         self.cells_per_rotor = np.bincount(self.owner, minlength=self.n).astype(float)
-        self.column = np.asarray(
-            [nearest_node(x, grid.dx_m, grid.Nx) for x in turbines.x], dtype=np.int64)
 
     def _mean(self, values: np.ndarray) -> np.ndarray:
         return np.bincount(self.owner, weights=values, minlength=self.n) / self.cells_per_rotor

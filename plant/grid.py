@@ -96,6 +96,3 @@ class Grid:
     def x_lm(self) -> np.ndarray:
         """x at which WFSim evaluates the mixing length of index i: ``x_i + dx/2`` (its ldxx2)."""
         return self.x_m + self.dx_m / 2
-
-    def cell_area_m2(self) -> float:
-        return self.dx_m * self.dy_m
