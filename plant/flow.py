@@ -16,8 +16,10 @@ solution of the step. With one pass (the default) continuity holds to round-off 
 and any steady state satisfies exactly WFSim's discrete momentum and continuity equations; the
 transient differs from the coupled solve by the splitting error ``(A - a0)·Gφ/a0``, which is
 largest when the pressure jumps (the first seconds after a uniform start).
-Why: a sparse LU of the 60 000-unknown saddle-point system each step costs ~1 s on this machine;
-this step costs a few ms.
+Why: WFSim's sparse LU of the coupled system takes ~0.8 s per step under Octave on the
+64-turbine mesh (~60 000 unknowns); this step takes ~6 ms (``wfdmpc bench plant``). With
+``[plant.numerics]`` set to WFSim's stencil and first-step relaxation, the 9-turbine reference
+is reproduced within 0.1 % per turbine over 300 s, so the splitting error is negligible there.
 """
 
 from __future__ import annotations
