@@ -20,7 +20,7 @@ from wfdmpc.closedloop.summary import run_summary
 from wfdmpc.config import Scenario
 from wfdmpc.control.base import FarmController
 from wfdmpc.control.mpc import MpcController
-from wfdmpc.control.observer import MeasuredObserver, Observer
+from wfdmpc.control.observer import Observer, make_observer
 from wfdmpc.control.params import qp_parameters
 from wfdmpc.control.proportional import ProportionalController
 from wfdmpc.control.sensors import Sensors
@@ -82,7 +82,7 @@ def run_closed_loop(scenario: Scenario, out_dir: Path, *, mode: str | None = Non
         scenario.reference, duration_s=scenario.run.duration_s, h_s=h,
         available_power_W=available_W, preview_s=(params.horizon + 1) * h)
     controller = make_controller(scenario, params, n, mode)
-    observer = observer or MeasuredObserver()
+    observer = observer or make_observer(scenario, params)
     sensors = Sensors(scenario.sensors)
 
     meta = {"scenario": scenario.name, "mode": mode, "turbines": n, "steps_planned": steps,
@@ -99,7 +99,8 @@ def run_closed_loop(scenario: Scenario, out_dir: Path, *, mode: str | None = Non
     try:
         for t in range(steps):
             t0_s = t * h
-            readings = sensors.read(meas.power_W, meas.thrust_N, meas.U_disk_ms, meas.ct_applied)
+            readings = sensors.read(meas.power_W, meas.thrust_N, meas.U_disk_ms, meas.ct_applied,
+                                    meas.ct_command)
             obs = observer.observe(t0_s, readings, ct_prev)
             action = controller.compute(obs, reference.horizon(t0_s, params.horizon, h))
             tp = time.perf_counter()

@@ -20,6 +20,9 @@ class ControlConfig(Section):
                      "(1 - s)", ge=0.0, le=1.0)
     dct_max: float = field(0.2, doc="largest C'_T command change per step", gt=0.0, le=10.0)
     rated_cap: bool = field(True, doc="constrain predicted power to the rated power")
+    observer: Literal["kalman", "measured"] = field(
+        "kalman", doc="what the controller uses as U and ĉ(0): a Kalman filter per turbine on "
+        "its power and thrust readings, or the raw readings of disk speed and applied C'_T")
     setpoint: Literal["command", "paper-eq12"] = field(
         "command", doc="power setpoint sent to a turbine: 'command' = κ_P U³ c(0), the power of "
         "the command, which the turbine's own C'_T lag turns into exactly the model's ĉ(1); "

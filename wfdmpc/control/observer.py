@@ -1,8 +1,9 @@
 """Observers: turn noisy turbine readings into the controller's FarmObservation.
 
-``measured`` trusts the readings (disk speed and applied C'_T); ``kalman`` runs one Kalman filter
-per turbine on power and thrust (the same filter the distributed agents run), so that a compare of
-centralized and distributed control differs only in how the QP is solved.
+``kalman`` runs one Kalman filter per turbine on its power and thrust readings — the same filter,
+with the same settings, that each distributed agent runs — so that a compare of centralized and
+distributed control differs only in how the QP is solved. ``measured`` trusts the readings of
+disk speed and applied C'_T as they are.
 """
 
 from __future__ import annotations
@@ -11,13 +12,59 @@ from typing import Protocol
 
 import numpy as np
 
+from wfdmpc.config import Scenario
 from wfdmpc.control.base import FarmObservation
 from wfdmpc.control.sensors import TurbineReadings
+from wfdmpc.estimator import EstimatorSettings, TurbineEstimator
+from wfdmpc.qp.instance import QPParameters
+
+OBSERVERS = ("kalman", "measured")
 
 
 class Observer(Protocol):
     def observe(self, time_s: float, readings: TurbineReadings,
                 ct_prev: np.ndarray) -> FarmObservation: ...
+
+
+def estimator_settings(scenario: Scenario) -> EstimatorSettings:
+    """The per-turbine filter's noise model, matched to the scenario's sensors (one place)."""
+    s, t = scenario.sensors, scenario.plant.turbines
+    # Typical readings set the absolute noise levels: power and thrust of a turbine at C'_T = 1 in
+    # the free stream (the filter only needs the right order of magnitude).
+    area = np.pi * t.diameter**2 / 4
+    u = scenario.plant.site.u_inf
+    p_typ = t.powerscale * 0.5 * scenario.plant.site.rho * area * u**3
+    f_typ = 0.5 * scenario.plant.site.rho * area * u**2
+    return EstimatorSettings(
+        measurements=("power", "thrust"),
+        power_noise_W=max(s.power_noise_rel * p_typ, 1e3),
+        thrust_noise_N=max(s.thrust_noise_rel * f_typ, 1e2))
+
+
+class KalmanObserver:
+    """One :class:`TurbineEstimator` per turbine, started from the first readings."""
+
+    def __init__(self, params: QPParameters, settings: EstimatorSettings) -> None:
+        self.params, self.settings = params, settings
+        self.estimators: list[TurbineEstimator] | None = None
+        self.rejected = 0
+
+    def observe(self, time_s: float, readings: TurbineReadings,
+                ct_prev: np.ndarray) -> FarmObservation:
+        n = readings.power_W.size
+        if self.estimators is None:
+            self.estimators = [
+                TurbineEstimator(self.params, self.settings,
+                                 U0=max(float(readings.U_disk_ms[i]), 0.5),
+                                 ct0=float(readings.ct_applied[i])) for i in range(n)]
+        U = np.empty(n)
+        ct = np.empty(n)
+        for i, est in enumerate(self.estimators):
+            e = est.step(float(readings.ct_command[i]), power_W=float(readings.power_W[i]),
+                         thrust_N=float(readings.thrust_N[i]))
+            U[i], ct[i] = e.U_ms, e.ct_filtered
+            self.rejected += int(e.rejected)
+        return FarmObservation(time_s=time_s, U_ms=U, ct_filtered=ct, ct_prev=ct_prev.copy())
 
 
 class MeasuredObserver:
@@ -27,3 +74,12 @@ class MeasuredObserver:
                 ct_prev: np.ndarray) -> FarmObservation:
         return FarmObservation(time_s=time_s, U_ms=readings.U_disk_ms.copy(),
                                ct_filtered=readings.ct_applied.copy(), ct_prev=ct_prev.copy())
+
+
+def make_observer(scenario: Scenario, params: QPParameters) -> Observer:
+    kind = scenario.control.observer
+    if kind == "kalman":
+        return KalmanObserver(params, estimator_settings(scenario))
+    if kind == "measured":
+        return MeasuredObserver()
+    raise ValueError(f"observer '{kind}' unknown (allowed: {', '.join(OBSERVERS)})")

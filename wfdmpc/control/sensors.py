@@ -17,6 +17,7 @@ class TurbineReadings:
     thrust_N: np.ndarray
     U_disk_ms: np.ndarray
     ct_applied: np.ndarray
+    ct_command: np.ndarray  # the C'_T command the turbine applied over the step (its own, exact)
 
 
 class Sensors:
@@ -27,7 +28,7 @@ class Sensors:
         self._rng = np.random.default_rng(config.seed)
 
     def read(self, power_W: np.ndarray, thrust_N: np.ndarray, U_disk_ms: np.ndarray,
-             ct_applied: np.ndarray) -> TurbineReadings:
+             ct_applied: np.ndarray, ct_command: np.ndarray) -> TurbineReadings:
         c, g = self.config, self._rng
         n = np.shape(power_W)
         return TurbineReadings(
@@ -35,4 +36,5 @@ class Sensors:
             thrust_N=np.maximum(thrust_N * (1 + c.thrust_noise_rel * g.standard_normal(n)), 0.0),
             U_disk_ms=np.maximum(U_disk_ms + c.speed_noise_ms * g.standard_normal(n), 0.0),
             ct_applied=np.maximum(ct_applied + c.ct_noise * g.standard_normal(n), 0.0),
+            ct_command=np.asarray(ct_command, dtype=float).copy(),
         )
