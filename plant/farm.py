@@ -37,8 +37,11 @@ SOLVER_VERSION = "wfsim-projection-1"
 class PlantMeasurement:
     """What the plant reports after a step (SI). Arrays have shape (N,), turbine order WT1..WTN.
 
-    ``U_disk_ms`` is the cube-mean rotor speed ``(mean_j U_j³)^(1/3)`` over the rotor cells, so
-    ``P = κ_P C'_T U_disk³`` exactly (before the rated cap).
+    ``power_W`` (W, rated cap applied) and ``thrust_N`` (N) are those of the step just taken,
+    with ``ct_applied`` (the lagged C'_T used in it) and the rotor speeds at its start;
+    ``ct_command`` is the command in force during the step. ``U_disk_ms`` is the cube-mean rotor
+    speed ``(mean_j U_j³)^(1/3)`` over the rotor cells (m/s), so ``P = κ_P C'_T U_disk³``
+    exactly before the cap; ``u_inflow_ms`` is the lateral mean of the inflow u at ``time_s``.
     """
 
     time_s: float
