@@ -33,9 +33,9 @@ def sample_messages() -> dict[schema.Kind, schema.Message]:
             mean_force_N=4e5 + 1e3 * rng.random(M), ct=1.5 + 0.1 * rng.random(M),
             extras=np.array([1.5e-3, 2.5e-4, 7.0])),
         schema.Kind.ADMM_BROADCAST: schema.AdmmBroadcast(
-            step=7, iteration=41, time_s=7.5, done=True, rho=3.5e-2, rho_m=1.25e-5,
-            arrays=(rng.standard_normal(M) * 1e5, rng.standard_normal(M) * 1e3,
-                    rng.standard_normal(M))),
+            step=7, iteration=41, time_s=7.5, done=True, restart=False, select_iteration=40,
+            price=rng.standard_normal(M) * 1e5, mean_force_N=4e5 + rng.standard_normal(M) * 1e3,
+            mix=rng.standard_normal(6)),
         schema.Kind.VERIFICATION: schema.Verification(
             step=7, iteration=63, time_s=7.5, converged=True, primal_residual=2.5e-3,
             dual_residual=1.25e-2, max_ct_gap=1.8e-4, rel_objective_gap=-3.2e-7,

@@ -171,7 +171,7 @@ def test_wrong_array_lengths_and_counts_are_refused(kind: Kind) -> None:
             bad = _patch(payload, HEADER_BYTES + 4 * i, "<I", lengths[i] + delta)
             assert _code(bad) in ("length", "size"), (i, delta)
     # the horizon a receiver expects is enforced
-    if any(a.length == "M" for a in spec.arrays) or spec.group is not None:
+    if any(a.length == "M" for a in spec.arrays):
         assert _code(payload, Limits(N_TURBINES, HORIZON + 1)) == "length"
     # array count
     assert _code(_patch(payload, OFF_NARR, "<H", len(lengths) + 20)) in ("count", "size")
@@ -185,7 +185,8 @@ BOUNDS_CASES = [
     (Kind.SETPOINT, "power_setpoint_W", -3.0), (Kind.SETPOINT, "ct_command", 11.0),
     (Kind.REFERENCE, "f_Hz", -1.0), (Kind.REFERENCE, "dfdt_Hz_per_s", 1e3),
     (Kind.STEP_DATA, "U_ms", -2.0), (Kind.STEP_DATA, "ct_prev", 12.0),
-    (Kind.ADMM_BROADCAST, "rho", 0.0), (Kind.ADMM_BROADCAST, "rho_m", -1.0),
+    (Kind.ADMM_BROADCAST, "select_iteration", -2.0),
+    (Kind.ADMM_BROADCAST, "restart", 0.5),
     (Kind.ADMM_BROADCAST, "done", 0.5), (Kind.ADMM_BROADCAST, "done", 2.0),
     (Kind.VERIFICATION, "primal_residual", -1e-9), (Kind.VERIFICATION, "converged", 0.25),
     (Kind.CONTROL, "command", 0.0), (Kind.CONTROL, "command", 2.5),
@@ -231,16 +232,13 @@ def test_bounds_are_inclusive() -> None:
     assert_same(edge, decode(encode(edge, LIMITS), LIMITS))
 
 
-def test_group_count_and_variable_extras() -> None:
+def test_variable_length_mix_and_extras() -> None:
     bc = SAMPLES[Kind.ADMM_BROADCAST]
-    for n in (1, schema.MAX_GROUP):
-        msg = dataclasses.replace(bc, arrays=tuple(np.full(HORIZON, float(i)) for i in range(n)))
+    for n in (0, schema.MAX_EXTRAS):
+        msg = dataclasses.replace(bc, mix=np.arange(n, dtype=float))
         assert_same(msg, decode(encode(msg, LIMITS), LIMITS))
-    for n in (0, schema.MAX_GROUP + 1):
-        msg = dataclasses.replace(bc, arrays=tuple(np.zeros(HORIZON) for _ in range(n)))
-        with pytest.raises(BadMessage) as info:
-            encode(msg, LIMITS)
-        assert info.value.code == "count"
+    with pytest.raises(BadMessage, match="mix"):
+        encode(dataclasses.replace(bc, mix=np.zeros(schema.MAX_EXTRAS + 1)), LIMITS)
     it = SAMPLES[Kind.ADMM_ITERATE]
     for n in (0, schema.MAX_EXTRAS):
         msg = dataclasses.replace(it, extras=np.arange(n, dtype=float))

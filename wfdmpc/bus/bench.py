@@ -20,6 +20,7 @@ from typing import Any
 
 import numpy as np
 
+from wfdmpc.bus import schema
 from wfdmpc.bus.codec import Limits
 from wfdmpc.bus.endpoint import Endpoint, Received
 from wfdmpc.bus.keys import FarmKeys
@@ -125,8 +126,9 @@ def _bench_endpoint(n: int, warmup: int) -> dict[str, Any]:
             for i in range(n + warmup):
                 t0 = time.perf_counter()
                 bus.publish(KEYS.admm_broadcast(), AdmmBroadcast(
-                    step=1, iteration=i, time_s=1.0, done=False, rho=1.0, rho_m=1.0,
-                    arrays=arrays))
+                    step=1, iteration=i, time_s=1.0, done=False, restart=False,
+                    select_iteration=-1, price=arrays[0], mean_force_N=arrays[1],
+                    mix=np.concatenate(arrays[2:])[:schema.MAX_EXTRAS]))
                 event = bus.recv(timeout_s=TIMEOUT_S)
                 if not isinstance(event, Received) or event.message.iteration != i:
                     raise RuntimeError(f"round trip {i}: got {event!r}")

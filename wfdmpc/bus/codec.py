@@ -132,17 +132,15 @@ def _check_header(kind: Kind, spec: KindSpec, turbine: int, step: int, iteration
 
 
 def _check_count(kind: Kind, spec: KindSpec, n_arrays: int) -> None:
-    fixed = 1 + len(spec.arrays)
-    lo, hi = fixed + spec.group_count[0], fixed + spec.group_count[1]
-    if not lo <= n_arrays <= hi:
-        allowed = f"{lo}" if lo == hi else f"{lo}..{hi}"
-        raise BadMessage("count", f"{kind.name}: {n_arrays} arrays (allowed: {allowed})")
+    expected = 1 + len(spec.arrays)
+    if n_arrays != expected:
+        raise BadMessage("count", f"{kind.name}: {n_arrays} arrays (allowed: {expected})")
 
 
 def _array_specs(spec: KindSpec, n_arrays: int) -> list[ArraySpec]:
-    """Spec of arrays 1.. (array 0 is the scalars), the group repeated to fill n_arrays."""
-    group = [spec.group] * (n_arrays - 1 - len(spec.arrays)) if spec.group is not None else []
-    return list(spec.arrays) + group
+    """Spec of arrays 1.. (array 0 is the scalars)."""
+    del n_arrays  # checked by _check_count
+    return list(spec.arrays)
 
 
 def _check_lengths(kind: Kind, spec: KindSpec, lengths: tuple[int, ...],
@@ -216,11 +214,6 @@ def encode(msg: Message, limits: Limits | None = None) -> bytes:
     parts = [np.array([float(getattr(msg, s.name)) for s in spec.scalars], dtype="<f8")]
     for a in spec.arrays:
         parts.append(np.ascontiguousarray(getattr(msg, a.name), dtype="<f8"))
-    if spec.group is not None:
-        group = getattr(msg, spec.group.name)
-        if not isinstance(group, tuple | list):
-            raise BadMessage("type", f"{kind.name}.{spec.group.name} must be a tuple of arrays")
-        parts += [np.ascontiguousarray(g, dtype="<f8") for g in group]
     for p in parts:
         if p.ndim != 1:
             raise BadMessage("length", f"{kind.name}: arrays must be 1-D; got shape {p.shape}")
@@ -300,6 +293,4 @@ def decode(payload: bytes | bytearray | memoryview, limits: Limits,
         fields[s.name] = _convert_scalar(kind, s.name, s.convert, value)
     for a, values in zip(spec.arrays, parts[1:], strict=False):
         fields[a.name] = values
-    if spec.group is not None:
-        fields[spec.group.name] = tuple(parts[1 + len(spec.arrays):])
     return spec.cls(**fields)

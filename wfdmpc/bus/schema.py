@@ -1,9 +1,8 @@
 """Bus message types and THE table of their wire layouts and bounds (schema version 1).
 
 Every message is a fixed header plus float64 arrays (the codec is in :mod:`wfdmpc.bus.codec`).
-Array 0 always holds the kind's scalar fields in table order; the named arrays follow, then (for
-kinds that have one) a variable-count group of equal-length arrays. :func:`schema_table` prints
-the whole layout from :data:`SPECS`, which is the one authority; run
+Array 0 always holds the kind's scalar fields in table order; the named arrays follow.
+:func:`schema_table` prints the whole layout from :data:`SPECS`, which is the one authority; run
 ``python -m wfdmpc.bus.schema`` to see it.
 
 Why a hand-made ``struct`` + numpy layout rather than msgpack: the sizes are explicit in the
@@ -37,7 +36,6 @@ WIND_MAX_MS = 100.0
 ITERATE_MAX = 1e20  # ADMM internals (duals, targets, residual parts): finite and sane only
 RHO_MIN, RHO_MAX = 1e-30, 1e30
 MAX_EXTRAS = 256  # length of AdmmIterate.extras
-MAX_GROUP = 8  # number of arrays in AdmmBroadcast.arrays
 
 
 class Kind(enum.IntEnum):
@@ -133,11 +131,12 @@ class AdmmIterate:
 
 @dataclass(frozen=True, eq=False)
 class AdmmBroadcast:
-    """Aggregator → agents: what every agent needs for the next local solve.
+    """Aggregator → agents: what every agent needs for the next local solve (O(M) numbers).
 
-    ``arrays`` is a tuple of 1..MAX_GROUP arrays of shape (M,) whose meaning (e.g. power-shift
-    target, mean-force target) is defined by the ADMM implementation; it may keep a NamedTuple
-    and send ``tuple(nt)`` / rebuild ``NT(*msg.arrays)``.
+    ``price`` (M,): the sharing step's marginal cost of farm power; ``mean_force_N`` (M,): the
+    consensus mean thrust m(k); ``mix`` (0..MAX_EXTRAS,): acceleration coefficients (empty for a
+    plain step); ``restart``: agents drop their acceleration memory first; ``done``: stop and
+    apply the commands of iteration ``select_iteration``.
     """
 
     KIND: ClassVar[Kind] = Kind.ADMM_BROADCAST
@@ -145,9 +144,11 @@ class AdmmBroadcast:
     iteration: int
     time_s: float
     done: bool
-    rho: float
-    rho_m: float
-    arrays: tuple[np.ndarray, ...]
+    restart: bool
+    select_iteration: int
+    price: np.ndarray
+    mean_force_N: np.ndarray
+    mix: np.ndarray
 
 
 @dataclass(frozen=True, eq=False)
@@ -217,8 +218,6 @@ class KindSpec:
     iteration: bool  # header iteration meaningful (else it must be 0)
     scalars: tuple[ScalarSpec, ...]
     arrays: tuple[ArraySpec, ...] = ()
-    group: ArraySpec | None = None  # field holding a tuple of equal-length arrays
-    group_count: tuple[int, int] = (0, 0)
 
 
 _CT = (0.0, CT_MAX)
@@ -256,9 +255,13 @@ SPECS: dict[Kind, KindSpec] = {
     )),
     Kind.ADMM_BROADCAST: KindSpec(AdmmBroadcast, "none", True, (
         ScalarSpec("done", 0.0, 1.0, "", "bool"),
-        ScalarSpec("rho", RHO_MIN, RHO_MAX),
-        ScalarSpec("rho_m", RHO_MIN, RHO_MAX),
-    ), group=ArraySpec("arrays", -ITERATE_MAX, ITERATE_MAX), group_count=(1, MAX_GROUP)),
+        ScalarSpec("restart", 0.0, 1.0, "", "bool"),
+        ScalarSpec("select_iteration", -1, ITERATION_MAX, "", "int"),
+    ), arrays=(
+        ArraySpec("price", -ITERATE_MAX, ITERATE_MAX),
+        ArraySpec("mean_force_N", -THRUST_MAX_N * 10, THRUST_MAX_N * 10, "N"),
+        ArraySpec("mix", -ITERATE_MAX, ITERATE_MAX, "", (0, MAX_EXTRAS)),
+    )),
     Kind.VERIFICATION: KindSpec(Verification, "none", True, (
         ScalarSpec("converged", 0.0, 1.0, "", "bool"),
         ScalarSpec("primal_residual", 0.0, ITERATE_MAX),
@@ -296,10 +299,6 @@ def schema_table() -> str:
             length = "M" if a.length == "M" else f"{a.length[0]}..{a.length[1]}"
             lines.append(f"    array {i} {a.name:18s} length {length:7s} "
                          f"[{a.lo:g}, {a.hi:g}] {a.unit}")
-        if spec.group is not None:
-            g, (lo, hi) = spec.group, spec.group_count
-            lines.append(f"    arrays {len(spec.arrays) + 1}.. {g.name}: {lo}..{hi} arrays of "
-                         f"length M, [{g.lo:g}, {g.hi:g}] {g.unit}")
     return "\n".join(lines)
 
 
