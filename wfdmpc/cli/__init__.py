@@ -20,6 +20,7 @@ COMMANDS: dict[str, str] = {
     "run": "wfdmpc.cli.run",
     "plant": "wfdmpc.cli.plant",
     "bench": "wfdmpc.cli.bench",
+    "sweep": "wfdmpc.cli.sweep",
 }
 
 
