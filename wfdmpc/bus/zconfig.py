@@ -8,7 +8,12 @@ one *hub* that listens on a known port and *spokes* that connect to it
 
 TLS and user/password authentication are Zenoh's own (``transport/link/tls/*``,
 ``transport/auth/usrpwd/*``); the paths given here are passed through unchanged, after checking
-that the files exist.
+that the files exist. A router may also get an access-control list (``access_control``, read
+from a JSON/JSON5 file) and a protocol whitelist (``transport/link/protocols``); the secure
+deployment built from these is in :mod:`wfdmpc.bus.security`.
+
+A client listens nowhere unless ``listen`` says so: it accepts no sessions, and an idle
+listener is one more door to audit.
 """
 
 from __future__ import annotations
@@ -70,6 +75,8 @@ class BusSettings:
     multicast_scouting: bool = False
     gossip_scouting: bool = True
     lease_ms: int = 1000
+    # Link protocols this session may use at all (Zenoh's whitelist); empty: all of PROTOCOLS.
+    link_protocols: tuple[str, ...] = ()
     # Optional TLS (paths to PEM files) and user/password authentication, passed to Zenoh.
     tls_root_ca_certificate: str | None = None
     tls_listen_certificate: str | None = None
@@ -80,6 +87,10 @@ class BusSettings:
     auth_user: str | None = None
     auth_password_file: str | None = None  # the password is read at session open, never stored
     auth_dictionary_file: str | None = None  # "user:password" lines, checked by the accepter
+    # Close a TLS link when the peer's certificate expires (else only new links are refused).
+    tls_close_link_on_expiration: bool = False
+    # JSON/JSON5 file holding Zenoh's whole ``access_control`` block (routers); read at open.
+    access_control_file: str | None = None
     # Any other Zenoh setting as (key, JSON5 value) pairs, e.g. ("transport/link/tx/batch_size",
     # "8192"); applied last.
     extra: tuple[tuple[str, str], ...] = ()
@@ -87,13 +98,23 @@ class BusSettings:
     def __post_init__(self) -> None:
         if self.mode not in MODES:
             raise ValueError(f"bus.mode = {self.mode!r} is unknown (allowed: {', '.join(MODES)})")
-        for name in ("listen", "connect", "extra"):
+        for name in ("listen", "connect", "link_protocols", "extra"):
             if not isinstance(getattr(self, name), tuple):
                 raise ValueError(f"bus.{name} must be a tuple; got {getattr(self, name)!r}")
         for i, ep in enumerate(self.listen):
             check_endpoint(ep, f"bus.listen[{i}]", allow_port_zero=True)
         for i, ep in enumerate(self.connect):
             check_endpoint(ep, f"bus.connect[{i}]", allow_port_zero=False)
+        for i, proto in enumerate(self.link_protocols):
+            if proto not in PROTOCOLS:
+                raise ValueError(f"bus.link_protocols[{i}] = {proto!r} is unknown "
+                                 f"(allowed: {', '.join(PROTOCOLS)})")
+        if self.link_protocols:
+            for name in ("listen", "connect"):
+                for i, ep in enumerate(getattr(self, name)):
+                    if ep.split("/", 1)[0] not in self.link_protocols:
+                        raise ValueError(f"bus.{name}[{i}]: {ep!r} uses a protocol outside "
+                                         f"bus.link_protocols {list(self.link_protocols)}")
         if self.mode == "client" and not self.connect:
             raise ValueError("bus.connect: client mode needs at least one endpoint to connect to")
         if (isinstance(self.lease_ms, bool) or not isinstance(self.lease_ms, int)
@@ -102,7 +123,7 @@ class BusSettings:
                              "(allowed: an integer in 100..600000 ms)")
         for name in ("tls_root_ca_certificate", "tls_listen_certificate", "tls_listen_private_key",
                      "tls_connect_certificate", "tls_connect_private_key", "auth_password_file",
-                     "auth_dictionary_file"):
+                     "auth_dictionary_file", "access_control_file"):
             _check_file(getattr(self, name), f"bus.{name}")
         if (self.auth_user is None) != (self.auth_password_file is None):
             raise ValueError("bus.auth_user and bus.auth_password_file go together "
@@ -133,7 +154,7 @@ class BusSettings:
                 hint = f" (did you mean '{close[0]}'?)" if close else ""
                 raise ValueError(f"bus.{key}: unknown key{hint}; valid keys: {', '.join(valid)}")
         conv = dict(data)
-        for name in ("listen", "connect"):
+        for name in ("listen", "connect", "link_protocols"):
             if name in conv and isinstance(conv[name], list):
                 conv[name] = tuple(conv[name])
         if "extra" in conv and isinstance(conv["extra"], dict):
@@ -143,7 +164,9 @@ class BusSettings:
     # ---- to Zenoh ------------------------------------------------------------------------
     def json5_items(self) -> list[tuple[str, str]]:
         """The (key, JSON5 value) pairs given to ``zenoh.Config.insert_json5``, in order."""
-        listen = list(self.listen) or [f"tcp/{LOOPBACK}:0"]
+        listen = list(self.listen)
+        if not listen and self.mode != "client":
+            listen = [f"tcp/{LOOPBACK}:0"]
         items = [
             ("mode", json.dumps(self.mode)),
             ("listen/endpoints", json.dumps(listen)),
@@ -161,8 +184,12 @@ class BusSettings:
         }
         items += [(f"transport/link/tls/{k}", json.dumps(v)) for k, v in tls.items()
                   if v is not None]
+        if self.link_protocols:
+            items.append(("transport/link/protocols", json.dumps(list(self.link_protocols))))
         if self.tls_enable_mtls:
             items.append(("transport/link/tls/enable_mtls", "true"))
+        if self.tls_close_link_on_expiration:
+            items.append(("transport/link/tls/close_link_on_expiration", "true"))
         if self.auth_dictionary_file is not None:
             items.append(("transport/auth/usrpwd/dictionary_file",
                           json.dumps(self.auth_dictionary_file)))
@@ -170,8 +197,26 @@ class BusSettings:
             password = Path(self.auth_password_file).read_text().strip()
             items.append(("transport/auth/usrpwd/user", json.dumps(self.auth_user)))
             items.append(("transport/auth/usrpwd/password", json.dumps(password)))
+        if self.access_control_file is not None:
+            items.append(("access_control", Path(self.access_control_file).read_text()))
         items += list(self.extra)
         return items
+
+    def zenoh_dict(self) -> dict[str, Any]:
+        """The same settings as one nested Zenoh config mapping (e.g. to write a JSON5 file).
+
+        Values are read back from Zenoh, which parsed the JSON5 (``extra``, the ACL file), so
+        the mapping holds what Zenoh will use. The password is included in clear if set.
+        """
+        config = self.to_zenoh()
+        out: dict[str, Any] = {}
+        for key, _ in self.json5_items():
+            *parents, leaf = key.split("/")
+            node = out
+            for part in parents:
+                node = node.setdefault(part, {})
+            node[leaf] = json.loads(config.get_json(key))
+        return out
 
     def to_zenoh(self) -> zenoh.Config:
         """A ``zenoh.Config`` for these settings; a key Zenoh refuses raises ValueError."""
