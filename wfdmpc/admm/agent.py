@@ -151,3 +151,9 @@ class AdmmAgent:
                 raise RuntimeError("no commands yet: run the step to a 'done' broadcast")
             return self._history[max(self._history)][0].copy()
         return self._commands.copy()
+
+    def iteration_commands(self, iteration: int) -> np.ndarray:
+        """Commands c_i (M,) of local iterate ``iteration`` of this step (sent for verification)."""
+        if iteration not in self._history:
+            raise ValueError(f"no local iterate {iteration} in step {self.step}")
+        return self._history[iteration][0].copy()

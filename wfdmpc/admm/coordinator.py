@@ -114,6 +114,11 @@ class AdmmCoordinator:
         return out
 
     # -- the iteration ----------------------------------------------------------------------
+    def abort(self, status: SolveStatus = SolveStatus.TIME_LIMIT) -> Broadcast:
+        """End the step now (e.g. an agent fell silent): 'done', selecting the best iterate so
+        far (−1 if none was evaluated: the agents then hold their last command)."""
+        return self._done(status, self._best[1])
+
     def update(self, iterates: dict[int, LocalIterate]) -> Broadcast:
         """Consume the live agents' iterates, return the next broadcast (or a 'done' one)."""
         its = self._collect(iterates)

@@ -26,6 +26,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="override a scenario key, e.g. plant.numerics.stress_stencil=wfsim")
     s.add_argument("--json", action="store_true", help="print one JSON object")
     s.set_defaults(func=run_simulate)
+    from plant.serve import register_serve
+
+    register_serve(actions)
 
 
 def parse_ct(text: str, n_turbines: int) -> list[float]:

@@ -11,7 +11,10 @@ from wfdmpc.config import DEFAULT_SCENARIO, Scenario, load_scenario, with_overri
 RUN_MODES = ("centralized", "proportional", "distributed")
 HEADLINE_KEYS = ("status", "mode", "turbines", "steps", "rms_tracking_error_W", "dF_N", "eF_N",
                  "del_m4_N", "del_m10_N", "ct_bound_violations", "ct_rate_violations",
-                 "mpc_solve_s_median", "wall_s")
+                 "mpc_solve_s_median", "agent_processes", "admm_iterations_mean",
+                 "admm_iterations_max", "max_ct_gap_vs_centralized", "max_rel_objective_gap",
+                 "verified_steps", "step_wall_s_median", "step_wall_s_max", "agents_dropped",
+                 "agents_rejoined", "steps_missed", "bad_messages_dropped", "wall_s")
 
 
 def add_scenario_arguments(p: argparse.ArgumentParser) -> None:
@@ -42,18 +45,47 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", type=Path, help="run directory (default: runs/SCENARIO-MODE)")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_fault_arguments(p)
     p.set_defaults(func=run)
+
+
+def add_fault_arguments(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("fault injection (distributed mode; times in simulated s)")
+    g.add_argument("--kill-agent", action="append", default=[], metavar="TURBINE@TIME",
+                   help="SIGKILL turbine's agent at TIME, e.g. 12@120")
+    g.add_argument("--freeze-agent", action="append", default=[], metavar="TURBINE@TIME:DUR",
+                   help="SIGSTOP turbine's agent at TIME for DUR seconds, e.g. 5@300:30")
+    g.add_argument("--restart-agent", action="append", default=[], metavar="TURBINE@TIME",
+                   help="start turbine's agent again at TIME, e.g. 12@400")
+
+
+def faults_from_args(args: argparse.Namespace, scenario: Scenario) -> list:
+    from wfdmpc.config import ScenarioError
+    from wfdmpc.launch.faults import parse_faults
+
+    try:
+        return parse_faults(args.kill_agent, args.freeze_agent, args.restart_agent,
+                            scenario.plant.turbines.count, scenario.run.duration_s)
+    except ValueError as err:
+        raise ScenarioError(str(err)) from None
 
 
 def run(args: argparse.Namespace) -> int:
     scenario = scenario_from_args(args, args.mode)
     mode = scenario.control.mode
     out = args.out or Path("runs") / f"{scenario.name}-{mode}"
+    faults = faults_from_args(args, scenario)
     if mode == "distributed":
         from wfdmpc.launch import run_distributed
 
-        summary = run_distributed(scenario, out, progress=not args.quiet)
+        summary = run_distributed(scenario, out, progress=not (args.quiet or args.json),
+                                  faults=faults)
     else:
+        if faults:
+            from wfdmpc.config import ScenarioError
+
+            raise ScenarioError("--kill-agent/--freeze-agent/--restart-agent need "
+                                "--mode distributed (there are no agents to fault otherwise)")
         from wfdmpc.closedloop import run_closed_loop
 
         summary = run_closed_loop(scenario, out, progress=not (args.quiet or args.json))

@@ -15,6 +15,7 @@ from pydantic import model_validator
 
 from wfdmpc.config.base import ScenarioError, Section, build, field
 from wfdmpc.config.control import ControlConfig
+from wfdmpc.config.distributed import DistributedConfig
 from wfdmpc.config.plant import PlantConfig
 from wfdmpc.config.reference import ReferenceConfig
 from wfdmpc.config.run import RunConfig
@@ -30,6 +31,8 @@ class Scenario(Section):
     description: str = field("", doc="free text")
     plant: PlantConfig
     control: ControlConfig = field(default_factory=ControlConfig, doc="farm controller")
+    distributed: DistributedConfig = field(default_factory=DistributedConfig,
+                                           doc="ADMM among turbine agents over the bus")
     reference: ReferenceConfig = field(default_factory=ReferenceConfig, doc="grid signals")
     sensors: SensorsConfig = field(default_factory=SensorsConfig, doc="measurement noise")
     run: RunConfig = field(default_factory=RunConfig, doc="controlled window")

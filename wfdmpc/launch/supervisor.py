@@ -46,7 +46,7 @@ class ProcessGroup:
         if name in self.roles:
             raise ValueError(f"role '{name}' started twice")
         log_path = self.log_dir / f"{name}.log"
-        log = open(log_path, "ab")  # noqa: SIM115 - owned by the child for its lifetime
+        log = open(log_path, "ab")
         full_env = {**os.environ, "PYTHONUNBUFFERED": "1", **(env or {})}
         popen = subprocess.Popen(
             [sys.executable, "-m", "wfdmpc", *args], stdout=log, stderr=subprocess.STDOUT,

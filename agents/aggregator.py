@@ -1,0 +1,326 @@
+"""The aggregator: ADMM averaging, convergence, fault handling and verification (DESIGN §5, §6).
+
+Per control step: it waits for the reference and every live agent's start-of-step state, runs the
+ADMM coordinator (one broadcast per iteration, O(M) numbers whatever N is) until the residuals
+meet ε_abs/ε_rel or a cap hits, and hands the step's data and the agents' commands to the
+verification worker, which solves the centralized QP on exactly that data in another process.
+
+The live set: an agent whose liveliness token disappears (SIGKILL: at once; frozen: after the
+lease) or that stays silent past ``iteration_timeout_s`` is dropped at once; a step in progress
+ends with the best iterate so far. A dropped turbine keeps its last setpoint in the plant, and its
+measured power is taken off the reference the live agents share. An agent whose token (re)appears
+joins at the next step it opens.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from agents.verifier import Verifier, VerifyResult, VerifyTask
+from wfdmpc.admm.coordinator import AdmmCoordinator
+from wfdmpc.admm.messages import LocalIterate
+from wfdmpc.admm.wire import broadcast_to_bus, iterate_from_bus
+from wfdmpc.bus.endpoint import Endpoint, Liveness, Received
+from wfdmpc.bus.schema import (
+    AdmmIterate,
+    Command,
+    Control,
+    Kind,
+    Measurement,
+    Reference,
+    StepData,
+    Verification,
+)
+from wfdmpc.control.params import qp_parameters
+from wfdmpc.launch.admm_settings import admm_settings
+from wfdmpc.launch.role import (
+    RoleContext,
+    StopFlag,
+    add_role_arguments,
+    is_launcher_gone,
+    role_context,
+    write_role_report,
+)
+from wfdmpc.qp.instance import SolveStatus
+
+POLL_S = 0.02
+
+
+@dataclass
+class StepState:
+    """What has arrived for one control step."""
+
+    reference: Reference | None = None
+    step_data: dict[int, StepData] = field(default_factory=dict)
+    measured_power_W: dict[int, float] = field(default_factory=dict)
+    # iteration (−1 = start of step) -> turbine -> (iterate, its commands or None)
+    iterates: dict[int, dict[int, tuple[LocalIterate, np.ndarray | None]]] = field(
+        default_factory=dict)
+    first_seen_s: float = field(default_factory=time.monotonic)
+
+
+class Aggregator:
+    """Event-driven aggregator logic; ``publish(key, msg)`` is its only way out."""
+
+    def __init__(self, ctx: RoleContext, publish, verifier: Verifier | None) -> None:
+        self.ctx, self.publish, self.verifier = ctx, publish, verifier
+        self.params = qp_parameters(ctx.scenario)
+        self.d = ctx.scenario.distributed
+        self.n = ctx.n_turbines
+        self.coordinator = AdmmCoordinator(self.params, self.n, admm_settings(ctx.scenario))
+        self.expected: set[int] = set(range(self.n))  # agents believed alive
+        self.steps: dict[int, StepState] = {}
+        self.active: int | None = None  # step whose ADMM is running
+        self.active_live: set[int] = set()
+        self.waiting_iteration = -1
+        self.wait_since = 0.0
+        self.step_t0 = 0.0
+        self.last_done_step = -1
+        self.records: list[dict] = []
+        self.dropped: list[dict] = []  # {turbine, step, reason, detection_s}
+        self.rejoined: list[dict] = []
+        self.kill_seen_s: dict[int, float] = {}
+
+    # -- arrivals -----------------------------------------------------------------------
+    def _state(self, step: int) -> StepState | None:
+        if step <= self.last_done_step:
+            return None  # late message of a finished step
+        return self.steps.setdefault(step, StepState())
+
+    def on_message(self, msg: object) -> None:
+        if isinstance(msg, Reference):
+            if (st := self._state(msg.step)) is not None:
+                st.reference = msg
+        elif isinstance(msg, StepData):
+            if (st := self._state(msg.step)) is not None:
+                st.step_data[msg.turbine] = msg
+        elif isinstance(msg, Measurement):
+            if (st := self._state(msg.step)) is not None:
+                st.measured_power_W[msg.turbine] = msg.power_W
+        elif isinstance(msg, AdmmIterate):
+            if (st := self._state(msg.step)) is None:
+                return
+            it, ct = iterate_from_bus(msg)
+            if it.turbine not in self.expected:
+                if it.evaluated:
+                    return
+                self._rejoin(it.turbine, msg.step)
+            st.iterates.setdefault(it.iteration, {})[it.turbine] = (it, ct)
+
+    def on_liveness(self, ev: Liveness, now: float) -> None:
+        if ev.role != "agent":
+            return
+        try:
+            i = int(ev.ident)
+        except ValueError:
+            return
+        if not 0 <= i < self.n:
+            return
+        if ev.alive:
+            return  # (re)joins when it opens a step (its start-of-step iterate arrives)
+        self._drop(i, "liveliness token deleted", now)
+
+    def _rejoin(self, i: int, step: int) -> None:
+        self.expected.add(i)
+        self.rejoined.append({"turbine": i, "step": step})
+
+    def _drop(self, i: int, reason: str, now: float) -> None:
+        if i not in self.expected:
+            return
+        self.expected.discard(i)
+        self.dropped.append({"turbine": i, "step": self.active if self.active is not None
+                             else self.last_done_step + 1, "reason": reason,
+                             "wall_time": time.time()})
+        if self.active is not None and i in self.active_live:
+            self._finish(self.coordinator.abort(SolveStatus.TIME_LIMIT), now, aborted=reason)
+
+    # -- progress -------------------------------------------------------------------------
+    def tick(self, now: float) -> None:
+        """Start, advance or time out the ADMM as far as what has arrived allows."""
+        progressed = True
+        while progressed:
+            progressed = self._advance(now) if self.active is not None else self._start(now)
+
+    def _start(self, now: float) -> bool:
+        pending = sorted(s for s in self.steps if s > self.last_done_step)
+        if not pending:
+            return False
+        s = pending[0]
+        st = self.steps[s]
+        first = st.iterates.get(-1, {})
+        arrived = set(first) & self.expected
+        if st.reference is None or not arrived:
+            return False
+        if not self.expected <= set(first):
+            if now - st.first_seen_s < self.d.iteration_timeout_s:
+                return False
+            for i in sorted(self.expected - set(first)):
+                self._drop(i, "silent at step start", now)
+        live = arrived
+        # Turbines outside the live set hold their setpoints; what they produce is not shared.
+        others_W = sum(st.measured_power_W.get(i, 0.0) for i in range(self.n) if i not in live)
+        p_ref = np.asarray(st.reference.p_ref_W, dtype=float) - others_W
+        self.coordinator.begin_step(s, p_ref, live)
+        self.active, self.active_live = s, live
+        self.step_t0 = now
+        b = self.coordinator.update({i: first[i][0] for i in live})
+        self._send(b, now)
+        return True
+
+    def _advance(self, now: float) -> bool:
+        s = self.active
+        st = self.steps[s]
+        got = st.iterates.get(self.waiting_iteration, {})
+        if not self.active_live <= set(got):
+            if now - self.wait_since >= self.d.iteration_timeout_s:
+                for i in sorted(self.active_live - set(got)):
+                    self._drop(i, f"silent at iteration {self.waiting_iteration}", now)
+                return True
+            return False
+        b = self.coordinator.update({i: got[i][0] for i in self.active_live})
+        self._send(b, now)
+        return True
+
+    def _send(self, b, now: float) -> None:
+        time_s = self._time_s(self.active)
+        self.publish(self.ctx.keys.admm_broadcast(), broadcast_to_bus(b, time_s))
+        if b.done:
+            self._finish(b, now, published=True)
+        else:
+            self.waiting_iteration, self.wait_since = b.iteration, now
+
+    def _time_s(self, step: int) -> float:
+        st = self.steps.get(step)
+        return float(st.reference.time_s) if st and st.reference else 0.0
+
+    def _finish(self, b, now: float, published: bool = False, aborted: str = "") -> None:
+        s, live = self.active, sorted(self.active_live)
+        if not published:
+            self.publish(self.ctx.keys.admm_broadcast(), broadcast_to_bus(b, self._time_s(s)))
+        st = self.steps[s]
+        stats = self.coordinator.stats
+        record = {
+            "step": s, "iterations": stats.iterations, "status": stats.status.value,
+            "live": len(live), "admm_wall_s": now - self.step_t0,
+            "primal_residual": stats.primal[-1] if stats.primal else float("nan"),
+            "dual_residual": stats.dual[-1] if stats.dual else float("nan"),
+            "restarts": stats.restarts, "aborted": aborted,
+        }
+        sel = b.select_iteration
+        chosen = st.iterates.get(sel, {})
+        if (self.verifier is not None and sel >= 0 and all(i in chosen for i in live)
+                and all(i in st.step_data for i in live) and st.reference is not None):
+            others_W = sum(st.measured_power_W.get(i, 0.0) for i in range(self.n)
+                           if i not in self.active_live)
+            sd = [st.step_data[i] for i in live]
+            self.verifier.submit(VerifyTask(
+                step=s, live=tuple(live), U_ms=np.array([d.U_ms for d in sd]),
+                ct_filtered=np.array([d.ct_filtered for d in sd]),
+                ct_prev=np.array([d.ct_prev for d in sd]),
+                p_ref_W=np.asarray(st.reference.p_ref_W, dtype=float) - others_W,
+                ct_dist=np.array([chosen[i][1] for i in live]), info=record))
+        else:
+            record.update(verified=False)
+            self.records.append(record)
+        self.active = None
+        self.last_done_step = s
+        for old in [k for k in self.steps if k <= s]:
+            del self.steps[old]
+
+    def on_verified(self, r: VerifyResult) -> Verification:
+        rec = {**r.info, "verified": True, "max_ct_gap": r.max_ct_gap,
+               "rel_objective_gap": r.rel_objective_gap, "objective_dist": r.objective_dist,
+               "objective_cent": r.objective_cent, "central_wall_s": r.central_wall_s,
+               "central_status": r.status}
+        self.records.append(rec)
+        return Verification(
+            step=r.step, iteration=int(rec["iterations"]), time_s=0.0,
+            converged=rec["status"] == SolveStatus.OPTIMAL.value,
+            primal_residual=_finite(rec["primal_residual"]),
+            dual_residual=_finite(rec["dual_residual"]),
+            max_ct_gap=min(_finite(r.max_ct_gap), 20.0),
+            rel_objective_gap=float(np.clip(_finite(r.rel_objective_gap), -1e6, 1e6)),
+            admm_wall_s=rec["admm_wall_s"], central_wall_s=r.central_wall_s)
+
+
+def _finite(x: float) -> float:
+    return float(x) if np.isfinite(x) else 0.0
+
+
+def run_aggregator(ctx: RoleContext) -> int:
+    stop = StopFlag()
+    keys = ctx.keys
+    out_path = Path(ctx.run_dir) / "verification.jsonl" if ctx.run_dir else None
+    log = open(out_path, "a") if out_path else None
+    verifier = Verifier(qp_parameters(ctx.scenario)) if ctx.scenario.distributed.verify else None
+    try:
+        with Endpoint(ctx.bus, keys, "aggregator", 0, ctx.limits) as bus:
+            agg = Aggregator(ctx, bus.publish, verifier)
+
+            def flush(results: list[VerifyResult]) -> None:
+                for r in results:
+                    msg = agg.on_verified(r)
+                    bus.publish(keys.verification(), msg)
+            for sel, kind in ((keys.reference(), Kind.REFERENCE),
+                              (keys.step_data_all(), Kind.STEP_DATA),
+                              (keys.admm_iterates(), Kind.ADMM_ITERATE),
+                              (keys.measurements(), Kind.MEASUREMENT),
+                              (keys.control(), Kind.CONTROL)):
+                bus.subscribe(sel, kind)
+            written = 0
+            while not stop:
+                event = bus.recv(timeout_s=POLL_S)
+                now = time.monotonic()
+                for ev in [event, *bus.drain()] if event is not None else []:
+                    if is_launcher_gone(ev, ctx):
+                        stop.set()
+                    elif isinstance(ev, Liveness):
+                        agg.on_liveness(ev, now)
+                    elif isinstance(ev, Received):
+                        m = ev.message
+                        if isinstance(m, Control) and m.command is Command.STOP:
+                            stop.set()
+                        else:
+                            try:
+                                agg.on_message(m)
+                            except ValueError as exc:  # malformed ADMM extras: count and drop
+                                print(f"aggregator: dropped {type(m).__name__}: {exc}",
+                                      flush=True)
+                agg.tick(time.monotonic())
+                if verifier is not None:
+                    flush(verifier.results())
+                written = _append(log, agg.records, written)
+            if verifier is not None:
+                flush(verifier.close())
+                verifier = None
+            _append(log, agg.records, written)
+            write_role_report(ctx, "aggregator", bus.counters(), dropped=agg.dropped,
+                              rejoined=agg.rejoined, steps=len(agg.records))
+    finally:
+        if verifier is not None:
+            verifier.close(drain_s=0.0)
+        if log is not None:
+            log.close()
+    return 0
+
+
+def _append(log, records: list[dict], written: int) -> int:
+    """Append new records to the JSON-lines file (flushed: a killed run keeps them)."""
+    if log is None:
+        return len(records)
+    for rec in records[written:]:
+        log.write(json.dumps(rec, allow_nan=True) + "\n")
+    log.flush()
+    return len(records)
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("aggregator", help="run the ADMM aggregator and verifier on the bus")
+    add_role_arguments(p)
+    p.set_defaults(func=lambda args: run_aggregator(role_context(args)))

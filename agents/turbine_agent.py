@@ -1,0 +1,146 @@
+"""The turbine agent: one OS process per turbine (DESIGN §5, §6).
+
+Per control step: its measurement arrives → its Kalman filter updates (U, ĉ(0)) → it publishes
+the QP data it will use (for the aggregator's verification) and its start-of-step ADMM state →
+it answers every ADMM broadcast with a local solve → on the final broadcast it sends its power
+setpoint P_i* to the plant. The local QP is set up once per step and only its linear term changes
+between iterations.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from wfdmpc.admm.agent import AdmmAgent
+from wfdmpc.admm.wire import broadcast_from_bus, iterate_to_bus
+from wfdmpc.bus.endpoint import Endpoint, Received
+from wfdmpc.bus.schema import AdmmBroadcast, Command, Control, Kind, Measurement, Setpoint, StepData
+from wfdmpc.control.observer import estimator_settings
+from wfdmpc.control.params import qp_parameters
+from wfdmpc.control.setpoint import power_setpoint_W
+from wfdmpc.estimator import TurbineEstimator
+from wfdmpc.launch.admm_settings import admm_settings
+from wfdmpc.launch.role import (
+    RoleContext,
+    StopFlag,
+    add_role_arguments,
+    is_launcher_gone,
+    role_context,
+    write_role_report,
+)
+
+POLL_S = 0.5
+
+
+class TurbineAgent:
+    """The agent's logic, driven by bus messages (no I/O of its own)."""
+
+    def __init__(self, ctx: RoleContext, turbine: int) -> None:
+        n = ctx.n_turbines
+        if not 0 <= turbine < n:
+            raise ValueError(f"--turbine {turbine} is out of range (allowed: 0..{n - 1})")
+        self.ctx, self.turbine = ctx, turbine
+        self.params = qp_parameters(ctx.scenario)
+        self.estimator_settings = estimator_settings(ctx.scenario)
+        self.setpoint_form = ctx.scenario.control.setpoint
+        self.admm = AdmmAgent(self.params, turbine, n, admm_settings(ctx.scenario))
+        self.estimator: TurbineEstimator | None = None
+        self.step: int | None = None
+        self.time_s = 0.0
+        self.U_ms = self.ct_filtered = self.ct_prev = float("nan")
+        self.steps_done = 0
+        self.iterations = 0
+        self.estimates_rejected = 0
+
+    def on_measurement(self, m: Measurement) -> list[tuple[str, object]]:
+        """Filter the new readings and open the step's ADMM; returns messages to publish."""
+        keys, p = self.ctx.keys, self.params
+        if self.estimator is None:
+            self.estimator = TurbineEstimator(p, self.estimator_settings,
+                                              U0=max(m.U_disk_ms, 0.5), ct0=m.ct_applied)
+            self.ct_prev = float(m.ct_command)
+        est = self.estimator.step(m.ct_command, power_W=m.power_W, thrust_N=m.thrust_N)
+        self.estimates_rejected += int(est.rejected)
+        self.U_ms = max(float(est.U_ms), 0.0)
+        self.ct_filtered = float(np.clip(est.ct_filtered, p.ct_min, p.ct_max))
+        self.step, self.time_s = m.step, m.time_s
+        first = self.admm.begin_step(m.step, self.U_ms, self.ct_filtered, self.ct_prev)
+        return [
+            (keys.step_data(self.turbine), StepData(
+                step=m.step, time_s=m.time_s, turbine=self.turbine, U_ms=self.U_ms,
+                ct_filtered=self.ct_filtered, ct_prev=self.ct_prev)),
+            (keys.admm_iterate(self.turbine), iterate_to_bus(first, m.time_s, None)),
+        ]
+
+    def on_broadcast(self, msg: AdmmBroadcast) -> list[tuple[str, object]]:
+        if self.step is None or msg.step != self.step:
+            return []  # a broadcast of a step this agent is not in (late join, stale)
+        keys, b = self.ctx.keys, broadcast_from_bus(msg)
+        if b.done:
+            if b.select_iteration >= 0:
+                c0 = float(self.admm.finish(b)[0])
+            else:  # the step was aborted before any local solve: hold the last command
+                c0 = float(np.clip(self.ct_prev, self.params.ct_min, self.params.ct_max))
+            p_star = float(power_setpoint_W(self.params, np.array([self.U_ms]),
+                                            np.array([self.ct_filtered]), np.array([c0]),
+                                            self.setpoint_form)[0])
+            self.ct_prev = c0
+            self.steps_done += 1
+            self.step = None
+            return [(keys.setpoint(self.turbine), Setpoint(
+                step=msg.step, time_s=self.time_s, turbine=self.turbine,
+                power_setpoint_W=max(p_star, 0.0), ct_command=c0))]
+        it = self.admm.iterate(b)
+        self.iterations += 1
+        return [(keys.admm_iterate(self.turbine),
+                 iterate_to_bus(it, self.time_s, self.admm.iteration_commands(b.iteration)))]
+
+
+def run_agent(ctx: RoleContext, turbine: int) -> int:
+    agent = TurbineAgent(ctx, turbine)
+    stop = StopFlag()
+    keys = ctx.keys
+    with Endpoint(ctx.bus, keys, "agent", turbine, ctx.limits) as bus:
+        bus.subscribe(keys.measurement(turbine), Kind.MEASUREMENT)
+        bus.subscribe(keys.admm_broadcast(), Kind.ADMM_BROADCAST)
+        bus.subscribe(keys.control(), Kind.CONTROL)
+        errors = 0
+        while not stop:
+            event = bus.recv(timeout_s=POLL_S)
+            if event is None:
+                continue
+            if is_launcher_gone(event, ctx):
+                break
+            if not isinstance(event, Received):
+                continue
+            msg = event.message
+            if isinstance(msg, Control) and msg.command is Command.STOP:
+                break
+            try:
+                if isinstance(msg, Measurement) and msg.turbine == turbine:
+                    out = agent.on_measurement(msg)
+                elif isinstance(msg, AdmmBroadcast):
+                    out = agent.on_broadcast(msg)
+                else:
+                    continue
+            except ValueError as exc:  # a message that does not fit this agent's state
+                errors += 1
+                print(f"agent {turbine}: dropped {type(msg).__name__}: {exc}", flush=True)
+                continue
+            for key, message in out:
+                bus.publish(key, message)
+        write_role_report(ctx, f"agent-{turbine}", bus.counters(), turbine=turbine,
+                          steps=agent.steps_done, admm_local_solves=agent.iterations,
+                          estimates_rejected=agent.estimates_rejected, state_errors=errors,
+                          wall_clock_end=time.time())
+    return 0
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("agent", help="run one turbine agent (Kalman filter + ADMM) on the bus")
+    p.add_argument("--turbine", type=int, required=True, help="turbine index, 0-based (WT1 = 0)")
+    add_role_arguments(p)
+    p.set_defaults(func=lambda args: run_agent(role_context(args), args.turbine))

@@ -1,0 +1,116 @@
+"""The aggregator's verification worker: the centralized QP on exactly the agents' data.
+
+It runs in its own process (spawn), fed through a queue, so that solving the centralized QP never
+delays the control loop, whatever the GIL does inside the solver.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import queue
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from wfdmpc.qp.instance import QPParameters, QPStepData
+
+
+@dataclass(frozen=True)
+class VerifyTask:
+    step: int
+    live: tuple[int, ...]  # turbines in the ADMM set, rows of the arrays below
+    U_ms: np.ndarray
+    ct_filtered: np.ndarray
+    ct_prev: np.ndarray
+    p_ref_W: np.ndarray
+    ct_dist: np.ndarray  # (len(live), M) the agents' commands
+    info: dict  # ADMM stats of the step, passed through
+
+
+@dataclass(frozen=True)
+class VerifyResult:
+    step: int
+    max_ct_gap: float
+    rel_objective_gap: float
+    objective_dist: float
+    objective_cent: float
+    central_wall_s: float
+    status: str
+    info: dict
+
+
+def verify(params: QPParameters, solvers: dict, task: VerifyTask) -> VerifyResult:
+    """Solve the centralized QP over the live set and compare with the distributed answer."""
+    from wfdmpc.qp.clarabel_qp import ClarabelFarmQP
+    from wfdmpc.qp.prediction import objective_SI
+
+    n = len(task.live)
+    if n not in solvers:
+        solvers[n] = ClarabelFarmQP(params, n)
+    data = QPStepData(U_ms=task.U_ms, ct_filtered=task.ct_filtered, ct_prev=task.ct_prev,
+                      p_ref_W=task.p_ref_W)
+    t0 = time.perf_counter()
+    sol = solvers[n].solve(data)
+    wall = time.perf_counter() - t0
+    if not sol.status.usable:
+        return VerifyResult(task.step, float("nan"), float("nan"), float("nan"), float("nan"),
+                            wall, sol.status.value, task.info)
+    j_dist = objective_SI(params, data, task.ct_dist)
+    j_cent = sol.objective
+    return VerifyResult(
+        step=task.step, max_ct_gap=float(np.max(np.abs(task.ct_dist - sol.ct))),
+        rel_objective_gap=float((j_dist - j_cent) / max(abs(j_cent), 1e-300)),
+        objective_dist=float(j_dist), objective_cent=float(j_cent), central_wall_s=wall,
+        status=sol.status.value, info=task.info)
+
+
+def _worker(params: QPParameters, tasks: mp.Queue, results: mp.Queue) -> None:
+    solvers: dict = {}
+    while True:
+        task = tasks.get()
+        if task is None:
+            return
+        results.put(verify(params, solvers, task))
+
+
+class Verifier:
+    """A spawn-started worker process; ``submit`` never blocks, ``results`` drains."""
+
+    def __init__(self, params: QPParameters) -> None:
+        ctx = mp.get_context("spawn")
+        self._tasks: mp.Queue = ctx.Queue()
+        self._results: mp.Queue = ctx.Queue()
+        self._proc = ctx.Process(target=_worker, args=(params, self._tasks, self._results),
+                                 daemon=True, name="wfdmpc-verifier")
+        self._proc.start()
+        self.pending = 0
+
+    def submit(self, task: VerifyTask) -> None:
+        self._tasks.put(task)
+        self.pending += 1
+
+    def results(self, wait_s: float = 0.0) -> list[VerifyResult]:
+        out = []
+        deadline = time.monotonic() + wait_s
+        while self.pending:
+            try:
+                out.append(self._results.get(timeout=max(deadline - time.monotonic(), 0.0))
+                           if wait_s else self._results.get_nowait())
+            except queue.Empty:
+                break
+            self.pending -= 1
+        return out
+
+    def close(self, drain_s: float = 30.0) -> list[VerifyResult]:
+        """Finish the queued tasks (up to ``drain_s``), stop the worker, return the results."""
+        out = []
+        deadline = time.monotonic() + drain_s
+        while self.pending and time.monotonic() < deadline:
+            out += self.results(wait_s=min(1.0, max(deadline - time.monotonic(), 0.01)))
+        self._tasks.put(None)
+        self._proc.join(timeout=5.0)
+        if self._proc.is_alive():
+            self._proc.kill()
+            self._proc.join()
+        return out

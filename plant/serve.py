@@ -1,0 +1,212 @@
+"""The plant as a bus process: the wake model is the clock of a distributed run (DESIGN §6).
+
+Per step t: announce the step (Control STEP), publish every turbine's (noisy) measurement, wait
+for the setpoints of step t until ``step_timeout_s`` (a turbine with no fresh setpoint holds its
+last one: counted in ``steps_missed`` when its agent is alive), advance the flow by h, and append
+the step to ``timeseries.nc``; ``summary.json`` is refreshed as the run goes, so a killed run
+leaves readable results up to its last completed step.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import numpy as np
+
+from wfdmpc.bus.endpoint import Endpoint, Liveness, Received
+from wfdmpc.bus.schema import Command, Control, Kind, Measurement, Setpoint
+from wfdmpc.closedloop.loop import SUMMARY_EVERY_STEPS, History
+from wfdmpc.closedloop.series import RUN_SERIES
+from wfdmpc.closedloop.summary import run_summary
+from wfdmpc.control.params import qp_parameters
+from wfdmpc.control.sensors import Sensors
+from wfdmpc.io.summary import write_json_atomic
+from wfdmpc.io.timeseries import TimeSeriesWriter
+from wfdmpc.launch.role import (
+    RoleContext,
+    StopFlag,
+    add_role_arguments,
+    is_launcher_gone,
+    role_context,
+    write_role_report,
+)
+
+SUBSCRIBER_WAIT_S = 30.0
+
+
+class PlantServer:
+    """Steps the farm with the setpoints that arrive; owns the run's time series."""
+
+    def __init__(self, ctx: RoleContext, bus: Endpoint, stop: StopFlag) -> None:
+        from plant import spun_up_farm
+        from wfdmpc.signals import GridReference
+
+        self.ctx, self.bus, self.stop = ctx, bus, stop
+        sc = ctx.scenario
+        self.params = qp_parameters(sc)
+        self.farm = spun_up_farm(sc.plant)
+        self.n = self.farm.n_turbines
+        self.h = sc.plant.time.h
+        self.sensors = Sensors(sc.sensors)
+        # The reference role publishes P_ref for control; the plant evaluates the same
+        # deterministic signal only to record P_ref(t + h) beside the power it made.
+        self.reference = GridReference.from_config(
+            sc.reference, duration_s=sc.run.duration_s, h_s=self.h,
+            available_power_W=float(np.sum(self.farm.available_power_W())),
+            preview_s=(self.params.horizon + 1) * self.h)
+        self.available_W = float(np.sum(self.farm.available_power_W()))
+        meas = self.farm.measure()
+        self.meas = meas
+        self.p_star = self.farm.kappa_P * meas.U_disk_ms**3 * meas.ct_command
+        self.ct_cmd = np.asarray(meas.ct_command, dtype=float).copy()
+        self.agents_alive: set[int] = set(range(self.n))
+        self.steps_missed = 0
+        self.setpoint_violations = 0
+        self.fresh: dict[int, Setpoint] = {}
+
+    def _handle(self, event: object, step: int) -> None:
+        if is_launcher_gone(event, self.ctx):
+            self.stop.set()
+        elif isinstance(event, Liveness) and event.role == "agent":
+            try:
+                i = int(event.ident)
+            except ValueError:
+                return
+            (self.agents_alive.add if event.alive else self.agents_alive.discard)(i)
+        elif isinstance(event, Received):
+            m = event.message
+            if isinstance(m, Setpoint) and m.step == step:
+                self.fresh[m.turbine] = m
+            elif isinstance(m, Control) and m.command is Command.STOP:
+                self.stop.set()
+
+    def _check_setpoint(self, sp: Setpoint) -> bool:
+        """The plant's own guard: a command outside the bounds or the rate limit is refused."""
+        p, prev = self.params, self.ct_cmd[sp.turbine]
+        ok = (p.ct_min - 1e-6 <= sp.ct_command <= p.ct_max + 1e-6
+              and abs(sp.ct_command - prev) <= p.dct_max + 1e-6)
+        if not ok:
+            self.setpoint_violations += 1
+        return ok
+
+    def step(self, t: int) -> dict:
+        keys, bus = self.ctx.keys, self.bus
+        t0_s = t * self.h
+        bus.publish(keys.control(), Control(step=t, time_s=t0_s, command=Command.STEP))
+        m = self.meas
+        r = self.sensors.read(m.power_W, m.thrust_N, m.U_disk_ms, m.ct_applied, m.ct_command)
+        for i in range(self.n):
+            bus.publish(keys.measurement(i), Measurement(
+                step=t, time_s=t0_s, turbine=i, power_W=float(r.power_W[i]),
+                thrust_N=float(r.thrust_N[i]), ct_applied=float(r.ct_applied[i]),
+                ct_command=float(r.ct_command[i]), U_disk_ms=float(r.U_disk_ms[i])))
+        t_pub = time.monotonic()
+        deadline = t_pub + self.ctx.scenario.distributed.step_timeout_s
+        self.fresh = {}
+        while not self.stop:
+            waiting = self.agents_alive - set(self.fresh)
+            if not waiting:
+                break
+            now = time.monotonic()
+            if now >= deadline:
+                break
+            event = bus.recv(timeout_s=deadline - now)
+            if event is not None:
+                self._handle(event, t)
+        control_s = time.monotonic() - t_pub
+        self.steps_missed += len(self.agents_alive - set(self.fresh))
+        for i, sp in self.fresh.items():
+            if self._check_setpoint(sp):
+                self.p_star[i], self.ct_cmd[i] = sp.power_setpoint_W, sp.ct_command
+        tp = time.perf_counter()
+        self.meas = self.farm.step_power(self.p_star)
+        plant_s = time.perf_counter() - tp
+        ref = self.reference.at(t0_s + self.h)
+        return {
+            "power_W": self.meas.power_W, "thrust_N": self.meas.thrust_N,
+            "ct_applied": self.meas.ct_applied, "ct_command": self.ct_cmd.copy(),
+            "power_setpoint_W": self.p_star.copy(), "U_disk_ms": self.meas.U_disk_ms,
+            "U_est_ms": np.full(self.n, np.nan), "farm_power_W": float(np.sum(self.meas.power_W)),
+            "p_ref_W": ref.p_ref_W, "p_cmd_W": ref.p_cmd_W, "f_Hz": ref.f_meas_Hz,
+            "u_inflow_ms": self.meas.u_inflow_ms, "solve_s": control_s, "plant_step_s": plant_s,
+        }
+
+
+def run_plant_server(ctx: RoleContext, start_now: bool = False) -> int:
+    if ctx.run_dir is None:
+        raise SystemExit("plant serve needs --run-dir (where the time series is written)")
+    run_dir = Path(ctx.run_dir)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    stop = StopFlag()
+    keys, sc = ctx.keys, ctx.scenario
+    wall0 = time.perf_counter()
+    with Endpoint(ctx.bus, keys, "plant", 0, ctx.limits) as bus:
+        bus.subscribe(keys.setpoints(), Kind.SETPOINT)
+        bus.subscribe(keys.control(), Kind.CONTROL)
+        server = PlantServer(ctx, bus, stop)
+        # wait for the launcher's START (or start at once when run by hand with --start-now)
+        while not (start_now or stop):
+            event = bus.recv(timeout_s=0.5)
+            if isinstance(event, Received) and isinstance(event.message, Control) \
+                    and event.message.command is Command.START:
+                break
+            if event is not None:
+                server._handle(event, -1)
+        for i in range(server.n):  # a measurement put before its agent subscribed is lost
+            bus.wait_subscribers(keys.measurement(i), SUBSCRIBER_WAIT_S)
+        meta = {"scenario": sc.name, "mode": "distributed", "turbines": server.n,
+                "steps_planned": sc.controlled_steps, "h_s": server.h, "w": sc.control.w,
+                "s": sc.control.s, "u_inf_ms": sc.plant.site.u_inf,
+                "available_power_W": server.available_W}
+        history = History()
+        status = "running"
+        write_json_atomic(run_dir / "summary.json", {**meta, "status": status, "steps": 0})
+        writer = TimeSeriesWriter(run_dir / "timeseries.nc", RUN_SERIES, server.n, attrs={
+            k: v for k, v in meta.items() if not isinstance(v, bool)})
+        try:
+            for t in range(sc.controlled_steps):
+                if stop:
+                    break
+                record = server.step(t)
+                writer.append((t + 1) * server.h, record)
+                history.add(record)
+                if (t + 1) % SUMMARY_EVERY_STEPS == 0:
+                    write_json_atomic(run_dir / "summary.json", _summary(
+                        meta, history, server, time.perf_counter() - wall0, "running"))
+            status = "complete" if history.steps == sc.controlled_steps else "incomplete"
+        except BaseException:
+            status = "failed"
+            raise
+        finally:
+            writer.close()
+            write_json_atomic(run_dir / "summary.json", _summary(
+                meta, history, server, time.perf_counter() - wall0, status))
+            bus.publish(keys.control(), Control(step=max(history.steps - 1, 0),
+                                                time_s=history.steps * server.h,
+                                                command=Command.STOP))
+            write_role_report(ctx, "plant", bus.counters(), steps=history.steps,
+                              steps_missed=server.steps_missed,
+                              setpoints_refused=server.setpoint_violations)
+    return 0 if status == "complete" else 1
+
+
+def _summary(meta: dict, history: History, server: PlantServer, wall_s: float,
+             status: str) -> dict:
+    out = run_summary(meta, history, server.params, wall_s, status)
+    out["steps_missed"] = server.steps_missed
+    out["setpoints_refused"] = server.setpoint_violations
+    if history.steps:
+        step_s = history.array("solve_s")
+        out["step_wall_s_median"] = float(np.median(step_s))
+        out["step_wall_s_max"] = float(np.max(step_s))
+    return out
+
+
+def register_serve(actions: argparse._SubParsersAction) -> None:
+    s = actions.add_parser("serve", help="run the plant as a bus process (distributed runs)")
+    add_role_arguments(s)
+    s.add_argument("--start-now", action="store_true",
+                   help="start stepping at once instead of waiting for the launcher's START")
+    s.set_defaults(func=lambda args: run_plant_server(role_context(args), args.start_now))

@@ -1,0 +1,29 @@
+"""Scenario section of the distributed controller: ADMM stopping, deadlines, verification."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from wfdmpc.config.base import Section, field
+
+
+class DistributedConfig(Section):
+    eps_abs: float = field(1e-7, doc="ADMM absolute residual tolerance (solver units)",
+                           gt=0.0, le=1.0)
+    eps_rel: float = field(1e-5, doc="ADMM relative residual tolerance", gt=0.0, le=1.0)
+    max_iterations: int = field(300, doc="ADMM iteration cap per control step", ge=1, le=100000)
+    max_wall_s: float = field(0.8, doc="ADMM wall-time cap per control step (the loop never "
+                              "misses its period)", unit="s", gt=0.0, le=60.0)
+    acceleration: Literal["anderson", "none"] = field(
+        "anderson", doc="acceleration of the ADMM fixed-point iteration")
+    iteration_timeout_s: float = field(
+        0.5, doc="an agent that has not answered an ADMM broadcast by then is silent",
+        unit="s", gt=0.0, le=60.0)
+    step_timeout_s: float = field(
+        3.0, doc="the plant waits this long for setpoints; a turbine without one holds its last",
+        unit="s", gt=0.0, le=600.0)
+    startup_timeout_s: float = field(
+        240.0, doc="the launcher waits this long for every role's liveliness token", unit="s",
+        gt=0.0, le=3600.0)
+    verify: bool = field(True, doc="solve the centralized QP on the agents' data every step and "
+                         "record the gap (in a separate process: never delays control)")

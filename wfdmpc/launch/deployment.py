@@ -1,0 +1,237 @@
+"""The launcher: a whole distributed deployment from one scenario, and nothing left behind.
+
+Starts a Zenoh router and the roles — plant, reference, aggregator and one agent per turbine —
+each a fresh interpreter (``python -m wfdmpc ROLE``), waits for every liveliness token, starts
+the run, injects the planned faults, and on the plant's STOP (or a crash, or Ctrl-C) stops every
+process and merges the roles' results into ``summary.json``. Logs go to ``DIR/logs/``.
+"""
+
+from __future__ import annotations
+
+import json
+import signal
+import socket
+import time
+from pathlib import Path
+
+import numpy as np
+
+from wfdmpc.config import Scenario, scenario_to_toml
+from wfdmpc.io.summary import write_json_atomic
+from wfdmpc.launch.faults import Fault
+from wfdmpc.launch.role import DEFAULT_FARM, LAUNCHER_ID
+from wfdmpc.launch.supervisor import ProcessGroup
+
+ROUTER_WAIT_S = 20.0
+SHUTDOWN_WAIT_S = 30.0
+
+
+class DeploymentError(RuntimeError):
+    """The deployment could not start or a role crashed."""
+
+
+def _wait_port(port: int, timeout_s: float, group: ProcessGroup) -> None:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if group.crashed():
+            raise DeploymentError(f"router exited early; see {group.log_dir}/router.log")
+        with socket.socket() as s:
+            if s.connect_ex(("127.0.0.1", port)) == 0:
+                return
+        time.sleep(0.05)
+    raise DeploymentError(f"router did not listen on port {port} within {timeout_s} s")
+
+
+def run_distributed(scenario: Scenario, out_dir: Path, *, progress: bool = True,
+                    faults: list[Fault] | None = None, farm: str = DEFAULT_FARM) -> dict:
+    """Run ``scenario`` with one process per role; return the merged summary."""
+    from plant import spun_up_farm
+    from wfdmpc.bus.zconfig import free_loopback_port
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    for stale in ("verification.jsonl",):
+        (out_dir / stale).unlink(missing_ok=True)
+    scenario_path = out_dir / "scenario.toml"
+    scenario_path.write_text(scenario_to_toml(scenario))
+    spun_up_farm(scenario.plant)  # fill the spin-up cache once, before the roles need it
+    n = scenario.plant.turbines.count
+    port = free_loopback_port()
+    endpoint = f"tcp/127.0.0.1:{port}"
+    common = ["--scenario", str(scenario_path), "--connect", endpoint, "--farm", farm,
+              "--run-dir", str(out_dir), "--follow-launcher"]
+    faults = sorted(faults or [])
+    wall0 = time.perf_counter()
+    status = "failed"
+    with ProcessGroup(out_dir / "logs") as group:
+        group.start("router", ["router", "--listen", endpoint])
+        _wait_port(port, ROUTER_WAIT_S, group)
+        bus = _launcher_endpoint(scenario, endpoint, farm)
+        try:
+            group.start("plant", ["plant", "serve", *common])
+            group.start("reference", ["reference", *common])
+            group.start("aggregator", ["aggregator", *common])
+            for i in range(n):
+                group.start(f"agent-{i}", ["agent", "--turbine", str(i), *common])
+            _wait_tokens(bus, group, n, scenario.distributed.startup_timeout_s)
+            status = _drive(bus, group, scenario, faults, common, progress)
+        finally:
+            bus.close()  # roles that follow the launcher see its token go and exit
+            group.wait([r for r in group.roles if r != "router"], SHUTDOWN_WAIT_S)
+    summary = merge_results(out_dir, n, time.perf_counter() - wall0, status)
+    write_json_atomic(out_dir / "summary.json", summary)
+    return summary
+
+
+def _launcher_endpoint(scenario: Scenario, endpoint: str, farm: str):
+    from wfdmpc.bus.codec import Limits
+    from wfdmpc.bus.endpoint import Endpoint
+    from wfdmpc.bus.keys import FarmKeys
+    from wfdmpc.bus.schema import Kind
+    from wfdmpc.bus.zconfig import BusSettings
+
+    keys = FarmKeys(farm)
+    bus = Endpoint(BusSettings(mode="client", connect=(endpoint,)), keys, "launcher",
+                   LAUNCHER_ID, Limits(scenario.plant.turbines.count, scenario.control.horizon))
+    bus.subscribe(keys.control(), Kind.CONTROL)
+    return bus
+
+
+def _wait_tokens(bus, group: ProcessGroup, n: int, timeout_s: float) -> None:
+    need = {("plant", "0"), ("reference", "0"), ("aggregator", "0")}
+    need |= {("agent", str(i)) for i in range(n)}
+    deadline = time.monotonic() + timeout_s
+    while not need <= bus.alive_peers():
+        if crashed := group.crashed():
+            names = ", ".join(r.name for r in crashed)
+            raise DeploymentError(f"role(s) {names} exited during start-up; see "
+                                  f"{group.log_dir}/<role>.log")
+        if time.monotonic() > deadline:
+            missing = sorted(f"{r}/{i}" for r, i in need - bus.alive_peers())
+            raise DeploymentError(f"no liveliness token from {', '.join(missing[:10])} "
+                                  f"within {timeout_s} s")
+        bus.recv(timeout_s=0.2)
+
+
+def _drive(bus, group: ProcessGroup, scenario: Scenario, faults: list[Fault],
+           common: list[str], progress: bool) -> str:
+    """Start the run, follow the plant's steps, inject faults; returns the run status."""
+    from tqdm import tqdm
+
+    from wfdmpc.bus.endpoint import Received
+    from wfdmpc.bus.schema import Command, Control
+
+    keys = bus.keys
+    bus.publish(keys.control(), Control(step=0, time_s=0.0, command=Command.START))
+    h = scenario.plant.time.h
+    steps = scenario.controlled_steps
+    bar = tqdm(total=steps, desc=f"{scenario.name} distributed", unit="step",
+               disable=not progress, dynamic_ncols=True)
+    pending = list(faults)
+    thaw: list[tuple[int, str]] = []  # (step, role) to SIGCONT
+    restarts: dict[int, int] = {}
+    done_steps = 0
+    try:
+        while True:
+            if crashed := [r for r in group.crashed() if r.name in ("plant", "aggregator",
+                                                                    "reference", "router")]:
+                raise DeploymentError(f"role {crashed[0].name} crashed; see {crashed[0].log_path}")
+            if group.roles["plant"].popen.poll() is not None:
+                return "complete" if done_steps >= steps else "incomplete"
+            event = bus.recv(timeout_s=0.2)
+            if not (isinstance(event, Received) and isinstance(event.message, Control)):
+                continue
+            msg = event.message
+            if msg.command is Command.STOP:
+                group.wait(["plant"], SHUTDOWN_WAIT_S)
+                return "complete" if msg.step + 1 >= steps else "incomplete"
+            if msg.command is not Command.STEP:
+                continue
+            bar.update(msg.step + 1 - done_steps)
+            done_steps = msg.step + 1
+            t_s = msg.step * h
+            for step_at, role in [x for x in thaw if x[0] <= msg.step]:
+                group.signal(role, signal.SIGCONT)
+                thaw.remove((step_at, role))
+            while pending and pending[0].at_s <= t_s:
+                f = pending.pop(0)
+                _inject(f, group, common, restarts, thaw, h)
+                _log_fault(group.log_dir, f, msg.step)
+    finally:
+        bar.close()
+
+
+def _agent_role(group: ProcessGroup, turbine: int, restarts: dict[int, int]) -> str:
+    r = restarts.get(turbine, 0)
+    return f"agent-{turbine}" if r == 0 else f"agent-{turbine}-r{r}"
+
+
+def _inject(f: Fault, group: ProcessGroup, common: list[str], restarts: dict[int, int],
+            thaw: list[tuple[int, str]], h: float) -> None:
+    role = _agent_role(group, f.turbine, restarts)
+    if f.kind == "kill":
+        group.signal(role, signal.SIGKILL)
+    elif f.kind == "freeze":
+        group.signal(role, signal.SIGSTOP)
+        thaw.append((round((f.at_s + f.duration_s) / h), role))
+    elif f.kind == "restart":
+        if group.roles[role].alive():
+            group.signal(role, signal.SIGKILL)
+            group.roles[role].popen.wait(timeout=10)
+        restarts[f.turbine] = restarts.get(f.turbine, 0) + 1
+        group.start(_agent_role(group, f.turbine, restarts),
+                    ["agent", "--turbine", str(f.turbine), *common])
+
+
+def _log_fault(log_dir: Path, f: Fault, step: int) -> None:
+    with open(Path(log_dir) / "faults.jsonl", "a") as fh:
+        fh.write(json.dumps({"kind": f.kind, "turbine": f.turbine, "at_s": f.at_s,
+                             "duration_s": f.duration_s, "step": step,
+                             "wall_time": time.time()}) + "\n")
+
+
+def merge_results(out_dir: Path, n_turbines: int, wall_s: float, status: str) -> dict:
+    """The plant's summary plus the distributed-only numbers from the other roles' files."""
+    out_dir = Path(out_dir)
+    summary_path = out_dir / "summary.json"
+    summary = json.loads(summary_path.read_text()) if summary_path.exists() else {}
+    roles = {}
+    for p in sorted((out_dir / "roles").glob("*.json")) if (out_dir / "roles").exists() else []:
+        roles[p.stem] = json.loads(p.read_text())
+    agents = [r for name, r in roles.items() if name.startswith("agent-")]
+    records = []
+    vpath = out_dir / "verification.jsonl"
+    if vpath.exists():
+        for line in vpath.read_text().splitlines():
+            try:
+                records.append(json.loads(line))
+            except json.JSONDecodeError:
+                break  # a line cut by a kill: everything before it is intact
+    verified = [r for r in records if r.get("verified")]
+    its = np.array([r["iterations"] for r in records], dtype=float)
+    gaps = np.array([r["max_ct_gap"] for r in verified], dtype=float)
+    rel = np.array([abs(r["rel_objective_gap"]) for r in verified], dtype=float)
+    agg = roles.get("aggregator", {})
+    summary.update({
+        "mode": "distributed",
+        "status": status if summary.get("status") != "failed" else "failed",
+        "wall_s": wall_s,
+        "agent_processes": len({r["pid"] for r in agents}),
+        "admm_iterations_mean": float(its.mean()) if its.size else None,
+        "admm_iterations_median": float(np.median(its)) if its.size else None,
+        "admm_iterations_max": int(its.max()) if its.size else None,
+        "max_ct_gap_vs_centralized": float(np.nanmax(gaps)) if gaps.size else None,
+        "max_rel_objective_gap": float(np.nanmax(rel)) if rel.size else None,
+        "verified_steps": len(verified),
+        "admm_steps": len(records),
+        "admm_status_counts": {s: sum(r["status"] == s for r in records)
+                               for s in sorted({r["status"] for r in records})},
+        "messages_total": int(sum(r.get("messages_sent", 0) for r in roles.values())),
+        "bad_messages_dropped": int(sum(r.get("bad_messages_dropped", 0)
+                                        for r in roles.values())),
+        "rss_MB_per_agent": float(np.median([r["peak_rss_MB"] for r in agents]))
+        if agents else None,
+        "agents_dropped": len(agg.get("dropped", [])),
+        "agents_rejoined": len(agg.get("rejoined", [])),
+    })
+    return summary
