@@ -25,6 +25,7 @@ COMMANDS: dict[str, str] = {
     "plant": "wfdmpc.cli.plant",
     "bench": "wfdmpc.cli.bench",
     "sweep": "wfdmpc.cli.sweep",
+    "report": "wfdmpc.cli.report",
 }
 
 
