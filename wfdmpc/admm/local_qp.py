@@ -32,8 +32,8 @@ import scipy.sparse as sp
 
 from wfdmpc.admm.settings import AdmmSettings
 from wfdmpc.qp.instance import QPParameters
-from wfdmpc.qp.prediction import lag_matrices
-from wfdmpc.qp.scaling import ScaledWeights, p_rated_MW
+from wfdmpc.qp.prediction import lag_matrices, rated_ct_bound
+from wfdmpc.qp.scaling import UNIT_W, ScaledWeights, p_rated_MW
 
 
 class LocalInfeasible(RuntimeError):
@@ -118,8 +118,10 @@ class LocalQP:
         rate = np.full(m, p.dct_max)
         b = [np.full(m, p.ct_max), np.full(m, -p.ct_min), rate + e1 * ct_prev,
              rate - e1 * ct_prev]
-        if self.p_rated_MW is not None:
-            b.append(self.p_rated_MW / max(alpha, 1e-300) - g)
+        if self.p_rated_MW is not None:  # the shared, always-feasible form of the cap
+            bound = rated_ct_bound(p, np.array([alpha * UNIT_W]), np.array([ct_filtered]),
+                                   np.array([ct_prev]))[0]
+            b.append(np.minimum(bound, 1e6) - g)
         if self.backend == "daqp":
             self._setup_daqp(H, b)
             return

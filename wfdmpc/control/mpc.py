@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import time
 
 import numpy as np
@@ -22,8 +21,6 @@ class MpcController:
         self.method = method
         self.setpoint_form = setpoint_form
         self._solver = make_solver(method, params, n_turbines)
-        self._n_turbines = n_turbines
-        self._uncapped = None  # built on first need: see compute()
         self._last: QPSolution | None = None
 
     def step_data(self, observation: FarmObservation, p_ref_W: np.ndarray) -> QPStepData:
@@ -36,15 +33,6 @@ class MpcController:
         data = self.step_data(observation, p_ref_W)
         t0 = time.perf_counter()
         sol = self._solver.solve(data, warm=self._last)
-        if sol.status is SolveStatus.INFEASIBLE and self.params.p_rated_W is not None:
-            # Only the rated cap can make the QP infeasible (a gust lifts U faster than ĉ may
-            # fall). Solve without it this step; the turbine's own controller caps the power.
-            if self._uncapped is None:
-                self._uncapped = make_solver(
-                    self.method, dataclasses.replace(self.params, p_rated_W=None),
-                    self._n_turbines)
-            sol = self._uncapped.solve(data, warm=self._last)
-            sol.info["rated_cap_relaxed"] = True
         wall = time.perf_counter() - t0
         if not sol.status.usable:
             # Never send garbage: hold the last command (feasible: within bounds, zero change).

@@ -22,8 +22,8 @@ import numpy as np
 import scipy.sparse as sp
 
 from wfdmpc.qp.instance import QPParameters
-from wfdmpc.qp.prediction import lag_matrices
-from wfdmpc.qp.scaling import ScaledStep, ScaledWeights, p_rated_MW
+from wfdmpc.qp.prediction import lag_matrices, rated_ct_bound
+from wfdmpc.qp.scaling import UNIT_W, ScaledStep, ScaledWeights, p_rated_MW
 
 
 @dataclass(frozen=True)
@@ -184,9 +184,9 @@ class FarmConicForm:
             # ĉ(k) never exceeds max(ct_max, ĉ(0)), so a larger bound is inactive; clipping
             # keeps the slack O(1) for turbines with U ≈ 0 instead of dividing by zero.
             inactive = 2.0 * max(p.ct_max, float(np.max(c0, initial=0.0))) + 1.0
-            with np.errstate(divide="ignore"):
-                bound = np.minimum(self.cap_MW / step.power_gain_MW, inactive)
-            parts.append((bound[:, None] - free).ravel())
+            bound = np.minimum(rated_ct_bound(p, step.power_gain_MW * UNIT_W, c0,
+                                              step.ct_prev), inactive)
+            parts.append((bound - free).ravel())
         return np.concatenate(parts)
 
     def constant(self, step: ScaledStep) -> float:

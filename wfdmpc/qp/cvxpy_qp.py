@@ -16,10 +16,11 @@ import cvxpy as cp
 import numpy as np
 
 from wfdmpc.qp.instance import QPParameters, QPSolution, QPStepData, SolveStatus
-from wfdmpc.qp.prediction import lag_matrices, objective_SI
+from wfdmpc.qp.prediction import lag_matrices, objective_SI, rated_ct_bound
 from wfdmpc.qp.scaling import (
     CLARABEL_TOLERANCES,
     COST_SCALE,
+    UNIT_W,
     ScaledStep,
     ScaledWeights,
     check_step,
@@ -79,9 +80,12 @@ class CvxpyFarmQP:
             constraints.append(mean_thrust == cp.sum(thrust, axis=0) / n)
             spread = thrust - np.ones((n, 1)) @ cp.reshape(mean_thrust, (1, m), order="C")
             cost += weights.w_equalise * cp.sum_squares(spread)
-        cap = p_rated_MW(params)
-        if cap is not None:
-            constraints.append(power <= cap)
+        self.power_cap = None
+        if p_rated_MW(params) is not None:
+            # P_i(k) ≤ κ_P U³ · bound(k): the rated cap, loosened where a gust makes it
+            # unreachable (rated_ct_bound, shared by every solver)
+            self.power_cap = cp.Parameter((n, m), name="power_cap_MW")
+            constraints.append(power <= self.power_cap)
         self.problem = cp.Problem(cp.Minimize(cost), constraints)
         assert self.problem.is_dpp(), "farm QP must be DPP so that cvxpy compiles it once"
 
@@ -96,6 +100,10 @@ class CvxpyFarmQP:
         self.thrust_free.value = step.thrust_gain_MN[:, None] * free
         self.ct_prev.value = step.ct_prev[:, None]
         self.p_ref.value = step.p_ref_MW
+        if self.power_cap is not None:
+            bound = rated_ct_bound(self.params, step.power_gain_MW * UNIT_W, step.ct_filtered,
+                                   step.ct_prev)
+            self.power_cap.value = step.power_gain_MW[:, None] * np.minimum(bound, 1e6)
 
     def solve(self, data: QPStepData, *, warm: QPSolution | None = None) -> QPSolution:
         """Solve the QP for one step's data. ``warm`` is ignored (interior point)."""

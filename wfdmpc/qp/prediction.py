@@ -32,6 +32,31 @@ def lag_matrices(params: QPParameters) -> tuple[np.ndarray, np.ndarray]:
     return a_pow, L
 
 
+def rated_ct_bound(params: QPParameters, power_gain_W: np.ndarray, ct_filtered: np.ndarray,
+                   ct_prev: np.ndarray) -> np.ndarray | None:
+    """Upper bound on ĉ_i(k), k = 1..M, from the rated cap P_i(k) ≤ P_rated; shape (N, M).
+
+    The cap is P_rated/(κ_P U_i³) in C'_T terms. A gust can lift U faster than ĉ may fall (the
+    lag and the rate limit bound how fast it falls), and then no command meets the cap at the
+    first steps: there the bound is loosened to the lowest ĉ(k) the fastest allowed decrease
+    reaches, so the QP stays feasible and the turbine sheds load as fast as it can. Where the cap
+    can be met the bound is the cap itself. Every solver uses this one bound, so centralized and
+    distributed answers stay the same point. None without a cap. ``power_gain_W`` = κ_P U_i³.
+    """
+    if params.p_rated_W is None:
+        return None
+    a_pow, L = lag_matrices(params)
+    steps = np.arange(1, params.horizon + 1)
+    fastest = np.clip(np.asarray(ct_prev, dtype=float)[:, None] - steps[None, :] * params.dct_max,
+                      params.ct_min, params.ct_max)  # c(j), j = 0..M−1
+    lowest = np.asarray(ct_filtered, dtype=float)[:, None] * a_pow[None, 1:] + fastest @ L[1:].T
+    gain = np.asarray(power_gain_W, dtype=float)
+    with np.errstate(divide="ignore"):
+        cap = np.where(gain > 0, params.p_rated_W / np.where(gain > 0, gain, 1.0), np.inf)
+    # a hair above the reachable minimum, so that solver tolerances never make it infeasible
+    return np.maximum(cap[:, None], lowest + 1e-9 * (1.0 + np.abs(lowest)))
+
+
 @dataclass(frozen=True)
 class Prediction:
     """Predicted filtered C'_T, power (W) and thrust (N) for k = 0..M, each of shape (N, M+1)."""
@@ -112,7 +137,7 @@ def constraint_violations(
         "rate": float(np.max(np.abs(dct) - params.dct_max, initial=0.0)),
         "rated_power_W": 0.0,
     }
-    if params.p_rated_W is not None:
+    if params.p_rated_W is not None:  # against the cap itself, not the loosened bound
         power_W = predict(params, data, ct).power_W[:, 1:]
         out["rated_power_W"] = float(np.max(power_W - params.p_rated_W, initial=0.0))
     return {k: max(v, 0.0) for k, v in out.items()}
