@@ -40,12 +40,12 @@ def flow_field_figure(scenario: Scenario, path: Path) -> Path:
     if n >= REPRESENTATIVE.stop:  # outline the paper's representative line WT25-WT32
         xs = np.asarray(turbines.x)[list(REPRESENTATIVE)]
         ys = np.asarray(turbines.y)[list(REPRESENTATIVE)]
-        pad = 1.6 * radius
+        pad, top = 1.6 * radius, 2.8 * radius  # the box also encloses the numbers
         ax.add_patch(mpatches.Rectangle(
             (xs.min() - pad, ys.min() - pad), xs.max() - xs.min() + 2 * pad,
-            ys.max() - ys.min() + 2 * pad, fill=False, ls="--", lw=1.2, ec="white"))
-        ax.text(xs.min() - pad, ys.max() + pad, " WT25–WT32", color="white", fontsize=8,
-                va="bottom")
+            ys.max() - ys.min() + pad + top, fill=False, ls="--", lw=1.2, ec="white"))
+        ax.text(xs.max() + pad, ys.mean(), " WT25–WT32", color="white", fontsize=8,
+                va="center", ha="left", fontweight="bold")
     ax.set_aspect("equal")
     ax.set_xlim(x_m[0], mesh.Lx)
     ax.set_ylim(0.0, mesh.Ly)
