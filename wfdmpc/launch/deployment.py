@@ -12,7 +12,9 @@ import json
 import signal
 import socket
 import time
+from collections.abc import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -21,6 +23,9 @@ from wfdmpc.io.summary import write_json_atomic
 from wfdmpc.launch.faults import Fault
 from wfdmpc.launch.role import DEFAULT_FARM, LAUNCHER_ID
 from wfdmpc.launch.supervisor import ProcessGroup
+
+if TYPE_CHECKING:
+    from wfdmpc.bus.endpoint import Endpoint
 
 ROUTER_WAIT_S = 20.0
 SHUTDOWN_WAIT_S = 30.0
@@ -43,8 +48,13 @@ def _wait_port(port: int, timeout_s: float, group: ProcessGroup) -> None:
 
 
 def run_distributed(scenario: Scenario, out_dir: Path, *, progress: bool = True,
-                    faults: list[Fault] | None = None, farm: str = DEFAULT_FARM) -> dict:
-    """Run ``scenario`` with one process per role; return the merged summary."""
+                    faults: list[Fault] | None = None, farm: str = DEFAULT_FARM,
+                    on_start: Callable[[Endpoint], None] | None = None) -> dict:
+    """Run ``scenario`` with one process per role; return the merged summary.
+
+    ``on_start(bus)`` is called with the launcher's own bus endpoint right after the run
+    starts (tests use it to put hostile messages on the roles' keys).
+    """
     from plant import spun_up_farm
     from wfdmpc.bus.zconfig import free_loopback_port
 
@@ -74,7 +84,7 @@ def run_distributed(scenario: Scenario, out_dir: Path, *, progress: bool = True,
             for i in range(n):
                 group.start(f"agent-{i}", ["agent", "--turbine", str(i), *common])
             _wait_tokens(bus, group, n, scenario.distributed.startup_timeout_s)
-            status = _drive(bus, group, scenario, faults, common, progress)
+            status = _drive(bus, group, scenario, faults, common, progress, on_start)
         finally:
             bus.close()  # roles that follow the launcher see its token go and exit
             group.wait([r for r in group.roles if r != "router"], SHUTDOWN_WAIT_S)
@@ -114,7 +124,7 @@ def _wait_tokens(bus, group: ProcessGroup, n: int, timeout_s: float) -> None:
 
 
 def _drive(bus, group: ProcessGroup, scenario: Scenario, faults: list[Fault],
-           common: list[str], progress: bool) -> str:
+           common: list[str], progress: bool, on_start) -> str:
     """Start the run, follow the plant's steps, inject faults; returns the run status."""
     from tqdm import tqdm
 
@@ -123,6 +133,8 @@ def _drive(bus, group: ProcessGroup, scenario: Scenario, faults: list[Fault],
 
     keys = bus.keys
     bus.publish(keys.control(), Control(step=0, time_s=0.0, command=Command.START))
+    if on_start is not None:
+        on_start(bus)
     h = scenario.plant.time.h
     steps = scenario.controlled_steps
     bar = tqdm(total=steps, desc=f"{scenario.name} distributed", unit="step",
