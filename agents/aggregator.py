@@ -280,12 +280,12 @@ def run_aggregator(ctx: RoleContext) -> int:
                 for ev in [event, *bus.drain()] if event is not None else []:
                     if is_launcher_gone(ev, ctx):
                         stop.set()
-                    elif isinstance(ev, Liveness):
+                    elif isinstance(ev, Liveness) and not stop:
                         agg.on_liveness(ev, now)
                     elif isinstance(ev, Received):
                         m = ev.message
                         if isinstance(m, Control) and m.command is Command.STOP:
-                            stop.set()
+                            stop.set()  # the run is over: agents leaving now are not faults
                         else:
                             try:
                                 agg.on_message(m)

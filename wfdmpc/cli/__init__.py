@@ -18,6 +18,8 @@ COMMANDS: dict[str, str] = {
     "scenarios": "wfdmpc.cli.scenarios",
     "mpc": "wfdmpc.cli.mpc",
     "run": "wfdmpc.cli.run",
+    "compare": "wfdmpc.cli.compare",
+    "launch": "wfdmpc.cli.launch",
     "agent": "agents.turbine_agent",
     "aggregator": "agents.aggregator",
     "reference": "agents.reference_role",

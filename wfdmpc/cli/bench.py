@@ -9,6 +9,7 @@ import importlib
 BENCHMARKS: dict[str, str] = {
     "plant": "wfdmpc.bench.plant",
     "mpc": "wfdmpc.bench.mpc",
+    "admm": "wfdmpc.bench.admm",
     "bus": "wfdmpc.bus.bench",
 }
 

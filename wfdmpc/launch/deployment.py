@@ -224,6 +224,9 @@ def merge_results(out_dir: Path, n_turbines: int, wall_s: float, status: str) ->
     gaps = np.array([r["max_ct_gap"] for r in verified], dtype=float)
     rel = np.array([abs(r["rel_objective_gap"]) for r in verified], dtype=float)
     agg = roles.get("aggregator", {})
+    planned = summary.get("steps_planned", summary.get("steps", 0))
+    # agents that leave once the run is over are not faults
+    dropped = [d for d in agg.get("dropped", []) if d.get("step", 0) < planned]
     summary.update({
         "mode": "distributed",
         "status": status if summary.get("status") != "failed" else "failed",
@@ -243,7 +246,7 @@ def merge_results(out_dir: Path, n_turbines: int, wall_s: float, status: str) ->
                                         for r in roles.values())),
         "rss_MB_per_agent": float(np.median([r["peak_rss_MB"] for r in agents]))
         if agents else None,
-        "agents_dropped": len(agg.get("dropped", [])),
+        "agents_dropped": len(dropped),
         "agents_rejoined": len(agg.get("rejoined", [])),
     })
     return summary

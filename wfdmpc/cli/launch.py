@@ -1,0 +1,36 @@
+"""``wfdmpc launch CONFIG.toml``: start a whole distributed deployment from one launch file."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from wfdmpc.config import ScenarioError
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("launch", help="start a distributed deployment from a launch file "
+                       "(see deploy/launch/)")
+    p.add_argument("config", type=Path, help="launch TOML file")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from wfdmpc.launch import run_distributed
+    from wfdmpc.launch.config import load_launch_config
+    from wfdmpc.launch.faults import parse_faults
+
+    cfg, scenario = load_launch_config(args.config)
+    try:
+        faults = parse_faults(cfg.faults.kill, cfg.faults.freeze, cfg.faults.restart,
+                              scenario.plant.turbines.count, scenario.run.duration_s)
+    except ValueError as err:
+        raise ScenarioError(f"{args.config}: faults: {err}") from None
+    summary = run_distributed(scenario, Path(cfg.out), progress=not args.quiet, faults=faults,
+                              farm=cfg.farm)
+    print(json.dumps({k: summary.get(k) for k in (
+        "status", "steps", "agent_processes", "admm_iterations_mean", "max_ct_gap_vs_centralized",
+        "step_wall_s_median", "agents_dropped", "agents_rejoined")}, indent=2))
+    return 0 if summary.get("status") == "complete" else 1

@@ -1,0 +1,44 @@
+"""Launch configs: one TOML file describing a local deployment (``wfdmpc launch FILE``)."""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+
+from wfdmpc.config import Scenario, ScenarioError, load_scenario, with_overrides
+from wfdmpc.config.base import Section, build, field
+
+
+class FaultPlan(Section):
+    kill: list[str] = field(default_factory=list, doc="agents to SIGKILL, TURBINE@TIME")
+    freeze: list[str] = field(default_factory=list,
+                              doc="agents to SIGSTOP for a while, TURBINE@TIME:DURATION")
+    restart: list[str] = field(default_factory=list, doc="agents to start again, TURBINE@TIME")
+
+
+class LaunchConfig(Section):
+    scenario: str = field("paper-9ms", doc="built-in scenario name or TOML path (relative to "
+                          "this file)")
+    out: str = field("runs/launch", doc="run directory (relative to the working directory)")
+    farm: str = field("farm", doc="key prefix of the farm on the bus")
+    duration_s: float | None = field(None, doc="controlled window (default: the scenario's)",
+                                     unit="s", gt=0.0, le=1e6)
+    set: list[str] = field(default_factory=list, doc="scenario overrides KEY=VALUE")
+    faults: FaultPlan = field(default_factory=FaultPlan, doc="fault injection plan")
+
+
+def load_launch_config(path: Path) -> tuple[LaunchConfig, Scenario]:
+    """Read and validate a launch file and the scenario it names, before anything starts."""
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except (OSError, tomllib.TOMLDecodeError) as err:
+        raise ScenarioError(f"{path}: cannot read launch config: {err}") from None
+    cfg: LaunchConfig = build(LaunchConfig, data, prefix="")
+    name = cfg.scenario
+    candidate = path.parent / name
+    scenario = load_scenario(candidate if candidate.suffix == ".toml" else name)
+    sets = [*cfg.set, 'control.mode="distributed"']
+    if cfg.duration_s is not None:
+        sets.append(f"run.duration_s={cfg.duration_s!r}")
+    return cfg, with_overrides(scenario, sets)
