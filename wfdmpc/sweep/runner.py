@@ -1,25 +1,25 @@
 """Run a sweep: spin each distinct plant up once, then fan the runs out over J processes.
 
-Each run is a subprocess ``python -m wfdmpc run RUN_DIR/scenario.toml --out RUN_DIR`` (its output
-goes to ``RUN_DIR/run.log``), so a crash or a distributed deployment inside one run cannot take the
-sweep down. Finished runs (see :func:`wfdmpc.sweep.plan.is_finished`) are skipped, which makes an
-interrupted sweep resumable. One tqdm bar counts the controlled steps of the whole sweep; it is fed
-by the ``steps`` field of the runs' ``summary.json`` (refreshed by every run as it goes).
+The runs go to a ``ProcessPoolExecutor`` of J ``spawn`` workers (:mod:`wfdmpc.sweep.worker`):
+each run loads ``RUN_DIR/scenario.toml`` and writes into ``RUN_DIR`` (its output to ``run.log``);
+a run that raises is recorded as failed and the sweep goes on. Finished runs (see
+:func:`wfdmpc.sweep.plan.is_finished`) are skipped, which makes an interrupted sweep resumable.
+One tqdm bar counts the controlled steps of the whole sweep; it is fed by the ``steps`` field of
+the runs' ``summary.json`` (refreshed by every run as it goes).
 """
 
 from __future__ import annotations
 
 import json
+import multiprocessing
 import os
-import subprocess
-import sys
-import threading
 import time
-from concurrent.futures import FIRST_COMPLETED, Future, ThreadPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from wfdmpc.io.summary import write_json_atomic
+from wfdmpc.sweep import worker
 from wfdmpc.sweep.plan import (
     SCENARIO_FILE,
     SweepRun,
@@ -59,57 +59,6 @@ def check_mode_available(mode: str) -> None:
         raise SweepError(
             "mode 'distributed' needs wfdmpc.launch.run_distributed, which is not available in "
             f"this installation ({err}); run the sweep with --mode centralized") from None
-
-
-class _Processes:
-    """The subprocesses this sweep started, so an interrupt can stop exactly those."""
-
-    def __init__(self) -> None:
-        self._lock = threading.Lock()
-        self._procs: set[subprocess.Popen] = set()
-        self.stopping = False
-
-    def run(self, args: list[str], log_path: Path) -> int:
-        with open(log_path, "w") as log:
-            with self._lock:
-                if self.stopping:
-                    return -1
-                proc = subprocess.Popen(args, stdout=log, stderr=subprocess.STDOUT,
-                                        stdin=subprocess.DEVNULL, start_new_session=True)
-                self._procs.add(proc)
-            try:
-                return proc.wait()
-            finally:
-                with self._lock:
-                    self._procs.discard(proc)
-
-    def stop_all(self, grace_s: float = 5.0) -> None:
-        with self._lock:
-            self.stopping = True
-            procs = list(self._procs)
-        for proc in procs:  # each run leads its own session: signal its whole group
-            try:
-                os.killpg(proc.pid, 15)
-            except (ProcessLookupError, PermissionError):
-                pass
-        deadline = time.monotonic() + grace_s
-        for proc in procs:
-            try:
-                proc.wait(timeout=max(0.1, deadline - time.monotonic()))
-            except subprocess.TimeoutExpired:
-                try:
-                    os.killpg(proc.pid, 9)
-                except (ProcessLookupError, PermissionError):
-                    pass
-
-
-def _run_command(scenario_path: Path, run_dir: Path) -> list[str]:
-    return [sys.executable, "-m", "wfdmpc", "run", str(scenario_path), "--out", str(run_dir),
-            "--quiet"]
-
-
-def _spinup_command(scenario_path: Path) -> list[str]:
-    return [sys.executable, "-m", "wfdmpc.sweep.spinup", str(scenario_path)]
 
 
 def _pending_spinups(runs: list[SweepRun]) -> list[SweepRun]:
@@ -152,40 +101,41 @@ def run_sweep(runs: list[SweepRun], out_dir: Path, *, jobs: int | None = None,
     for run in todo:
         prepare_run_dir(run)
 
-    procs = _Processes()
     bar = tqdm(total=sum(r.steps for r in todo), unit="step", desc="sweep",
                disable=not progress or not todo, dynamic_ncols=True)
+    pool = ProcessPoolExecutor(max_workers=min(jobs, max(1, len(todo))),
+                               mp_context=multiprocessing.get_context("spawn"))
     try:
-        with ThreadPoolExecutor(max_workers=jobs) as pool:
-            spin = _pending_spinups(todo)
-            if spin:
-                bar.set_postfix_str(f"spinning up {len(spin)} plant(s)")
-                futures = [pool.submit(procs.run, _spinup_command(r.run_dir / SCENARIO_FILE),
-                                       r.run_dir / "spinup.log") for r in spin]
-                for fut in futures:
-                    fut.result()  # a failed spin-up shows again (and is logged) in its runs
-            bar.set_postfix_str(f"{len(todo)} run(s), {jobs} at once")
-            running: dict[Future, SweepRun] = {
-                pool.submit(procs.run, _run_command(r.run_dir / SCENARIO_FILE, r.run_dir),
-                            r.run_dir / "run.log"): r for r in todo}
-            done_steps = 0
-            while running:
-                finished, _ = wait(running, timeout=POLL_S, return_when=FIRST_COMPLETED)
-                for fut in finished:
-                    run = running.pop(fut)
-                    done_steps += run.steps
-                    summary = read_summary(run.run_dir) or {}
-                    ok = fut.result() == 0 and summary.get("status") == "complete"
-                    (result.ran if ok else result.failed).append(run.rel_dir)
-                live = sum(int((read_summary(r.run_dir) or {}).get("steps", 0))
-                           for r in running.values())
-                bar.n = min(bar.total, done_steps + live)
-                bar.refresh()
+        spin = _pending_spinups(todo)
+        if spin:
+            bar.set_postfix_str(f"spinning up {len(spin)} plant(s)")
+            futures = {pool.submit(worker.spin_up, str(r.run_dir / SCENARIO_FILE)): r
+                       for r in spin}
+            for fut, run in futures.items():
+                if fut.exception() is not None:  # its runs will fail and log it again
+                    (run.run_dir / "spinup.log").write_text(repr(fut.exception()) + "\n")
+        bar.set_postfix_str(f"{len(todo)} run(s), {jobs} at once")
+        running: dict[Future, SweepRun] = {
+            pool.submit(worker.execute, str(r.run_dir / SCENARIO_FILE), str(r.run_dir),
+                        f"sweep{os.getpid()}-{k}"): r for k, r in enumerate(todo)}
+        done_steps = 0
+        while running:
+            finished, _ = wait(running, timeout=POLL_S, return_when=FIRST_COMPLETED)
+            for fut in finished:
+                run = running.pop(fut)
+                done_steps += run.steps
+                ok = fut.exception() is None and fut.result() == "complete"
+                (result.ran if ok else result.failed).append(run.rel_dir)
+            live = sum(int((read_summary(r.run_dir) or {}).get("steps", 0))
+                       for r in running.values())
+            bar.n = min(bar.total, done_steps + live)
+            bar.refresh()
     except BaseException:
-        procs.stop_all()
+        pool.shutdown(wait=True, cancel_futures=True)
         raise
     finally:
         bar.close()
+    pool.shutdown(wait=True)
 
     result.records = collect_records(runs, out_dir)
     result.wall_s = time.perf_counter() - wall0
