@@ -13,6 +13,7 @@ from pathlib import Path
 import pytest
 
 from wfdmpc.cli import main
+from wfdmpc.cli.compare import compare_table
 from wfdmpc.config import load_scenario, with_overrides
 from wfdmpc.report import ReportError, build_report
 from wfdmpc.report.paper_table import load_equalisation_rows, write_paper_table
@@ -83,13 +84,16 @@ def test_run_and_compare_reports(sweep_dir: Path, tmp_path: Path,
     cmp_dir = tmp_path / "compare"
     shutil.copytree(sweep_dir / "wfsim-9turb" / "w1e3_s1", cmp_dir / "centralized")
     shutil.copytree(run_dir, cmp_dir / "distributed")
-    (cmp_dir / "compare.json").write_text(json.dumps({"max_ct_gap": 1.5e-4,
-                                                      "verify": {"converged_share": 1.0}}))
+    cent, dist = (json.loads((cmp_dir / m / "summary.json").read_text())
+                  for m in ("centralized", "distributed"))
+    (cmp_dir / "compare.json").write_text(json.dumps(compare_table(cent, dist)))
     result = build_report(cmp_dir, tmp_path / "cmp-report", flow=False)
     _check_report(result, tmp_path / "cmp-report",
                   ["compare-signals", "compare-tracking", "compare-turbines", "compare-del"])
     md = result.markdown.read_text()
-    assert "| verify.converged_share | 1 |" in md and "| max_ct_gap | 0.00015 |" in md
+    rel = 100 * (dist["eF_N"] - cent["eF_N"]) / cent["eF_N"]
+    assert (f"| eF (load spread) (kN) | {cent['eF_N'] * 1e-3:.4g} | {dist['eF_N'] * 1e-3:.4g} | "
+            f"{rel:+.3f} % |") in md
 
 
 def test_run_without_scenario_file_has_no_flow_figure(sweep_dir: Path, tmp_path: Path) -> None:

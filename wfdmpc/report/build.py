@@ -224,7 +224,20 @@ def _compare_report(b: _Builder, data: CompareData) -> str:
     name = runs[0].summary.get("scenario", data.compare_dir.name)
     b.add(Paragraph(f"Compare directory `{data.compare_dir}`: the same scenario run by "
                     f"{' and '.join(r.label for r in runs)}."))
-    rows = [[k, _fmt(v)] for k, v in _flatten(data.compare)]
+    table_rows = data.compare.get("rows")
+    if isinstance(table_rows, list) and all(isinstance(r, dict) for r in table_rows):
+        # the layout 'wfdmpc compare' writes: one row per metric, both modes and their gap
+        rows = []
+        for r in table_rows:
+            scale, unit = r.get("scale", 1.0) or 1.0, r.get("unit", "")
+            rel = r.get("relative_difference")
+            rows.append([f"{r.get('label', r.get('key'))}" + (f" ({unit})" if unit else ""),
+                         _fmt(r.get("centralized"), scale), _fmt(r.get("distributed"), scale),
+                         "—" if rel is None else f"{100 * rel:+.3f} %"])
+        b.add(Heading("Centralized vs distributed"),
+              Table(["metric", "centralized", "distributed", "difference"], rows))
+    rows = [[k, _fmt(v)] for k, v in _flatten({k: v for k, v in data.compare.items()
+                                               if k != "rows"})]
     if rows:
         b.add(Heading("compare.json"), Table(["key", "value"], rows))
     b.add(Heading("Runs"), _headline_table(runs))
