@@ -242,7 +242,7 @@ def _compare_report(b: _Builder, data: CompareData) -> str:
         b.add(Heading("compare.json"), Table(["key", "value"], rows))
     b.add(Heading("Runs"), _headline_table(runs))
     labels = [r.label for r in runs]
-    b.flow_figure("compare", runs[0])
+    b.flow_figure("compare", next((r for r in runs if r.scenario is not None), runs[0]))
     b.signals_figure("compare", runs[0], str(name))
     b.figure("compare-tracking", "Farm power against P_ref for each mode",
              lambda p: fig_series.tracking_figure([("farm power vs P_ref", runs, labels)], p,
