@@ -134,14 +134,24 @@ def test_changed_scenario_is_not_taken_as_finished(tiny_sweep: tuple[Path, Path]
     assert not any(is_finished(r) for r in plan_sweep([changed], out, paper_grid()))
 
 
-def test_distributed_mode_fails_clearly_when_unavailable(tmp_path: Path,
-                                                         capsys: pytest.CaptureFixture) -> None:
+def test_distributed_mode_is_passed_to_the_runs_or_refused_clearly(
+        tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    from wfdmpc.config import load_scenario, with_overrides
+    from wfdmpc.sweep import plan_sweep
+    from wfdmpc.sweep.runner import SweepError, check_mode_available
+
+    base = with_overrides(load_scenario("wfsim-9turb"), ['control.mode="distributed"'])
+    runs = plan_sweep([base], tmp_path, paper_grid())
+    assert {r.mode for r in runs} == {"distributed"}
+    assert all(r.scenario.control.w == r.point.w and r.scenario.control.s == r.point.s
+               for r in runs)
     try:
         from wfdmpc.launch import run_distributed  # noqa: F401
     except ImportError:
-        pass
+        with pytest.raises(SweepError, match="run_distributed"):
+            check_mode_available("distributed")
+        assert main(["sweep", *TINY, "--mode", "distributed", "--out", str(tmp_path / "d")]) == 2
+        assert "run_distributed" in capsys.readouterr().err
+        assert not (tmp_path / "d" / "wfsim-9turb").exists()  # nothing started
     else:
-        pytest.skip("run_distributed is available in this tree")
-    assert main(["sweep", *TINY, "--mode", "distributed", "--out", str(tmp_path / "d")]) == 2
-    assert "run_distributed" in capsys.readouterr().err
-    assert not (tmp_path / "d" / "wfsim-9turb").exists()  # nothing started
+        check_mode_available("distributed")  # available in this tree: accepted
