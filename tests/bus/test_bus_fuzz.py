@@ -249,6 +249,10 @@ def test_endpoint_counts_every_bad_message_and_keeps_delivering_good_ones(
     for i, (kind, _, payload) in enumerate(PAYLOADS):
         key = _key(kind, SAMPLES[kind])
         result = _decode_or_bad(payload, kind)  # the offline oracle, as the receiver decodes
+        key_turbine = KEYS.parse(key).turbine
+        if not isinstance(result, BadMessage) and key_turbine is not None \
+                and getattr(result, "turbine", key_turbine) != key_turbine:
+            result = BadMessage("turbine", "payload of another turbine than the key's")
         if isinstance(result, BadMessage):
             expect_bad[(key, result.code)] += 1
         else:
@@ -313,8 +317,6 @@ def test_endpoint_counts_every_bad_message_and_keeps_delivering_good_ones(
     assert isinstance(event, Received) and event.message.step == 42
 
 
-@pytest.mark.xfail(strict=True, reason="Endpoint does not yet check the payload's turbine "
-                   "against the key's (change requested in endpoint.py)")
 def test_a_message_on_another_turbines_key_is_counted_bad(
         pair: tuple[Endpoint, Endpoint]) -> None:
     receiver, sender = pair

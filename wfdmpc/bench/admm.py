@@ -43,6 +43,7 @@ def run_bench(agents: int, duration_s: float, out: Path | None) -> dict:
         "step_wall_s_median": s.get("step_wall_s_median"),
         "iterations_median": s.get("admm_iterations_median"),
         "rss_MB_per_agent": s.get("rss_MB_per_agent"),
+        "pss_MB_per_agent": s.get("pss_MB_per_agent"),
         "step_wall_s_max": s.get("step_wall_s_max"),
         "iterations_mean": s.get("admm_iterations_mean"),
         "iterations_max": s.get("admm_iterations_max"),

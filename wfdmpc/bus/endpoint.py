@@ -248,7 +248,9 @@ class Endpoint:
                     raise BadMessage("size", f"text of {len(payload)} bytes")
                 event: Event = TextReceived(key, payload.decode("utf-8"), now)
             else:
-                event = Received(key, decode(payload, self.limits, kind), now)
+                msg = decode(payload, self.limits, kind)
+                self._check_key_turbine(key, msg)
+                event = Received(key, msg, now)
             with self._lock:
                 self._counters.received[key] += 1
             self._push(event)
@@ -258,6 +260,19 @@ class Endpoint:
             self._count_bad(key, "text", f"not UTF-8: {err}")
         except Exception as err:  # a bug here must not kill Zenoh's thread; count it instead
             self._count_bad(key, "internal", repr(err))
+
+    def _check_key_turbine(self, key: str, msg: Message) -> None:
+        """A per-turbine key carries only that turbine's messages (no cross-turbine spoofing)."""
+        turbine = getattr(msg, "turbine", None)
+        if turbine is None:
+            return
+        try:
+            info = self.keys.parse(key)
+        except ValueError:
+            return
+        if info.turbine is not None and info.turbine != turbine:
+            raise BadMessage("turbine", f"message of turbine {turbine} on the key of turbine "
+                             f"{info.turbine}")
 
     def _on_liveliness(self, sample: Any) -> None:
         key = "?"

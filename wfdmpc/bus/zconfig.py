@@ -34,6 +34,13 @@ MODES: tuple[str, ...] = ("peer", "client", "router")
 PROTOCOLS: tuple[str, ...] = ("tcp", "udp", "tls", "quic")
 LOOPBACK = "127.0.0.1"
 
+# Zenoh's async runtimes (ZENOH_RUNTIME, RON syntax): one worker thread each. A deployment runs
+# 60+ sessions on a 2-core machine; Zenoh's default thread pools then mostly contend for the
+# cores. Measured with 64 agents (bench admm, 15 s): 38 ms → 20 ms per ADMM iteration.
+LEAN_ZENOH_RUNTIME = ("(app: (worker_threads: 1), acc: (worker_threads: 1), "
+                      "net: (worker_threads: 1), tx: (worker_threads: 1), "
+                      "rx: (worker_threads: 1))")
+
 _HOST = r"(?:\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9](?:[A-Za-z0-9.-]*[A-Za-z0-9])?)"
 _ENDPOINT = re.compile(rf"(?P<proto>[a-z]+)/(?P<host>{_HOST}):(?P<port>[0-9]{{1,5}})")
 

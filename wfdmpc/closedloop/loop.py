@@ -17,7 +17,7 @@ import numpy as np
 
 from wfdmpc.closedloop.series import RUN_SERIES
 from wfdmpc.closedloop.summary import run_summary
-from wfdmpc.config import Scenario
+from wfdmpc.config import Scenario, scenario_to_toml
 from wfdmpc.control.base import FarmController
 from wfdmpc.control.mpc import MpcController
 from wfdmpc.control.observer import Observer, make_observer
@@ -71,6 +71,7 @@ def run_closed_loop(scenario: Scenario, out_dir: Path, *, mode: str | None = Non
     mode = mode or scenario.control.mode
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
+    (out_dir / "scenario.toml").write_text(scenario_to_toml(scenario))  # what ran, exactly
     wall0 = time.perf_counter()
     params = qp_parameters(scenario)
     farm = spun_up_farm(scenario.plant)

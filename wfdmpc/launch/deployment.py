@@ -246,6 +246,8 @@ def merge_results(out_dir: Path, n_turbines: int, wall_s: float, status: str) ->
                                         for r in roles.values())),
         "rss_MB_per_agent": float(np.median([r["peak_rss_MB"] for r in agents]))
         if agents else None,
+        "pss_MB_per_agent": float(np.median([r["pss_MB"] for r in agents]))
+        if agents and all(r.get("pss_MB") is not None for r in agents) else None,
         "agents_dropped": len(dropped),
         "agents_rejoined": len(agg.get("rejoined", [])),
     })

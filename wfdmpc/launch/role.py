@@ -109,6 +109,18 @@ def peak_rss_MB() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
+def pss_MB() -> float | None:
+    """Proportional set size: this process's memory with shared pages split among their users
+    (the honest per-process share when 64 agents map the same libraries). None off Linux."""
+    try:
+        for line in Path("/proc/self/smaps_rollup").read_text().splitlines():
+            if line.startswith("Pss:"):
+                return int(line.split()[1]) / 1024.0
+    except OSError:
+        return None
+    return None
+
+
 def write_role_report(ctx: RoleContext, name: str, counters: BusCounters, **extra: object) -> None:
     """``run_dir/roles/<name>.json``: pid, peak memory, bus counters and role-specific numbers."""
     if ctx.run_dir is None:
@@ -116,7 +128,7 @@ def write_role_report(ctx: RoleContext, name: str, counters: BusCounters, **extr
     out = Path(ctx.run_dir) / "roles"
     out.mkdir(parents=True, exist_ok=True)
     write_json_atomic(out / f"{name}.json", {
-        "name": name, "pid": os.getpid(), "peak_rss_MB": peak_rss_MB(),
+        "name": name, "pid": os.getpid(), "peak_rss_MB": peak_rss_MB(), "pss_MB": pss_MB(),
         "messages_sent": sum(counters.sent.values()),
         "messages_received": sum(counters.received.values()),
         "bad_messages_dropped": counters.n_bad,

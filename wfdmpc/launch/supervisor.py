@@ -47,7 +47,11 @@ class ProcessGroup:
             raise ValueError(f"role '{name}' started twice")
         log_path = self.log_dir / f"{name}.log"
         log = open(log_path, "ab")
-        full_env = {**os.environ, "PYTHONUNBUFFERED": "1", **(env or {})}
+        from wfdmpc.bus.zconfig import LEAN_ZENOH_RUNTIME
+
+        # the user's own ZENOH_RUNTIME wins; otherwise the lean one (see LEAN_ZENOH_RUNTIME)
+        full_env = {"ZENOH_RUNTIME": LEAN_ZENOH_RUNTIME, **os.environ, "PYTHONUNBUFFERED": "1",
+                    **(env or {})}
         popen = subprocess.Popen(
             [sys.executable, "-m", "wfdmpc", *args], stdout=log, stderr=subprocess.STDOUT,
             stdin=subprocess.DEVNULL, env=full_env, start_new_session=True, close_fds=True)
