@@ -161,7 +161,7 @@ def run_plant_server(ctx: RoleContext, start_now: bool = False) -> int:
                 "s": sc.control.s, "u_inf_ms": sc.plant.site.u_inf,
                 "available_power_W": server.available_W}
         history = History()
-        status = "running"
+        status = "incomplete"  # until the last step: what a killed run leaves on disk
         write_json_atomic(run_dir / "summary.json", {**meta, "status": status, "steps": 0})
         writer = TimeSeriesWriter(run_dir / "timeseries.nc", RUN_SERIES, server.n, attrs={
             k: v for k, v in meta.items() if not isinstance(v, bool)})
@@ -174,7 +174,7 @@ def run_plant_server(ctx: RoleContext, start_now: bool = False) -> int:
                 history.add(record)
                 if (t + 1) % SUMMARY_EVERY_STEPS == 0:
                     write_json_atomic(run_dir / "summary.json", _summary(
-                        meta, history, server, time.perf_counter() - wall0, "running"))
+                        meta, history, server, time.perf_counter() - wall0, "incomplete"))
             status = "complete" if history.steps == sc.controlled_steps else "incomplete"
         except BaseException:
             status = "failed"

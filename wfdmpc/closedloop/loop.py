@@ -90,7 +90,7 @@ def run_closed_loop(scenario: Scenario, out_dir: Path, *, mode: str | None = Non
             "h_s": h, "w": scenario.control.w, "s": scenario.control.s,
             "u_inf_ms": scenario.plant.site.u_inf, "available_power_W": available_W}
     history = History()
-    status = "running"
+    status = "incomplete"  # until the last step: what a killed run leaves on disk
     write_json_atomic(out_dir / "summary.json", {**meta, "status": status, "steps": 0})
     writer = TimeSeriesWriter(out_dir / "timeseries.nc", RUN_SERIES, n,
                               attrs={k: v for k, v in meta.items() if not isinstance(v, bool)})
@@ -125,7 +125,7 @@ def run_closed_loop(scenario: Scenario, out_dir: Path, *, mode: str | None = Non
                 on_step(t)
             if (t + 1) % SUMMARY_EVERY_STEPS == 0 and t + 1 < steps:
                 write_json_atomic(out_dir / "summary.json", run_summary(
-                    meta, history, params, time.perf_counter() - wall0, "running"))
+                    meta, history, params, time.perf_counter() - wall0, "incomplete"))
         status = "complete"
     except BaseException:
         status = "failed"
