@@ -15,6 +15,10 @@ with :meth:`Endpoint.recv` / :meth:`Endpoint.drain`; liveliness changes of the o
 (with history, so tokens that existed before we joined are reported too) come through the same
 queue, so one blocking ``recv`` wakes on data and on a peer's death alike.
 
+For tests, an :class:`~wfdmpc.bus.impairment.Impairment` (delay, loss with retransmission,
+drop) can be put on everything this endpoint publishes; given none, the endpoint takes the one
+in the environment variable ``WFDMPC_LINK_IMPAIRMENT`` if set (see :mod:`wfdmpc.bus.impairment`).
+
 A session also receives its own publications on keys it subscribes to (Zenoh's default
 origin); roles subscribe only to what others publish. Nothing here knows about ADMM or the
 plant. Always close the endpoint (context manager): a session with callback subscribers that is
@@ -31,6 +35,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from wfdmpc.bus.codec import BadMessage, Limits, decode, encode
+from wfdmpc.bus.impairment import DelayLine, Impairment
 from wfdmpc.bus.keys import FarmKeys, check_chunk
 from wfdmpc.bus.schema import Kind, Message
 from wfdmpc.bus.zconfig import BusSettings
@@ -80,6 +85,9 @@ class BusCounters:
     last_bad_reason: dict[str, str] = field(default_factory=dict)
     dropped_queue_full: int = 0
     liveliness_events: int = 0
+    # link impairment (tests): messages discarded for good / delayed by a retransmission
+    impairment_dropped: int = 0
+    impairment_resent: int = 0
 
     @property
     def n_bad(self) -> int:
@@ -92,12 +100,14 @@ class Endpoint:
     ``role``/``ident`` name this process (token ``…/alive/<role>/<ident>``); ``limits`` is
     what every received message is validated against. ``queue_size`` caps memory if the main
     loop stalls (overflowing events are counted and dropped). With ``watch_liveliness`` the
-    endpoint reports other processes' tokens as :class:`Liveness` events.
+    endpoint reports other processes' tokens as :class:`Liveness` events. ``impairment``
+    delays/loses/drops what this endpoint publishes (None: the one of ``WFDMPC_LINK_IMPAIRMENT``
+    if set, else a perfect link).
     """
 
     def __init__(self, settings: BusSettings, keys: FarmKeys, role: str, ident: str | int,
                  limits: Limits, *, queue_size: int = 65_536, watch_liveliness: bool = True,
-                 express: bool = True) -> None:
+                 express: bool = True, impairment: Impairment | None = None) -> None:
         import zenoh  # lazily: never import zenoh in a process that will fork
 
         self.keys = keys
@@ -118,12 +128,16 @@ class Endpoint:
         self._publishers: dict[str, Any] = {}
         self._subscribers: list[Any] = []
         self._closed = False
+        impairment = impairment if impairment is not None else Impairment.from_env()
+        self._line: DelayLine | None = None
         self._session = zenoh.open(settings.to_zenoh())
         try:
             self._token = self._session.liveliness().declare_token(self.alive_key)
             if watch_liveliness:
                 self._subscribers.append(self._session.liveliness().declare_subscriber(
                     keys.alive_all(), self._on_liveliness, history=True))
+            if impairment is not None and impairment.active:
+                self._line = DelayLine(impairment, self.alive_key, _put)
         except BaseException:
             self._session.close()
             raise
@@ -161,7 +175,12 @@ class Endpoint:
         """Put raw bytes on ``key`` (already-encoded messages; diagnostics and fault tests)."""
         if self._closed:
             raise RuntimeError("endpoint is closed")
-        self._publisher(key).put(payload)
+        pub = self._publisher(key)
+        if self._line is None:
+            pub.put(payload)
+        elif not self._line.submit(pub, payload):
+            with self._lock:
+                self._counters.impairment_dropped += 1
         with self._lock:
             self._counters.sent[key] += 1
 
@@ -217,7 +236,8 @@ class Endpoint:
             c = self._counters
             return BusCounters(Counter(c.sent), Counter(c.received), Counter(c.bad),
                                dict(c.last_bad_reason), c.dropped_queue_full,
-                               c.liveliness_events)
+                               c.liveliness_events, c.impairment_dropped,
+                               0 if self._line is None else self._line.resent)
 
     # ---- callbacks (Zenoh threads: no Zenoh calls, never raise) ---------------------------
     def _push(self, event: Event) -> None:
@@ -304,6 +324,8 @@ class Endpoint:
         if self._closed:
             return
         self._closed = True
+        if self._line is not None:
+            self._line.close()  # what is in flight still goes out, as TCP's queued bytes do
         try:
             # Token first, so the others see this process leave before anything else stops.
             for entity in [self._token, *self._subscribers, *self._publishers.values()]:
@@ -321,3 +343,7 @@ class Endpoint:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+def _put(publisher: Any, payload: bytes) -> None:
+    publisher.put(payload)

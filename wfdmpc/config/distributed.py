@@ -27,3 +27,19 @@ class DistributedConfig(Section):
         gt=0.0, le=3600.0)
     verify: bool = field(True, doc="solve the centralized QP on the agents' data every step and "
                          "record the gap (in a separate process: never delays control)")
+    # Link impairment of every role's outgoing messages, for tests (wfdmpc.bus.impairment):
+    # the transport's substitute for tc netem where the kernel has none.
+    link_delay_ms: float = field(0.0, doc="delay added to every message a role publishes "
+                                 "(test link impairment; 0 = none)", unit="ms", ge=0.0,
+                                 le=10000.0)
+    link_loss: float = field(0.0, doc="probability that one transmission of a message is lost "
+                             "and resent after link_retransmit_ms (reliable link: it arrives "
+                             "late, in order)", ge=0.0, le=0.9)
+    link_retransmit_ms: float = field(200.0, doc="retransmission timeout of a lost "
+                                      "transmission (Linux TCP's minimum RTO is 200 ms)",
+                                      unit="ms", ge=1.0, le=60000.0)
+    link_drop: float = field(0.0, doc="probability that a published message is discarded for "
+                             "good (robustness tests only: a reliable link never does this)",
+                             ge=0.0, le=1.0)
+    link_seed: int = field(0, doc="seed of the link impairment's draws (each process also "
+                           "mixes in its own name)", ge=0, le=2**31 - 1)
