@@ -1,4 +1,16 @@
-"""``wfdmpc router``: a Zenoh router in a Python session, the hub of a deployment's clients."""
+"""``wfdmpc router``: a Zenoh router in a Python session, the hub of a deployment's clients.
+
+Plain::
+
+    wfdmpc router --listen tcp/127.0.0.1:7447 [--bus-config FILE] [--acl FILE]
+
+Secure (mutual TLS, the per-CN ACL of :mod:`wfdmpc.bus.security`; DIR from ``gen-certs``)::
+
+    wfdmpc router --listen tls/127.0.0.1:7447 --secure DIR [--acl FILE | --no-acl]
+
+The router prints ``READY <zid> router listening on …`` once its session is open (deployment
+runners wait for ``READY``) and serves until SIGTERM/SIGINT.
+"""
 
 from __future__ import annotations
 
@@ -10,19 +22,50 @@ from wfdmpc.bus.zconfig import BusSettings
 from wfdmpc.launch.role import StopFlag
 
 
-def run_router(listen: list[str], bus_config: Path | None) -> int:
-    import zenoh
+def router_bus_settings(listen: list[str], bus_config: Path | None = None,
+                        secure_dir: Path | None = None, acl_file: Path | None = None,
+                        no_acl: bool = False) -> BusSettings:
+    """The router's settings from the command-line options (see the module doc).
 
+    With ``secure_dir`` the router is TLS-only with mutual TLS and the ACL ``acl_file``
+    (default ``secure_dir/acl.json``; ``no_acl``: none). Without it, ``bus_config`` (a JSON
+    file of BusSettings fields) and ``acl_file`` apply to a plain router.
+    """
+    if secure_dir is not None:
+        from wfdmpc.bus.security import router_settings
+
+        if bus_config is not None:
+            raise ValueError("router: --secure DIR and --bus-config FILE exclude each other "
+                             "(the secure router's settings all come from DIR)")
+        if no_acl and acl_file is not None:
+            raise ValueError("router: --acl FILE and --no-acl exclude each other")
+        if not listen:
+            raise ValueError("router: give at least one --listen tls/<host>:<port>")
+        acl = None if no_acl else Path(acl_file or Path(secure_dir) / "acl.json")
+        if acl is not None and not acl.is_file():
+            raise ValueError(f"router: --acl {acl} does not exist (run gen-certs first)")
+        return router_settings(secure_dir, tuple(listen), acl)
+    if no_acl:
+        raise ValueError("router: --no-acl only goes with --secure DIR")
     data = json.loads(Path(bus_config).read_text()) if bus_config else {}
     data["mode"] = "router"
     data["listen"] = list(listen) or data.get("listen", [])
     if not data["listen"]:
-        raise SystemExit("router: give at least one --listen ENDPOINT, e.g. tcp/127.0.0.1:7447")
-    settings = BusSettings.from_dict(data)
+        raise ValueError("router: give at least one --listen ENDPOINT, e.g. tcp/127.0.0.1:7447")
+    if acl_file is not None:
+        data["access_control_file"] = str(acl_file)
+    return BusSettings.from_dict(data)
+
+
+def serve(settings: BusSettings) -> int:
+    """Open the router session, print READY, serve until SIGTERM/SIGINT."""
+    import zenoh
+
     stop = StopFlag()
     session = zenoh.open(settings.to_zenoh())
     try:
-        print(f"router listening on {', '.join(settings.listen)}", flush=True)
+        print(f"READY {session.info.zid()} router listening on {', '.join(settings.listen)}",
+              flush=True)
         while not stop:
             stop.wait(0.5)
     finally:
@@ -30,8 +73,25 @@ def run_router(listen: list[str], bus_config: Path | None) -> int:
     return 0
 
 
+def run_router(listen: list[str], bus_config: Path | None, secure_dir: Path | None = None,
+               acl_file: Path | None = None, no_acl: bool = False) -> int:
+    try:
+        settings = router_bus_settings(listen, bus_config, secure_dir, acl_file, no_acl)
+    except ValueError as err:
+        raise SystemExit(str(err)) from None
+    return serve(settings)
+
+
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("router", help="run a Zenoh router (the hub a deployment connects to)")
     p.add_argument("--listen", action="append", default=[], metavar="ENDPOINT")
     p.add_argument("--bus-config", type=Path, help="JSON file of BusSettings fields (TLS, ...)")
-    p.set_defaults(func=lambda args: run_router(args.listen, args.bus_config))
+    p.add_argument("--secure", type=Path, metavar="DIR",
+                   help="mutual-TLS router with the certificates and acl.json of DIR "
+                        "(written by 'python -m wfdmpc.bus.security gen-certs')")
+    p.add_argument("--acl", type=Path, metavar="FILE",
+                   help="access_control block (JSON) to enforce (default with --secure: "
+                        "DIR/acl.json)")
+    p.add_argument("--no-acl", action="store_true", help="with --secure: TLS only, no ACL")
+    p.set_defaults(func=lambda args: run_router(args.listen, args.bus_config, args.secure,
+                                                args.acl, args.no_acl))

@@ -1,0 +1,68 @@
+"""A deployment over mutual TLS with the router's per-role ACL (:mod:`wfdmpc.bus.security`).
+
+::
+
+    plan = secure_bus_plan(run_dir / "certs", farm="demo", n_agents=9)
+    run_distributed(scenario, run_dir, farm="demo", bus_plan=plan)
+
+Fresh certificates are made for the run (a new CA, the router's, one per role: ``plant``,
+``reference``, ``aggregator``, ``launcher``, ``recorder``, ``agent-<i>``), the router is
+``wfdmpc router --secure DIR`` (TLS only, mTLS, ACL), every role connects as a TLS client with
+its own certificate (``--bus-config DIR/<cn>.bus.json``) and the launcher uses ``launcher``'s.
+The ACL names the farm: pass the same ``farm`` to :func:`run_distributed`.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from pathlib import Path
+
+from wfdmpc.bus.security import gen_certs, role_bus_dict, role_cns, role_settings
+from wfdmpc.bus.zconfig import LOOPBACK, free_loopback_port
+from wfdmpc.launch.deployment import DeploymentBus
+
+LAUNCHER_CN = "launcher"
+
+
+def bus_config_path(cert_dir: str | Path, cn: str) -> Path:
+    """The ``--bus-config`` file of the role with certificate ``cn``."""
+    return Path(cert_dir) / f"{cn}.bus.json"
+
+
+def _cn_of(role: str, n_agents: int) -> str:
+    """Certificate CN of a launcher role name (``agent-3`` and its restarts ``agent-3-r1``)."""
+    if role.startswith("agent-"):
+        turbine = role.removeprefix("agent-").split("-", 1)[0]
+        cn = f"agent-{turbine}"
+    else:
+        cn = role
+    if cn not in role_cns(n_agents):
+        raise ValueError(f"role {role!r} has no certificate (allowed: "
+                         f"{', '.join(role_cns(n_agents))})")
+    return cn
+
+
+def secure_bus_plan(cert_dir: str | Path, farm: str, n_agents: int, port: int | None = None,
+                    host: str = LOOPBACK, extra_cns: Sequence[str] = ()) -> DeploymentBus:
+    """Certificates in ``cert_dir`` and the :class:`DeploymentBus` of an mTLS + ACL run.
+
+    ``port`` (None: a free loopback port) and ``host`` are where the router listens
+    (``tls/<host>:<port>``; ``host`` is also the router certificate's SAN); ``extra_cns``
+    get CA-signed certificates with no rights (a test's ``rogue``).
+    """
+    d = Path(cert_dir)
+    gen_certs(d, farm, n_agents, hosts=(host,), extra_cns=tuple(extra_cns))
+    port = free_loopback_port() if port is None else port
+    endpoint = f"tls/{host}:{port}"
+    for cn in (*role_cns(n_agents), *extra_cns):  # gen-certs wrote the default port
+        bus_config_path(d, cn).write_text(
+            json.dumps(role_bus_dict(d, cn, (endpoint,)), indent=2) + "\n")
+
+    def role_args(name: str) -> list[str]:
+        return ["--bus-config", str(bus_config_path(d, _cn_of(name, n_agents)))]
+
+    return DeploymentBus(
+        router_args=("router", "--listen", endpoint, "--secure", str(d)), port=port,
+        connect=endpoint, launcher=role_settings(d, LAUNCHER_CN, (endpoint,)),
+        role_args=role_args)
