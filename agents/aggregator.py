@@ -24,10 +24,12 @@ import numpy as np
 
 from agents.verifier import Verifier, VerifyResult, VerifyTask
 from wfdmpc.admm.coordinator import AdmmCoordinator
-from wfdmpc.admm.messages import LocalIterate
-from wfdmpc.admm.wire import broadcast_to_bus, iterate_from_bus
+from wfdmpc.admm.messages import Broadcast, LocalIterate
+from wfdmpc.admm.wire import RESTART_STEP, broadcast_to_bus, iterate_from_bus
 from wfdmpc.bus.endpoint import Endpoint, Liveness, Received
 from wfdmpc.bus.schema import (
+    STATUS_CODES,
+    AdmmDone,
     AdmmIterate,
     Command,
     Control,
@@ -63,6 +65,11 @@ class StepState:
     iterates: dict[int, dict[int, tuple[LocalIterate, np.ndarray | None]]] = field(
         default_factory=dict)
     first_seen_s: float = field(default_factory=time.monotonic)
+    reopened: int = 0  # times the step was started again after an agent left mid-step
+    p_ref_live_W: np.ndarray | None = None  # the reference the live agents shared
+    # agents whose answers to the abandoned run may still be in flight: their evaluated
+    # iterates are ignored until their new start-of-step iterate (sent after, same key) is in
+    stale: set[int] = field(default_factory=set)
 
 
 class Aggregator:
@@ -107,6 +114,10 @@ class Aggregator:
             if (st := self._state(msg.step)) is None:
                 return
             it, ct = iterate_from_bus(msg)
+            if it.turbine in st.stale:
+                if it.evaluated:
+                    return
+                st.stale.discard(it.turbine)
             if it.turbine not in self.expected:
                 if it.evaluated:
                     return
@@ -138,7 +149,22 @@ class Aggregator:
                              else self.last_done_step + 1, "reason": reason,
                              "wall_time": time.time()})
         if self.active is not None and i in self.active_live:
-            self._finish(self.coordinator.abort(SolveStatus.TIME_LIMIT), now, aborted=reason)
+            self._reopen(now)
+
+    def _reopen(self, now: float) -> None:
+        """An agent of the running step is gone: the step starts again over the new live set,
+        so that it still ends at the optimum of the live set's QP (verified like any other)."""
+        s = self.active
+        st = self.steps[s]
+        b = Broadcast(step=s, iteration=self.waiting_iteration + 1,
+                      price=np.zeros(self.coordinator.M), mean_force_N=np.zeros(self.coordinator.M),
+                      mix=np.zeros(0), restart=True, done=False, select_iteration=RESTART_STEP)
+        self.publish(self.ctx.keys.admm_broadcast(), broadcast_to_bus(b, self._time_s(s)))
+        st.iterates.clear()
+        st.stale = set(self.active_live)
+        st.first_seen_s = now
+        st.reopened += 1
+        self.active = None  # _start opens it again once the live agents' first iterates are in
 
     # -- progress -------------------------------------------------------------------------
     def tick(self, now: float) -> None:
@@ -164,8 +190,13 @@ class Aggregator:
                 self._drop(i, "silent at step start", now)
         live = arrived
         # Turbines outside the live set hold their setpoints; what they produce is not shared.
-        others_W = sum(st.measured_power_W.get(i, 0.0) for i in range(self.n) if i not in live)
+        others = [i for i in range(self.n) if i not in live]
+        if any(i not in st.measured_power_W for i in others) \
+                and now - st.first_seen_s < self.d.iteration_timeout_s:
+            return False  # their measurements are still on the way
+        others_W = sum(st.measured_power_W.get(i, 0.0) for i in others)
         p_ref = np.asarray(st.reference.p_ref_W, dtype=float) - others_W
+        st.p_ref_live_W = p_ref
         self.coordinator.begin_step(s, p_ref, live)
         self.active, self.active_live = s, live
         self.step_t0 = now
@@ -210,20 +241,22 @@ class Aggregator:
             "live": len(live), "admm_wall_s": now - self.step_t0,
             "primal_residual": stats.primal[-1] if stats.primal else float("nan"),
             "dual_residual": stats.dual[-1] if stats.dual else float("nan"),
-            "restarts": stats.restarts, "aborted": aborted,
+            "restarts": stats.restarts, "aborted": aborted, "reopened": st.reopened,
         }
+        # tell the plant which turbines owe it a setpoint for this step (the others hold theirs)
+        self.publish(self.ctx.keys.admm_done(), AdmmDone(
+            step=s, iteration=stats.iterations, time_s=self._time_s(s),
+            status=STATUS_CODES.index(stats.status.value), live=np.array(live, dtype=float)))
         sel = b.select_iteration
         chosen = st.iterates.get(sel, {})
         if (self.verifier is not None and sel >= 0 and all(i in chosen for i in live)
                 and all(i in st.step_data for i in live) and st.reference is not None):
-            others_W = sum(st.measured_power_W.get(i, 0.0) for i in range(self.n)
-                           if i not in self.active_live)
             sd = [st.step_data[i] for i in live]
             self.verifier.submit(VerifyTask(
                 step=s, live=tuple(live), U_ms=np.array([d.U_ms for d in sd]),
                 ct_filtered=np.array([d.ct_filtered for d in sd]),
                 ct_prev=np.array([d.ct_prev for d in sd]),
-                p_ref_W=np.asarray(st.reference.p_ref_W, dtype=float) - others_W,
+                p_ref_W=np.asarray(st.p_ref_live_W, dtype=float),
                 ct_dist=np.array([chosen[i][1] for i in live]), info=record))
         else:
             record.update(verified=False)

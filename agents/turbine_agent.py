@@ -15,7 +15,7 @@ import time
 import numpy as np
 
 from wfdmpc.admm.agent import AdmmAgent
-from wfdmpc.admm.wire import broadcast_from_bus, iterate_to_bus
+from wfdmpc.admm.wire import RESTART_STEP, broadcast_from_bus, iterate_to_bus
 from wfdmpc.bus.endpoint import Endpoint, Received
 from wfdmpc.bus.schema import AdmmBroadcast, Command, Control, Kind, Measurement, Setpoint, StepData
 from wfdmpc.control.observer import estimator_settings
@@ -79,6 +79,10 @@ class TurbineAgent:
         if self.step is None or msg.step != self.step:
             return []  # a broadcast of a step this agent is not in (late join, stale)
         keys, b = self.ctx.keys, broadcast_from_bus(msg)
+        if b.select_iteration == RESTART_STEP:
+            # another agent left mid-step: open the step again over the new live set
+            first = self.admm.begin_step(msg.step, self.U_ms, self.ct_filtered, self.ct_prev)
+            return [(keys.admm_iterate(self.turbine), iterate_to_bus(first, self.time_s, None))]
         if b.done:
             if b.select_iteration >= 0:
                 c0 = float(self.admm.finish(b)[0])

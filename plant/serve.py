@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from wfdmpc.bus.endpoint import Endpoint, Liveness, Received
-from wfdmpc.bus.schema import Command, Control, Kind, Measurement, Setpoint
+from wfdmpc.bus.schema import AdmmDone, Command, Control, Kind, Measurement, Setpoint
 from wfdmpc.closedloop.loop import SUMMARY_EVERY_STEPS, History
 from wfdmpc.closedloop.series import RUN_SERIES
 from wfdmpc.closedloop.summary import run_summary
@@ -65,6 +65,7 @@ class PlantServer:
         self.steps_missed = 0
         self.setpoint_violations = 0
         self.fresh: dict[int, Setpoint] = {}
+        self.decided: set[int] | None = None  # the ADMM live set of this step, once announced
 
     def _handle(self, event: object, step: int) -> None:
         if is_launcher_gone(event, self.ctx):
@@ -79,6 +80,8 @@ class PlantServer:
             m = event.message
             if isinstance(m, Setpoint) and m.step == step:
                 self.fresh[m.turbine] = m
+            elif isinstance(m, AdmmDone) and m.step == step:
+                self.decided = {int(i) for i in m.live if 0 <= int(i) < self.n}
             elif isinstance(m, Control) and m.command is Command.STOP:
                 self.stop.set()
 
@@ -105,8 +108,12 @@ class PlantServer:
         t_pub = time.monotonic()
         deadline = t_pub + self.ctx.scenario.distributed.step_timeout_s
         self.fresh = {}
+        self.decided = None
         while not self.stop:
-            waiting = self.agents_alive - set(self.fresh)
+            # whom to wait for: the agents in the step's ADMM once the aggregator says so,
+            # until then every agent that is alive
+            owed = self.agents_alive if self.decided is None else self.decided & self.agents_alive
+            waiting = owed - set(self.fresh)
             if not waiting:
                 break
             now = time.monotonic()
@@ -116,7 +123,8 @@ class PlantServer:
             if event is not None:
                 self._handle(event, t)
         control_s = time.monotonic() - t_pub
-        self.steps_missed += len(self.agents_alive - set(self.fresh))
+        owed = self.agents_alive if self.decided is None else self.decided & self.agents_alive
+        self.steps_missed += len(owed - set(self.fresh))
         for i, sp in self.fresh.items():
             if self._check_setpoint(sp):
                 self.p_star[i], self.ct_cmd[i] = sp.power_setpoint_W, sp.ct_command
@@ -144,6 +152,7 @@ def run_plant_server(ctx: RoleContext, start_now: bool = False) -> int:
     wall0 = time.perf_counter()
     with Endpoint(ctx.bus, keys, "plant", 0, ctx.limits) as bus:
         bus.subscribe(keys.setpoints(), Kind.SETPOINT)
+        bus.subscribe(keys.admm_done(), Kind.ADMM_DONE)
         bus.subscribe(keys.control(), Kind.CONTROL)
         server = PlantServer(ctx, bus, stop)
         # wait for the launcher's START (or start at once when run by hand with --start-now)

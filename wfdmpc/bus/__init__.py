@@ -8,6 +8,7 @@ from wfdmpc.bus.codec import BadMessage, Limits, decode, encode
 from wfdmpc.bus.keys import FarmKeys
 from wfdmpc.bus.schema import (
     AdmmBroadcast,
+    AdmmDone,
     AdmmIterate,
     Command,
     Control,
@@ -22,7 +23,7 @@ from wfdmpc.bus.schema import (
 from wfdmpc.bus.zconfig import BusSettings, free_loopback_port
 
 __all__ = [
-    "AdmmBroadcast", "AdmmIterate", "BadMessage", "BusSettings", "Command", "Control",
+    "AdmmBroadcast", "AdmmDone", "AdmmIterate", "BadMessage", "BusSettings", "Command", "Control",
     "FarmKeys", "Kind", "Limits", "Measurement", "Message", "Reference", "Setpoint", "StepData",
     "Verification", "decode", "encode", "free_loopback_port",
 ]

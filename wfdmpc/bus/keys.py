@@ -16,6 +16,8 @@ wfdmpc/<farm>/agent/stepdata/<i>  STEP_DATA       agent i → aggregator      ye
                                                   (data it used; verified)
 wfdmpc/<farm>/admm/iterate/<i>    ADMM_ITERATE    agent i → aggregator      yes
 wfdmpc/<farm>/admm/broadcast      ADMM_BROADCAST  aggregator → agents       no
+wfdmpc/<farm>/admm/done           ADMM_DONE       aggregator → plant        no
+                                                  (step decided; live set)
 wfdmpc/<farm>/verify              VERIFICATION    aggregator → recorder     no
 wfdmpc/<farm>/control             CONTROL         launcher / plant → all    no
                                                   (start / step / stop)
@@ -53,6 +55,7 @@ TOPICS: Final[dict[str, str]] = {
     "step_data": "agent/stepdata/{i}",
     "admm_iterate": "admm/iterate/{i}",
     "admm_broadcast": "admm/broadcast",
+    "admm_done": "admm/done",
     "verification": "verify",
     "control": "control",
 }
@@ -128,6 +131,9 @@ class FarmKeys:
 
     def admm_broadcast(self) -> str:
         return self.topic_key("admm_broadcast")
+
+    def admm_done(self) -> str:
+        return self.topic_key("admm_done")
 
     def verification(self) -> str:
         return self.topic_key("verification")

@@ -49,6 +49,7 @@ class Kind(enum.IntEnum):
     ADMM_BROADCAST = 6
     VERIFICATION = 7
     CONTROL = 8
+    ADMM_DONE = 9
 
 
 class Command(enum.IntEnum):
@@ -179,8 +180,27 @@ class Control:
     turbine: int = -1  # −1: not from/for a turbine
 
 
+@dataclass(frozen=True, eq=False)
+class AdmmDone:
+    """Aggregator → plant: step ``step`` is decided; ``live`` lists the turbines (0-based ids, as
+    floats on the wire) whose agents took part and owe the plant a setpoint. ``iteration`` is
+    the number of ADMM iterations; ``status`` a ``SolveStatus`` code (see STATUS_CODES)."""
+
+    KIND: ClassVar[Kind] = Kind.ADMM_DONE
+    step: int
+    iteration: int
+    time_s: float
+    status: int
+    live: np.ndarray
+
+
+# SolveStatus values in the order of their codes on the wire (AdmmDone.status).
+STATUS_CODES: tuple[str, ...] = ("optimal", "optimal_inaccurate", "max_iterations", "time_limit",
+                                 "infeasible", "error")
+MAX_TURBINES = 100_000
+
 Message = (Measurement | Setpoint | Reference | StepData | AdmmIterate | AdmmBroadcast
-           | Verification | Control)
+           | Verification | Control | AdmmDone)
 
 
 # ---- the table -------------------------------------------------------------------------------
@@ -256,7 +276,7 @@ SPECS: dict[Kind, KindSpec] = {
     Kind.ADMM_BROADCAST: KindSpec(AdmmBroadcast, "none", True, (
         ScalarSpec("done", 0.0, 1.0, "", "bool"),
         ScalarSpec("restart", 0.0, 1.0, "", "bool"),
-        ScalarSpec("select_iteration", -1, ITERATION_MAX, "", "int"),
+        ScalarSpec("select_iteration", -2, ITERATION_MAX, "", "int"),  # −2: re-open the step
     ), arrays=(
         ArraySpec("price", -ITERATE_MAX, ITERATE_MAX),
         ArraySpec("mean_force_N", -THRUST_MAX_N * 10, THRUST_MAX_N * 10, "N"),
@@ -271,6 +291,9 @@ SPECS: dict[Kind, KindSpec] = {
         ScalarSpec("admm_wall_s", 0.0, 1e6, "s"),
         ScalarSpec("central_wall_s", 0.0, 1e6, "s"),
     )),
+    Kind.ADMM_DONE: KindSpec(AdmmDone, "none", True, (
+        ScalarSpec("status", 0, len(STATUS_CODES) - 1, "", "int"),
+    ), arrays=(ArraySpec("live", 0.0, MAX_TURBINES - 1, "", (0, MAX_TURBINES)),)),
     Kind.CONTROL: KindSpec(Control, "optional", False, (
         ScalarSpec("command", min(Command), max(Command), "", "command"),
     )),

@@ -14,7 +14,7 @@ if TYPE_CHECKING:
 
 def run_summary(meta: dict, history: History, params: QPParameters, wall_s: float,
                 status: str) -> dict:
-    """Metrics of the steps recorded so far; ``status`` is incomplete (so far), complete or failed."""
+    """Metrics of the steps recorded so far; ``status``: incomplete (so far), complete, failed."""
     from wfdmpc.metrics import summarise
 
     out = {**meta, "status": status, "steps": history.steps, "wall_s": wall_s}

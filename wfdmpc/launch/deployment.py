@@ -13,11 +13,13 @@ import signal
 import socket
 import time
 from collections.abc import Callable
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
 
+from wfdmpc.bus.zconfig import BusSettings
 from wfdmpc.config import Scenario, scenario_to_toml
 from wfdmpc.io.summary import write_json_atomic
 from wfdmpc.launch.faults import Fault
@@ -35,6 +37,33 @@ class DeploymentError(RuntimeError):
     """The deployment could not start or a role crashed."""
 
 
+@dataclass(frozen=True)
+class DeploymentBus:
+    """How a deployment's processes reach each other: the router and each role's bus options.
+
+    ``router_args``: the router role's command line after ``wfdmpc``; ``port``: the router's
+    TCP/TLS port, waited for before the roles start; ``connect``: the endpoint the roles connect
+    to; ``role_args(name)``: extra options of role ``name`` (e.g. ``--bus-config FILE`` for its
+    TLS certificate); ``launcher``: the launcher's own session settings.
+    """
+
+    router_args: tuple[str, ...]
+    port: int
+    connect: str
+    launcher: BusSettings
+    role_args: Callable[[str], list[str]] = field(default=lambda name: [])
+
+    @classmethod
+    def loopback(cls) -> DeploymentBus:
+        """A plain-TCP router on a free loopback port (the default)."""
+        from wfdmpc.bus.zconfig import free_loopback_port
+
+        port = free_loopback_port()
+        endpoint = f"tcp/127.0.0.1:{port}"
+        return cls(router_args=("router", "--listen", endpoint), port=port, connect=endpoint,
+                   launcher=BusSettings(mode="client", connect=(endpoint,)))
+
+
 def _wait_port(port: int, timeout_s: float, group: ProcessGroup) -> None:
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
@@ -49,14 +78,15 @@ def _wait_port(port: int, timeout_s: float, group: ProcessGroup) -> None:
 
 def run_distributed(scenario: Scenario, out_dir: Path, *, progress: bool = True,
                     faults: list[Fault] | None = None, farm: str = DEFAULT_FARM,
-                    on_start: Callable[[Endpoint], None] | None = None) -> dict:
+                    on_start: Callable[[Endpoint], None] | None = None,
+                    bus_plan: DeploymentBus | None = None) -> dict:
     """Run ``scenario`` with one process per role; return the merged summary.
 
     ``on_start(bus)`` is called with the launcher's own bus endpoint right after the run
-    starts (tests use it to put hostile messages on the roles' keys).
+    starts (tests use it to put hostile messages on the roles' keys). ``bus_plan`` says how the
+    processes connect (default: a plain router on loopback).
     """
     from plant import spun_up_farm
-    from wfdmpc.bus.zconfig import free_loopback_port
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -66,25 +96,28 @@ def run_distributed(scenario: Scenario, out_dir: Path, *, progress: bool = True,
     scenario_path.write_text(scenario_to_toml(scenario))
     spun_up_farm(scenario.plant)  # fill the spin-up cache once, before the roles need it
     n = scenario.plant.turbines.count
-    port = free_loopback_port()
-    endpoint = f"tcp/127.0.0.1:{port}"
-    common = ["--scenario", str(scenario_path), "--connect", endpoint, "--farm", farm,
+    plan = bus_plan or DeploymentBus.loopback()
+    common = ["--scenario", str(scenario_path), "--connect", plan.connect, "--farm", farm,
               "--run-dir", str(out_dir), "--follow-launcher"]
+
+    def args_of(name: str, role: list[str]) -> list[str]:
+        return [*role, *common, *plan.role_args(name)]
+
     faults = sorted(faults or [])
     wall0 = time.perf_counter()
     status = "failed"
     with ProcessGroup(out_dir / "logs") as group:
-        group.start("router", ["router", "--listen", endpoint])
-        _wait_port(port, ROUTER_WAIT_S, group)
-        bus = _launcher_endpoint(scenario, endpoint, farm)
+        group.start("router", list(plan.router_args))
+        _wait_port(plan.port, ROUTER_WAIT_S, group)
+        bus = _launcher_endpoint(scenario, plan.launcher, farm)
         try:
-            group.start("plant", ["plant", "serve", *common])
-            group.start("reference", ["reference", *common])
-            group.start("aggregator", ["aggregator", *common])
+            group.start("plant", args_of("plant", ["plant", "serve"]))
+            group.start("reference", args_of("reference", ["reference"]))
+            group.start("aggregator", args_of("aggregator", ["aggregator"]))
             for i in range(n):
-                group.start(f"agent-{i}", ["agent", "--turbine", str(i), *common])
+                group.start(f"agent-{i}", args_of(f"agent-{i}", ["agent", "--turbine", str(i)]))
             _wait_tokens(bus, group, n, scenario.distributed.startup_timeout_s)
-            status = _drive(bus, group, scenario, faults, common, progress, on_start)
+            status = _drive(bus, group, scenario, faults, args_of, progress, on_start)
         finally:
             bus.close()  # roles that follow the launcher see its token go and exit
             group.wait([r for r in group.roles if r != "router"], SHUTDOWN_WAIT_S)
@@ -93,15 +126,14 @@ def run_distributed(scenario: Scenario, out_dir: Path, *, progress: bool = True,
     return summary
 
 
-def _launcher_endpoint(scenario: Scenario, endpoint: str, farm: str):
+def _launcher_endpoint(scenario: Scenario, settings: BusSettings, farm: str):
     from wfdmpc.bus.codec import Limits
     from wfdmpc.bus.endpoint import Endpoint
     from wfdmpc.bus.keys import FarmKeys
     from wfdmpc.bus.schema import Kind
-    from wfdmpc.bus.zconfig import BusSettings
 
     keys = FarmKeys(farm)
-    bus = Endpoint(BusSettings(mode="client", connect=(endpoint,)), keys, "launcher",
+    bus = Endpoint(settings, keys, "launcher",
                    LAUNCHER_ID, Limits(scenario.plant.turbines.count, scenario.control.horizon))
     bus.subscribe(keys.control(), Kind.CONTROL)
     return bus
@@ -124,7 +156,7 @@ def _wait_tokens(bus, group: ProcessGroup, n: int, timeout_s: float) -> None:
 
 
 def _drive(bus, group: ProcessGroup, scenario: Scenario, faults: list[Fault],
-           common: list[str], progress: bool, on_start) -> str:
+           args_of: Callable[[str, list[str]], list[str]], progress: bool, on_start) -> str:
     """Start the run, follow the plant's steps, inject faults; returns the run status."""
     from tqdm import tqdm
 
@@ -167,7 +199,7 @@ def _drive(bus, group: ProcessGroup, scenario: Scenario, faults: list[Fault],
                 thaw.remove((step_at, role))
             while pending and pending[0].at_s <= t_s:
                 f = pending.pop(0)
-                _inject(f, group, common, restarts, thaw, h)
+                _inject(f, group, args_of, restarts, thaw, h)
                 _log_fault(group.log_dir, f, msg.step)
     finally:
         bar.close()
@@ -178,8 +210,8 @@ def _agent_role(group: ProcessGroup, turbine: int, restarts: dict[int, int]) -> 
     return f"agent-{turbine}" if r == 0 else f"agent-{turbine}-r{r}"
 
 
-def _inject(f: Fault, group: ProcessGroup, common: list[str], restarts: dict[int, int],
-            thaw: list[tuple[int, str]], h: float) -> None:
+def _inject(f: Fault, group: ProcessGroup, args_of: Callable[[str, list[str]], list[str]],
+            restarts: dict[int, int], thaw: list[tuple[int, str]], h: float) -> None:
     role = _agent_role(group, f.turbine, restarts)
     if f.kind == "kill":
         group.signal(role, signal.SIGKILL)
@@ -192,7 +224,7 @@ def _inject(f: Fault, group: ProcessGroup, common: list[str], restarts: dict[int
             group.roles[role].popen.wait(timeout=10)
         restarts[f.turbine] = restarts.get(f.turbine, 0) + 1
         group.start(_agent_role(group, f.turbine, restarts),
-                    ["agent", "--turbine", str(f.turbine), *common])
+                    args_of(f"agent-{f.turbine}", ["agent", "--turbine", str(f.turbine)]))
 
 
 def _log_fault(log_dir: Path, f: Fault, step: int) -> None:
@@ -200,6 +232,22 @@ def _log_fault(log_dir: Path, f: Fault, step: int) -> None:
         fh.write(json.dumps({"kind": f.kind, "turbine": f.turbine, "at_s": f.at_s,
                              "duration_s": f.duration_s, "step": step,
                              "wall_time": time.time()}) + "\n")
+
+
+def _drop_detection_s_max(out_dir: Path, dropped: list[dict]) -> float | None:
+    """Wall seconds from each injected kill/freeze to the aggregator's exclusion of that agent."""
+    path = Path(out_dir) / "logs" / "faults.jsonl"
+    if not path.exists():
+        return None
+    delays = []
+    for line in path.read_text().splitlines():
+        f = json.loads(line)
+        if f["kind"] not in ("kill", "freeze"):
+            continue
+        after = [d["wall_time"] - f["wall_time"] for d in dropped
+                 if d["turbine"] == f["turbine"] and d["wall_time"] >= f["wall_time"] - 1e-3]
+        delays.append(min(after) if after else float("inf"))
+    return max(delays) if delays else None
 
 
 def merge_results(out_dir: Path, n_turbines: int, wall_s: float, status: str) -> dict:
@@ -249,6 +297,7 @@ def merge_results(out_dir: Path, n_turbines: int, wall_s: float, status: str) ->
         "pss_MB_per_agent": float(np.median([r["pss_MB"] for r in agents]))
         if agents and all(r.get("pss_MB") is not None for r in agents) else None,
         "agents_dropped": len(dropped),
+        "drop_detection_s_max": _drop_detection_s_max(out_dir, dropped),
         "agents_rejoined": len(agg.get("rejoined", [])),
     })
     return summary

@@ -127,7 +127,11 @@ def write_role_report(ctx: RoleContext, name: str, counters: BusCounters, **extr
         return
     out = Path(ctx.run_dir) / "roles"
     out.mkdir(parents=True, exist_ok=True)
-    write_json_atomic(out / f"{name}.json", {
+    path, restart = out / f"{name}.json", 0
+    while path.exists():  # a restarted role keeps its predecessor's report
+        restart += 1
+        path = out / f"{name}-r{restart}.json"
+    write_json_atomic(path, {
         "name": name, "pid": os.getpid(), "peak_rss_MB": peak_rss_MB(), "pss_MB": pss_MB(),
         "messages_sent": sum(counters.sent.values()),
         "messages_received": sum(counters.received.values()),

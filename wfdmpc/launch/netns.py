@@ -1,0 +1,127 @@
+"""``python -m wfdmpc.launch.netns``: the launcher's session for roles started elsewhere.
+
+When the roles of a deployment run on other hosts (or in network namespaces, see
+``deploy/netns/deployment.py``), nobody holds their processes; this small session only does
+the launcher's bus part: it waits for the liveliness token of every role (plant, reference,
+aggregator, agent 0..N-1), publishes ``START``, follows the plant's ``STEP`` barrier until its
+``STOP`` (or until the plant's token goes), and exits. Its own token is the ``launcher`` one:
+roles started with ``--follow-launcher`` leave when it goes. It prints one JSON line::
+
+    {"status": "complete", "steps": 10, "startup_s": 8.1, "run_s": 6.3}
+
+``status`` is ``complete`` (the plant stopped after its last step), ``incomplete`` (it stopped
+early or left), ``no-start`` (a token never came) or ``timeout``. Exit code 0 only if complete.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from dataclasses import dataclass
+from typing import Any
+
+from wfdmpc.bus.zconfig import BusSettings
+from wfdmpc.config import Scenario
+from wfdmpc.launch.role import DEFAULT_FARM, LAUNCHER_ID, bus_settings
+
+POLL_S = 0.2
+
+
+@dataclass(frozen=True)
+class DriveResult:
+    """What the session saw: ``status`` (see the module doc), steps announced, durations (s)."""
+
+    status: str
+    steps: int
+    startup_s: float
+    run_s: float
+    missing: tuple[str, ...] = ()
+
+    def to_dict(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"status": self.status, "steps": self.steps,
+                               "startup_s": self.startup_s, "run_s": self.run_s}
+        if self.missing:
+            out["missing_tokens"] = list(self.missing)
+        return out
+
+
+def needed_tokens(n_turbines: int) -> set[tuple[str, str]]:
+    """(role, id) of every token a run needs before START."""
+    need = {("plant", "0"), ("reference", "0"), ("aggregator", "0")}
+    return need | {("agent", str(i)) for i in range(n_turbines)}
+
+
+def drive(settings: BusSettings, scenario: Scenario, farm: str = DEFAULT_FARM,
+          startup_timeout_s: float | None = None, run_timeout_s: float = 600.0) -> DriveResult:
+    """Wait for the tokens, START, follow the steps until STOP; see the module doc.
+
+    ``startup_timeout_s``: None takes the scenario's ``distributed.startup_timeout_s``;
+    ``run_timeout_s`` bounds the run after START (s).
+    """
+    from wfdmpc.bus.codec import Limits
+    from wfdmpc.bus.endpoint import Endpoint, Liveness, Received
+    from wfdmpc.bus.keys import FarmKeys
+    from wfdmpc.bus.schema import Command, Control, Kind
+
+    keys = FarmKeys(farm)
+    n = scenario.plant.turbines.count
+    steps = scenario.controlled_steps
+    wait_s = scenario.distributed.startup_timeout_s if startup_timeout_s is None \
+        else startup_timeout_s
+    t0 = time.monotonic()
+    with Endpoint(settings, keys, "launcher", LAUNCHER_ID,
+                  Limits(n, scenario.control.horizon)) as bus:
+        bus.subscribe(keys.control(), Kind.CONTROL)
+        need = needed_tokens(n)
+        while not need <= bus.alive_peers():
+            if time.monotonic() - t0 > wait_s:
+                missing = tuple(sorted(f"{r}/{i}" for r, i in need - bus.alive_peers()))
+                return DriveResult("no-start", 0, time.monotonic() - t0, 0.0, missing)
+            bus.recv(timeout_s=POLL_S)
+        t_start = time.monotonic()
+        bus.publish(keys.control(), Control(step=0, time_s=0.0, command=Command.START))
+        done = 0
+        while time.monotonic() - t_start < run_timeout_s:
+            event = bus.recv(timeout_s=POLL_S)
+            if isinstance(event, Liveness) and event.role == "plant" and not event.alive:
+                return DriveResult("complete" if done >= steps else "incomplete", done,
+                                   t_start - t0, time.monotonic() - t_start)
+            if not (isinstance(event, Received) and isinstance(event.message, Control)):
+                continue
+            msg = event.message
+            if msg.command is Command.STEP:
+                done = max(done, msg.step + 1)
+            elif msg.command is Command.STOP:
+                return DriveResult("complete" if msg.step + 1 >= steps else "incomplete", done,
+                                   t_start - t0, time.monotonic() - t_start)
+        return DriveResult("timeout", done, t_start - t0, time.monotonic() - t_start)
+
+
+def main(argv: list[str] | None = None) -> int:
+    from wfdmpc.config import load_scenario
+
+    ap = argparse.ArgumentParser(prog="python -m wfdmpc.launch.netns", description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--scenario", required=True, help="scenario name or TOML file (the roles')")
+    ap.add_argument("--connect", action="append", default=[], metavar="ENDPOINT",
+                    required=True, help="the router, e.g. tcp/10.77.0.1:7447")
+    ap.add_argument("--bus-config", default=None, help="JSON file of BusSettings fields")
+    ap.add_argument("--farm", default=DEFAULT_FARM)
+    ap.add_argument("--startup-timeout", type=float, default=None, metavar="S")
+    ap.add_argument("--run-timeout", type=float, default=600.0, metavar="S")
+    args = ap.parse_args(argv)
+    args.bus_mode, args.listen = "client", []
+    try:
+        result = drive(bus_settings(args), load_scenario(args.scenario), args.farm,
+                       args.startup_timeout, args.run_timeout)
+    except ValueError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    print(json.dumps(result.to_dict()), flush=True)
+    return 0 if result.status == "complete" else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
