@@ -1,8 +1,11 @@
-"""``python -m deploy.netns {up,down,status,run,probe}`` — see :mod:`deploy.netns.topology`.
+"""``python -m deploy.netns {up,down,status,run,probe,deploy}`` — see :mod:`deploy.netns.topology`.
 
 ``run HOSTS.json`` builds the topology, runs the hosts file, prints the exit codes as JSON and
 always tears the topology down (``--keep`` leaves it up). ``probe`` is ``run`` on the built-in
-``hosts.probe.json`` and prints the pinger's round-trip report (JSON).
+``hosts.probe.json`` and prints the pinger's round-trip report (JSON). ``deploy SCENARIO --out
+DIR`` runs the real roles across the namespaces (:mod:`deploy.netns.deployment`) and prints
+the run's summary numbers (JSON); ``--delay-ms/--loss/--retransmit-ms/--drop`` impair every
+role's link in the transport, ``--netem`` on the hosts' links.
 """
 
 from __future__ import annotations
@@ -39,6 +42,24 @@ def probe(log_dir: Path, netem: str | None, timeout_s: float = 120.0) -> dict:
     return {"netem": netem, "exit_codes": codes, **report}
 
 
+DEPLOY_REPORT = ("status", "steps", "verified_steps", "admm_iterations_mean",
+                 "admm_iterations_max", "admm_status_counts", "step_wall_s_median",
+                 "step_wall_s_max", "max_ct_gap_vs_centralized", "ct_bound_violations",
+                 "ct_rate_violations", "steps_missed", "rms_tracking_error_W", "wall_s", "netns")
+
+
+def deploy(args: argparse.Namespace) -> dict:
+    from deploy.netns.deployment import run_netns_deployment
+    from wfdmpc.bus.impairment import Impairment
+    from wfdmpc.config import load_scenario, with_overrides
+
+    scenario = with_overrides(load_scenario(args.scenario), list(args.set))
+    imp = Impairment(delay_ms=args.delay_ms, loss=args.loss, retransmit_ms=args.retransmit_ms,
+                     drop=args.drop, seed=args.seed)
+    return run_netns_deployment(scenario, args.out, farm=args.farm,
+                                impairment=imp if imp.active else None, netem=args.netem)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m deploy.netns", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -53,7 +74,18 @@ def main(argv: list[str] | None = None) -> int:
     r.add_argument("--keep", action="store_true", help="leave the topology up afterwards")
     p = sub.add_parser("probe", help="pub/sub + liveliness round trips agents → router → agg")
     p.add_argument("--logs", type=Path, default=None)
-    for q in (u, r, p):
+    d = sub.add_parser("deploy", help="run a scenario with the real roles across the hosts")
+    d.add_argument("scenario", help="scenario name or TOML file")
+    d.add_argument("--out", type=Path, required=True, help="run directory")
+    d.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="scenario override (repeatable), e.g. run.duration_s=10")
+    d.add_argument("--farm", default="farm")
+    d.add_argument("--delay-ms", type=float, default=0.0, help="transport impairment: delay")
+    d.add_argument("--loss", type=float, default=0.0, help="… loss probability (resent)")
+    d.add_argument("--retransmit-ms", type=float, default=200.0, help="… retransmission timeout")
+    d.add_argument("--drop", type=float, default=0.0, help="… true drop probability")
+    d.add_argument("--seed", type=int, default=0)
+    for q in (u, r, p, d):
         q.add_argument("--netem", default=None, help="e.g. 'delay 20ms loss 5%%'")
     args = ap.parse_args(argv)
     try:
@@ -67,6 +99,10 @@ def main(argv: list[str] | None = None) -> int:
             codes = run(args.hosts_file, args.logs, args.timeout, args.netem, args.keep)
             print(json.dumps({"exit_codes": codes, "logs": str(args.logs)}))
             return 0 if all(c == 0 for c in codes.values()) else 1
+        elif args.command == "deploy":
+            summary = deploy(args)
+            print(json.dumps({k: summary.get(k) for k in DEPLOY_REPORT}))
+            return 0 if summary.get("status") == "complete" else 1
         else:
             logs = args.logs or Path(tempfile.mkdtemp(prefix="wfd-netns-"))
             report = probe(logs, args.netem)

@@ -11,7 +11,7 @@ from __future__ import annotations
 import json
 
 import pytest
-from netns_runs import run_dir_fixture
+from deploy_runs import run_dir_fixture
 
 from deploy.netns import topology
 from deploy.netns.deployment import PLACEMENT
@@ -36,7 +36,7 @@ def test_run_across_namespaces_completes_verified_without_violations(run) -> Non
     assert summary["max_ct_gap_vs_centralized"] <= 1e-3
     assert summary["max_rel_objective_gap"] <= 1e-4
     assert summary["ct_bound_violations"] == 0 and summary["ct_rate_violations"] == 0
-    assert summary["steps_missed"] == 0 and summary["setpoints_refused"] == 0
+    assert summary["steps_missed"] == 0 and summary["setpoints_clamped"] == 0
     # every role ran in its own host namespace and wrote its report to the shared run dir
     logs = {p.name for p in (out / "logs").glob("*.log")}
     for role in ("plant", "reference", "aggregator", *(f"agent-{i}" for i in range(n))):

@@ -13,7 +13,7 @@ from __future__ import annotations
 import json
 
 import pytest
-from netns_runs import run_dir_fixture
+from deploy_runs import run_dir_fixture
 
 from deploy.netns import topology
 from wfdmpc.bus.impairment import Impairment
@@ -32,7 +32,7 @@ def test_impaired_run_completes_without_violations(run) -> None:
     assert summary["netns"]["impairment"]["loss"] == IMPAIRMENT.loss
     assert summary["verified_steps"] == STEPS
     assert summary["ct_bound_violations"] == 0 and summary["ct_rate_violations"] == 0
-    assert summary["steps_missed"] == 0 and summary["setpoints_refused"] == 0
+    assert summary["steps_missed"] == 0 and summary["setpoints_clamped"] == 0
 
 
 def test_every_admm_iteration_paid_the_link_delay(run) -> None:

@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import zenoh
+from deploy_runs import shared_cache
 
 from wfdmpc.bus.codec import Limits, encode
 from wfdmpc.bus.endpoint import Endpoint, Received
@@ -168,7 +169,7 @@ class Attack:
 def runs(tmp_path_factory):
     base = tmp_path_factory.mktemp("secure")
     old = os.environ.get("WFDMPC_CACHE")
-    os.environ["WFDMPC_CACHE"] = str(base / "cache")
+    os.environ["WFDMPC_CACHE"] = str(shared_cache(tmp_path_factory))
     try:
         sc = with_overrides(load_scenario("wfsim-9turb"),
                             [f"run.duration_s={float(STEPS)}", "plant.time.spinup_s=150.0"])
@@ -202,7 +203,7 @@ def test_secure_run_completes_verified_with_the_plain_runs_metrics(runs) -> None
         assert run["agent_processes"] == sc.plant.turbines.count
         assert run["max_ct_gap_vs_centralized"] <= 1e-3
         assert run["ct_bound_violations"] == 0 and run["ct_rate_violations"] == 0
-        assert run["steps_missed"] == 0 and run["setpoints_refused"] == 0
+        assert run["steps_missed"] == 0 and run["setpoints_clamped"] == 0
     for key in METRICS:
         assert secure[key] == pytest.approx(plain[key], rel=1e-6), key
     a, b = _records(base / "plain"), _records(base / "secure")
