@@ -18,7 +18,7 @@ from wfdmpc.admm.agent import AdmmAgent
 from wfdmpc.admm.wire import RESTART_STEP, broadcast_from_bus, iterate_to_bus
 from wfdmpc.bus.endpoint import Endpoint, Received
 from wfdmpc.bus.schema import AdmmBroadcast, Command, Control, Kind, Measurement, Setpoint, StepData
-from wfdmpc.control.observer import estimator_settings
+from wfdmpc.control.observer import estimator_settings, readings_for
 from wfdmpc.control.params import qp_parameters
 from wfdmpc.control.setpoint import power_setpoint_W
 from wfdmpc.estimator import TurbineEstimator
@@ -62,7 +62,8 @@ class TurbineAgent:
             self.estimator = TurbineEstimator(p, self.estimator_settings,
                                               U0=max(m.U_disk_ms, 0.5), ct0=m.ct_applied)
             self.ct_prev = float(m.ct_command)
-        est = self.estimator.step(m.ct_command, power_W=m.power_W, thrust_N=m.thrust_N)
+        est = self.estimator.step(m.ct_command, **readings_for(
+            self.estimator_settings, m.power_W, m.thrust_N, m.ct_applied, m.U_disk_ms))
         self.estimates_rejected += int(est.rejected)
         self.U_ms = max(float(est.U_ms), 0.0)
         self.ct_filtered = float(np.clip(est.ct_filtered, p.ct_min, p.ct_max))

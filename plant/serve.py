@@ -63,7 +63,7 @@ class PlantServer:
         self.ct_cmd = np.asarray(meas.ct_command, dtype=float).copy()
         self.agents_alive: set[int] = set(range(self.n))
         self.steps_missed = 0
-        self.setpoint_violations = 0
+        self.setpoints_clamped = 0
         self.fresh: dict[int, Setpoint] = {}
         self.decided: set[int] | None = None  # the ADMM live set of this step, once announced
 
@@ -85,14 +85,17 @@ class PlantServer:
             elif isinstance(m, Control) and m.command is Command.STOP:
                 self.stop.set()
 
-    def _check_setpoint(self, sp: Setpoint) -> bool:
-        """The plant's own guard: a command outside the bounds or the rate limit is refused."""
-        p, prev = self.params, self.ct_cmd[sp.turbine]
-        ok = (p.ct_min - 1e-6 <= sp.ct_command <= p.ct_max + 1e-6
-              and abs(sp.ct_command - prev) <= p.dct_max + 1e-6)
-        if not ok:
-            self.setpoint_violations += 1
-        return ok
+    def _admit(self, sp: Setpoint) -> tuple[float, float]:
+        """The plant's own guard: a command outside the C'_T bounds or the rate limit (against
+        the last command admitted for that turbine) is clamped into them, and its power setpoint
+        with it, so nothing outside the limits is ever applied — whatever an agent sends."""
+        p, prev = self.params, float(self.ct_cmd[sp.turbine])
+        lo, hi = max(p.ct_min, prev - p.dct_max), min(p.ct_max, prev + p.dct_max)
+        if lo - 1e-9 <= sp.ct_command <= hi + 1e-9:
+            return sp.power_setpoint_W, sp.ct_command
+        self.setpoints_clamped += 1
+        c = min(max(sp.ct_command, lo), hi)
+        return sp.power_setpoint_W * c / max(sp.ct_command, 1e-12), c
 
     def step(self, t: int) -> dict:
         keys, bus = self.ctx.keys, self.bus
@@ -126,8 +129,7 @@ class PlantServer:
         owed = self.agents_alive if self.decided is None else self.decided & self.agents_alive
         self.steps_missed += len(owed - set(self.fresh))
         for i, sp in self.fresh.items():
-            if self._check_setpoint(sp):
-                self.p_star[i], self.ct_cmd[i] = sp.power_setpoint_W, sp.ct_command
+            self.p_star[i], self.ct_cmd[i] = self._admit(sp)
         tp = time.perf_counter()
         self.meas = self.farm.step_power(self.p_star)
         plant_s = time.perf_counter() - tp
@@ -197,7 +199,7 @@ def run_plant_server(ctx: RoleContext, start_now: bool = False) -> int:
                                                 command=Command.STOP))
             write_role_report(ctx, "plant", bus.counters(), steps=history.steps,
                               steps_missed=server.steps_missed,
-                              setpoints_refused=server.setpoint_violations)
+                              setpoints_clamped=server.setpoints_clamped)
     return 0 if status == "complete" else 1
 
 
@@ -205,7 +207,7 @@ def _summary(meta: dict, history: History, server: PlantServer, wall_s: float,
              status: str) -> dict:
     out = run_summary(meta, history, server.params, wall_s, status)
     out["steps_missed"] = server.steps_missed
-    out["setpoints_refused"] = server.setpoint_violations
+    out["setpoints_clamped"] = server.setpoints_clamped
     if history.steps:
         step_s = history.array("solve_s")
         out["step_wall_s_median"] = float(np.median(step_s))

@@ -47,3 +47,24 @@ def test_setpoint_forms():
     np.testing.assert_allclose(eq12, params.kappa_P * 512 * (a + (1 - a) * 2))
     np.testing.assert_allclose(power_setpoint_W(params, U, chat, c, "command"),
                                params.kappa_P * 512 * 2)
+
+
+def test_observer_feeds_the_estimator_only_its_configured_readings():
+    from wfdmpc.control.observer import readings_for
+    from wfdmpc.estimator import EstimatorSettings
+
+    got = readings_for(EstimatorSettings(measurements=("power", "ct_applied")), 2e6, 3e5, 1.2, 7.0)
+    assert got == {"power_W": 2e6, "ct_applied": 1.2}
+
+
+def test_estimator_measurement_set_is_validated():
+    import pytest
+
+    from wfdmpc.config import ScenarioError, load_scenario, with_overrides
+
+    s = load_scenario("wfsim-9turb")
+    assert s.control.estimator_measurements == ["power", "ct_applied"]
+    with pytest.raises(ScenarioError, match="without repeats"):
+        with_overrides(s, ['control.estimator_measurements=["power", "power"]'])
+    with pytest.raises(ScenarioError, match="estimator_measurements"):
+        with_overrides(s, ['control.estimator_measurements=["wind"]'])

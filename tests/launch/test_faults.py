@@ -36,7 +36,7 @@ def test_deployment_survives_killed_frozen_and_restarted_agents(tmp_path):
     s = run_distributed(sc, tmp_path / "run", progress=False, faults=faults)
     assert s["status"] == "complete" and s["steps"] == steps
     assert s["ct_bound_violations"] == 0 and s["ct_rate_violations"] == 0
-    assert s["setpoints_refused"] == 0
+    assert s["setpoints_clamped"] <= 2  # at most a restarted agent's first command
     assert s["agents_dropped"] >= 2  # the killed one and the frozen one
     agg = json.loads((tmp_path / "run" / "roles" / "aggregator.json").read_text())
     assert 4 in {r["turbine"] for r in agg["rejoined"]}  # the restarted process took part

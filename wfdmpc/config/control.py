@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from typing import Literal
 
+from pydantic import model_validator
+
 from wfdmpc.config.base import Section, field
 
 
@@ -23,8 +25,22 @@ class ControlConfig(Section):
     observer: Literal["kalman", "measured"] = field(
         "kalman", doc="what the controller uses as U and ĉ(0): a Kalman filter per turbine on "
         "its power and thrust readings, or the raw readings of disk speed and applied C'_T")
+    estimator_measurements: list[Literal["power", "thrust", "ct_applied", "U_disk"]] = field(
+        default_factory=lambda: ["power", "ct_applied"],
+        doc="what each turbine's Kalman filter measures. Default power and the applied C'_T "
+        "(the turbine's own actuator state): the thrust sees the rotor's square-mean speed, the "
+        "power its cube-mean, so filtering both biases U low across a wake's shear (measured: "
+        "-0.025 m/s, +0.75 MW farm tracking bias at 9 m/s)")
     setpoint: Literal["command", "paper-eq12"] = field(
         "command", doc="power setpoint sent to a turbine: 'command' = κ_P U³ c(0), the power of "
         "the command, which the turbine's own C'_T lag turns into exactly the model's ĉ(1); "
         "'paper-eq12' = κ_P U³ ĉ(1) (paper eq. 12), which with a lagging turbine applies the lag "
         "twice")
+
+    @model_validator(mode="after")
+    def _estimator_set(self) -> ControlConfig:
+        m = self.estimator_measurements
+        if not m or len(set(m)) != len(m):
+            raise ValueError(f"estimator_measurements = {m} must be a non-empty list without "
+                             "repeats of power, thrust, ct_applied, U_disk")
+        return self

@@ -36,9 +36,18 @@ def estimator_settings(scenario: Scenario) -> EstimatorSettings:
     p_typ = t.powerscale * 0.5 * scenario.plant.site.rho * area * u**3
     f_typ = 0.5 * scenario.plant.site.rho * area * u**2
     return EstimatorSettings(
-        measurements=("power", "thrust"),
+        measurements=tuple(scenario.control.estimator_measurements),
         power_noise_W=max(s.power_noise_rel * p_typ, 1e3),
-        thrust_noise_N=max(s.thrust_noise_rel * f_typ, 1e2))
+        thrust_noise_N=max(s.thrust_noise_rel * f_typ, 1e2),
+        ct_noise=max(s.ct_noise, 0.005), U_noise_ms=max(s.speed_noise_ms, 0.05))
+
+
+def readings_for(settings: EstimatorSettings, power_W: float, thrust_N: float,
+                 ct_applied: float, U_disk_ms: float) -> dict[str, float]:
+    """The keyword arguments of ``TurbineEstimator.step`` for the configured measurement set."""
+    all_ = {"power": ("power_W", power_W), "thrust": ("thrust_N", thrust_N),
+            "ct_applied": ("ct_applied", ct_applied), "U_disk": ("U_disk_ms", U_disk_ms)}
+    return {all_[m][0]: float(all_[m][1]) for m in settings.measurements}
 
 
 class KalmanObserver:
@@ -60,8 +69,9 @@ class KalmanObserver:
         U = np.empty(n)
         ct = np.empty(n)
         for i, est in enumerate(self.estimators):
-            e = est.step(float(readings.ct_command[i]), power_W=float(readings.power_W[i]),
-                         thrust_N=float(readings.thrust_N[i]))
+            e = est.step(float(readings.ct_command[i]),
+                         **readings_for(self.settings, readings.power_W[i], readings.thrust_N[i],
+                                        readings.ct_applied[i], readings.U_disk_ms[i]))
             U[i], ct[i] = e.U_ms, e.ct_filtered
             self.rejected += int(e.rejected)
         return FarmObservation(time_s=time_s, U_ms=U, ct_filtered=ct, ct_prev=ct_prev.copy())
