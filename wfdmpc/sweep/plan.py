@@ -11,6 +11,7 @@ from __future__ import annotations
 import contextlib
 import hashlib
 import json
+import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -78,10 +79,13 @@ def is_finished(run: SweepRun) -> bool:
     if not path.exists():
         return False
     try:
-        done = load_scenario(path)
-    except ScenarioError:
+        load_scenario(path)  # still a valid scenario today
+        raw = tomllib.loads(path.read_text())
+    except (ScenarioError, tomllib.TOMLDecodeError):
         return False
-    return scenario_hash(done) == scenario_hash(run.scenario)
+    # Compare what was written, not what it means today: loading the old file would fill a key
+    # added since with today's default and hide that the run used something else.
+    return raw == run.scenario.model_dump()
 
 
 def prepare_run_dir(run: SweepRun) -> Path:
