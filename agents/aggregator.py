@@ -26,7 +26,7 @@ from agents.verifier import Verifier, VerifyResult, VerifyTask
 from wfdmpc.admm.coordinator import AdmmCoordinator
 from wfdmpc.admm.messages import Broadcast, LocalIterate
 from wfdmpc.admm.wire import RESTART_STEP, broadcast_to_bus, iterate_from_bus
-from wfdmpc.bus.endpoint import Endpoint, Liveness, Received
+from wfdmpc.bus.endpoint import Liveness, Received
 from wfdmpc.bus.schema import (
     STATUS_CODES,
     AdmmDone,
@@ -92,6 +92,7 @@ class Aggregator:
         self.records: list[dict] = []
         self.dropped: list[dict] = []  # {turbine, step, reason, detection_s}
         self.rejoined: list[dict] = []
+        self.skipped_steps: list[int] = []  # steps whose reference never arrived
         self.kill_seen_s: dict[int, float] = {}
 
     # -- arrivals -----------------------------------------------------------------------
@@ -179,6 +180,13 @@ class Aggregator:
             return False
         s = pending[0]
         st = self.steps[s]
+        if st.reference is None and any(self.steps[k].reference is not None
+                                        for k in pending[1:]):
+            # its reference was lost and a later step's is here: skip it (the turbines hold)
+            self.skipped_steps.append(s)
+            self.last_done_step = s
+            del self.steps[s]
+            return True
         first = st.iterates.get(-1, {})
         arrived = set(first) & self.expected
         if st.reference is None or not arrived:
@@ -293,7 +301,7 @@ def run_aggregator(ctx: RoleContext) -> int:
     log = open(out_path, "a") if out_path else None
     verifier = Verifier(qp_parameters(ctx.scenario)) if ctx.scenario.distributed.verify else None
     try:
-        with Endpoint(ctx.bus, keys, "aggregator", 0, ctx.limits) as bus:
+        with ctx.endpoint("aggregator", 0) as bus:
             agg = Aggregator(ctx, bus.publish, verifier)
 
             def flush(results: list[VerifyResult]) -> None:
@@ -306,6 +314,7 @@ def run_aggregator(ctx: RoleContext) -> int:
                               (keys.measurements(), Kind.MEASUREMENT),
                               (keys.control(), Kind.CONTROL)):
                 bus.subscribe(sel, kind)
+            bus.announce()
             written = 0
             while not stop:
                 event = bus.recv(timeout_s=POLL_S)
@@ -334,7 +343,8 @@ def run_aggregator(ctx: RoleContext) -> int:
                 verifier = None
             _append(log, agg.records, written)
             write_role_report(ctx, "aggregator", bus.counters(), dropped=agg.dropped,
-                              rejoined=agg.rejoined, steps=len(agg.records))
+                              rejoined=agg.rejoined, steps=len(agg.records),
+                              skipped_steps=agg.skipped_steps)
     finally:
         if verifier is not None:
             verifier.close(drain_s=0.0)

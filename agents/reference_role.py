@@ -11,7 +11,7 @@ import argparse
 
 import numpy as np
 
-from wfdmpc.bus.endpoint import Endpoint, Received
+from wfdmpc.bus.endpoint import Received
 from wfdmpc.bus.schema import Command, Control, Kind, Reference
 from wfdmpc.launch.role import (
     RoleContext,
@@ -35,8 +35,9 @@ def run_reference(ctx: RoleContext) -> int:
                                           preview_s=(M + 1) * h)
     stop = StopFlag()
     published = 0
-    with Endpoint(ctx.bus, ctx.keys, "reference", 0, ctx.limits) as bus:
+    with ctx.endpoint("reference", 0) as bus:
         bus.subscribe(ctx.keys.control(), Kind.CONTROL)
+        bus.announce()
         while not stop:
             event = bus.recv(timeout_s=0.5)
             if is_launcher_gone(event, ctx):

@@ -16,7 +16,7 @@ import numpy as np
 
 from wfdmpc.admm.agent import AdmmAgent
 from wfdmpc.admm.wire import RESTART_STEP, broadcast_from_bus, iterate_to_bus
-from wfdmpc.bus.endpoint import Endpoint, Received
+from wfdmpc.bus.endpoint import Received
 from wfdmpc.bus.schema import AdmmBroadcast, Command, Control, Kind, Measurement, Setpoint, StepData
 from wfdmpc.control.observer import estimator_settings, readings_for
 from wfdmpc.control.params import qp_parameters
@@ -108,10 +108,11 @@ def run_agent(ctx: RoleContext, turbine: int) -> int:
     agent = TurbineAgent(ctx, turbine)
     stop = StopFlag()
     keys = ctx.keys
-    with Endpoint(ctx.bus, keys, "agent", turbine, ctx.limits) as bus:
+    with ctx.endpoint("agent", turbine) as bus:
         bus.subscribe(keys.measurement(turbine), Kind.MEASUREMENT)
         bus.subscribe(keys.admm_broadcast(), Kind.ADMM_BROADCAST)
         bus.subscribe(keys.control(), Kind.CONTROL)
+        bus.announce()
         errors = 0
         while not stop:
             event = bus.recv(timeout_s=POLL_S)

@@ -152,10 +152,11 @@ def run_plant_server(ctx: RoleContext, start_now: bool = False) -> int:
     stop = StopFlag()
     keys, sc = ctx.keys, ctx.scenario
     wall0 = time.perf_counter()
-    with Endpoint(ctx.bus, keys, "plant", 0, ctx.limits) as bus:
+    with ctx.endpoint("plant", 0) as bus:
         bus.subscribe(keys.setpoints(), Kind.SETPOINT)
         bus.subscribe(keys.admm_done(), Kind.ADMM_DONE)
         bus.subscribe(keys.control(), Kind.CONTROL)
+        bus.announce()
         server = PlantServer(ctx, bus, stop)
         # wait for the launcher's START (or start at once when run by hand with --start-now)
         while not (start_now or stop):

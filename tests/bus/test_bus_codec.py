@@ -185,7 +185,7 @@ BOUNDS_CASES = [
     (Kind.SETPOINT, "power_setpoint_W", -3.0), (Kind.SETPOINT, "ct_command", 11.0),
     (Kind.REFERENCE, "f_Hz", -1.0), (Kind.REFERENCE, "dfdt_Hz_per_s", 1e3),
     (Kind.STEP_DATA, "U_ms", -2.0), (Kind.STEP_DATA, "ct_prev", 12.0),
-    (Kind.ADMM_BROADCAST, "select_iteration", -2.0),
+    (Kind.ADMM_BROADCAST, "select_iteration", -3.0),
     (Kind.ADMM_BROADCAST, "restart", 0.5),
     (Kind.ADMM_BROADCAST, "done", 0.5), (Kind.ADMM_BROADCAST, "done", 2.0),
     (Kind.VERIFICATION, "primal_residual", -1e-9), (Kind.VERIFICATION, "converged", 0.25),

@@ -107,7 +107,8 @@ class Endpoint:
 
     def __init__(self, settings: BusSettings, keys: FarmKeys, role: str, ident: str | int,
                  limits: Limits, *, queue_size: int = 65_536, watch_liveliness: bool = True,
-                 express: bool = True, impairment: Impairment | None = None) -> None:
+                 express: bool = True, impairment: Impairment | None = None,
+                 announce: bool = True) -> None:
         import zenoh  # lazily: never import zenoh in a process that will fork
 
         self.keys = keys
@@ -131,8 +132,10 @@ class Endpoint:
         impairment = impairment if impairment is not None else Impairment.from_env()
         self._line: DelayLine | None = None
         self._session = zenoh.open(settings.to_zenoh())
+        self._token = None
         try:
-            self._token = self._session.liveliness().declare_token(self.alive_key)
+            if announce:
+                self.announce()
             if watch_liveliness:
                 self._subscribers.append(self._session.liveliness().declare_subscriber(
                     keys.alive_all(), self._on_liveliness, history=True))
@@ -141,6 +144,13 @@ class Endpoint:
         except BaseException:
             self._session.close()
             raise
+
+    def announce(self) -> None:
+        """Declare this process's liveliness token. A role that must not miss messages calls
+        it after its subscriptions: both travel the same link in order, so whoever sees the
+        token can rely on the subscriptions having reached the router."""
+        if self._token is None:
+            self._token = self._session.liveliness().declare_token(self.alive_key)
 
     # ---- sending -------------------------------------------------------------------------
     def _publisher(self, key: str) -> Any:

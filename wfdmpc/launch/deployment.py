@@ -299,5 +299,6 @@ def merge_results(out_dir: Path, n_turbines: int, wall_s: float, status: str) ->
         "agents_dropped": len(dropped),
         "drop_detection_s_max": _drop_detection_s_max(out_dir, dropped),
         "agents_rejoined": len(agg.get("rejoined", [])),
+        "admm_steps_skipped": len(agg.get("skipped_steps", [])),
     })
     return summary

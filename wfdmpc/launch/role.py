@@ -38,6 +38,15 @@ class RoleContext:
     def n_turbines(self) -> int:
         return self.scenario.plant.turbines.count
 
+    def endpoint(self, role: str, ident: str | int):
+        """This role's bus endpoint: the scenario's link impairment (tests), and the liveliness
+        token held back until the role calls ``announce()`` after subscribing."""
+        from wfdmpc.bus.endpoint import Endpoint
+        from wfdmpc.bus.impairment import Impairment
+
+        return Endpoint(self.bus, self.keys, role, ident, self.limits, announce=False,
+                        impairment=Impairment.from_config(self.scenario.distributed))
+
 
 def add_role_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--scenario", default=DEFAULT_SCENARIO,
@@ -137,4 +146,6 @@ def write_role_report(ctx: RoleContext, name: str, counters: BusCounters, **extr
         "messages_received": sum(counters.received.values()),
         "bad_messages_dropped": counters.n_bad,
         "bad_by_reason": {f"{k}|{c}": n for (k, c), n in counters.bad.items()},
+        "impairment_dropped": counters.impairment_dropped,
+        "impairment_resent": counters.impairment_resent,
         **extra})
