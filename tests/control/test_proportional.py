@@ -63,7 +63,7 @@ def test_estimator_measurement_set_is_validated():
     from wfdmpc.config import ScenarioError, load_scenario, with_overrides
 
     s = load_scenario("wfsim-9turb")
-    assert s.control.estimator_measurements == ["power", "ct_applied"]
+    assert s.control.estimator_measurements == ["power", "thrust"]
     with pytest.raises(ScenarioError, match="without repeats"):
         with_overrides(s, ['control.estimator_measurements=["power", "power"]'])
     with pytest.raises(ScenarioError, match="estimator_measurements"):

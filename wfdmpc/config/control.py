@@ -26,11 +26,12 @@ class ControlConfig(Section):
         "kalman", doc="what the controller uses as U and ĉ(0): a Kalman filter per turbine on "
         "its power and thrust readings, or the raw readings of disk speed and applied C'_T")
     estimator_measurements: list[Literal["power", "thrust", "ct_applied", "U_disk"]] = field(
-        default_factory=lambda: ["power", "ct_applied"],
-        doc="what each turbine's Kalman filter measures. Default power and the applied C'_T "
-        "(the turbine's own actuator state): the thrust sees the rotor's square-mean speed, the "
-        "power its cube-mean, so filtering both biases U low across a wake's shear (measured: "
-        "-0.025 m/s, +0.75 MW farm tracking bias at 9 m/s)")
+        default_factory=lambda: ["power", "thrust"],
+        doc="what each turbine's Kalman filter measures. Power sees the rotor's cube-mean "
+        "speed and thrust its square-mean, so across a wake's shear power+thrust biases U low "
+        "(paper-9ms: -0.025 m/s, +0.75 MW tracking bias); power+ct_applied removes that below "
+        "rated but learns nothing of U while the power is capped at rated (paper-12ms: RMS "
+        "tracking 4.1 MW instead of 2.7 MW); see results/ablation/")
     setpoint: Literal["command", "paper-eq12"] = field(
         "command", doc="power setpoint sent to a turbine: 'command' = κ_P U³ c(0), the power of "
         "the command, which the turbine's own C'_T lag turns into exactly the model's ĉ(1); "
