@@ -133,6 +133,9 @@ class PlantServer:
         tp = time.perf_counter()
         self.meas = self.farm.step_power(self.p_star)
         plant_s = time.perf_counter() - tp
+        pace = t_pub + self.ctx.scenario.distributed.min_step_wall_s - time.monotonic()
+        if pace > 0:  # real-time (or slowed) pacing: the wall clock gates the next step
+            self.stop.wait(pace)
         ref = self.reference.at(t0_s + self.h)
         return {
             "power_W": self.meas.power_W, "thrust_N": self.meas.thrust_N,

@@ -31,7 +31,10 @@ def test_deployment_survives_killed_frozen_and_restarted_agents(tmp_path):
     os.environ["WFDMPC_CACHE"] = str(tmp_path / "cache")
     steps = 60  # a restarted agent needs a few wall seconds to start: leave it room
     sc = with_overrides(load_scenario("wfsim-9turb"),
-                        [f"run.duration_s={float(steps)}", "plant.time.spinup_s=150.0"])
+                        [f"run.duration_s={float(steps)}", "plant.time.spinup_s=150.0",
+                         # paced, so that a restarted process has wall time to start even on a
+                         # loaded machine (it needs seconds; an unpaced step takes ~0.1 s)
+                         "distributed.min_step_wall_s=0.3"])
     faults = parse_faults(["4@2"], ["7@6:3"], ["4@4"], 9, float(steps))
     s = run_distributed(sc, tmp_path / "run", progress=False, faults=faults)
     assert s["status"] == "complete" and s["steps"] == steps

@@ -22,6 +22,9 @@ class DistributedConfig(Section):
     step_timeout_s: float = field(
         3.0, doc="the plant waits this long for setpoints; a turbine without one holds its last",
         unit="s", gt=0.0, le=600.0)
+    min_step_wall_s: float = field(
+        0.0, doc="the plant takes at least this long per step (1 = real time at h = 1 s; 0 = as "
+        "fast as the loop goes)", unit="s", ge=0.0, le=600.0)
     startup_timeout_s: float = field(
         240.0, doc="the launcher waits this long for every role's liveliness token", unit="s",
         gt=0.0, le=3600.0)
