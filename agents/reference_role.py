@@ -30,9 +30,7 @@ def run_reference(ctx: RoleContext) -> int:
     sc = ctx.scenario
     h, M = sc.plant.time.h, sc.control.horizon
     available_W = float(np.sum(spun_up_farm(sc.plant).available_power_W()))
-    reference = GridReference.from_config(sc.reference, duration_s=sc.run.duration_s, h_s=h,
-                                          available_power_W=available_W,
-                                          preview_s=(M + 1) * h)
+    reference = GridReference.for_scenario(sc, available_W)
     stop = StopFlag()
     published = 0
     with ctx.endpoint("reference", 0) as bus:

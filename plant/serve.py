@@ -52,11 +52,8 @@ class PlantServer:
         self.sensors = Sensors(sc.sensors)
         # The reference role publishes P_ref for control; the plant evaluates the same
         # deterministic signal only to record P_ref(t + h) beside the power it made.
-        self.reference = GridReference.from_config(
-            sc.reference, duration_s=sc.run.duration_s, h_s=self.h,
-            available_power_W=float(np.sum(self.farm.available_power_W())),
-            preview_s=(self.params.horizon + 1) * self.h)
         self.available_W = float(np.sum(self.farm.available_power_W()))
+        self.reference = GridReference.for_scenario(sc, self.available_W)
         meas = self.farm.measure()
         self.meas = meas
         self.p_star = self.farm.kappa_P * meas.U_disk_ms**3 * meas.ct_command

@@ -79,9 +79,7 @@ def run_closed_loop(scenario: Scenario, out_dir: Path, *, mode: str | None = Non
     h = scenario.plant.time.h
     steps = scenario.controlled_steps
     available_W = float(np.sum(farm.available_power_W()))
-    reference = GridReference.from_config(
-        scenario.reference, duration_s=scenario.run.duration_s, h_s=h,
-        available_power_W=available_W, preview_s=(params.horizon + 1) * h)
+    reference = GridReference.for_scenario(scenario, available_W)
     controller = make_controller(scenario, params, n, mode)
     observer = observer or make_observer(scenario, params)
     sensors = Sensors(scenario.sensors)

@@ -69,6 +69,15 @@ class GridReference:
         self.available_power_W = available_power_W
 
     @classmethod
+    def for_scenario(cls, scenario, available_power_W: float) -> GridReference:
+        """The reference of a scenario's controlled window, with the horizon's preview margin
+        (the one place every role — closed loop, plant, reference process — builds it)."""
+        h = scenario.plant.time.h
+        return cls.from_config(scenario.reference, duration_s=scenario.run.duration_s, h_s=h,
+                               available_power_W=available_power_W,
+                               preview_s=(scenario.control.horizon + 1) * h)
+
+    @classmethod
     def from_config(cls, cfg: ReferenceConfig, *, duration_s: float, h_s: float,
                     available_power_W: float, base_dir: Path | None = None,
                     preview_s: float = 0.0) -> GridReference:
