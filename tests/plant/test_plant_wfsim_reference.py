@@ -1,9 +1,10 @@
 """Regression against WFSim's own output for its 9-turbine case (C'_T = 2, uniform start, 300 s).
 
-The reference (``shared/reference/wfsim-9turb-greedy.json`` beside the clone) is WFSim's power
-per turbine for t = 1..300 s. WFSim reports at t_k the power computed from the flow at the start
-of step k, as :class:`plant.farm.WindFarm` does, so step k is compared with entry k directly.
-Each run takes well under a second (300 steps of ~2 ms).
+The reference (``tests/data/wfsim-9turb-greedy.json``: WFSim's own output, kept in the repository
+so that the regression runs in every clean clone) is WFSim's power per turbine for t = 1..300 s.
+WFSim reports at t_k the power computed from the flow at the start of step k, as
+:class:`plant.farm.WindFarm` does, so step k is compared with entry k directly. Each run takes
+well under a second (300 steps of ~2 ms).
 """
 
 from __future__ import annotations
@@ -17,14 +18,11 @@ import pytest
 from plant.farm import WindFarm
 from wfdmpc.config import load_scenario, with_overrides
 
-REFERENCE = (Path(__file__).resolve().parents[2].parent / "shared" / "reference"
-             / "wfsim-9turb-greedy.json")
+REFERENCE = Path(__file__).resolve().parents[1] / "data" / "wfsim-9turb-greedy.json"
 
 
 @pytest.fixture(scope="module")
 def reference():
-    if not REFERENCE.exists():
-        pytest.skip(f"WFSim reference not found at {REFERENCE} (shared/ beside the clone)")
     data = json.loads(REFERENCE.read_text())
     power = np.asarray(data["power_W"], dtype=float)  # (9, 300)
     assert power.shape == (9, 300) and data["ct_prime"] == 2.0
