@@ -208,11 +208,19 @@ def test_data_not_matching_the_solver_is_refused(method: str) -> None:
         SOLVERS[method](QPParameters(), 0)
 
 
-def test_repeated_solves_update_in_place_and_match_rebuilds() -> None:
-    """The update path (same pattern, new values) gives the answer of a freshly built solver."""
-    updated = make_solver("centralized", GRID[-4][1], 64)
-    for index in (len(GRID) - 4, len(GRID) - 4):
-        _, params, data = GRID[index]
+@pytest.mark.parametrize("params_index", [len(GRID) - 4, len(GRID) - 3], ids=["no-cap", "cap"])
+def test_repeated_solves_update_in_place_and_match_rebuilds(params_index: int) -> None:
+    """The update path (same pattern, new values) gives the answer of a freshly built solver.
+
+    One solver per weight set is fed the data of all four 64-turbine instances in turn (other
+    rotor speeds, filtered and previous C'_T, references), three perturbations each.
+    """
+    params = GRID[params_index][1]
+    updated = make_solver("centralized", params, 64)
+    indices = [i for i, (_, _, d) in enumerate(GRID) if d.turbines == 64]
+    assert len(indices) == 4
+    for index in indices:
+        data = GRID[index][2]
         rng = np.random.default_rng(index)
         for _ in range(3):
             step = QPStepData(U_ms=data.U_ms * rng.uniform(0.95, 1.05, 64),
@@ -220,6 +228,7 @@ def test_repeated_solves_update_in_place_and_match_rebuilds() -> None:
                               p_ref_W=data.p_ref_W * rng.uniform(0.9, 1.1))
             a = updated.solve(step)
             b = ClarabelFarmQP(params, 64, rebuild=True).solve(step)
+            assert a.status is SolveStatus.OPTIMAL and b.status is SolveStatus.OPTIMAL
             np.testing.assert_allclose(a.ct, b.ct, atol=CT_TOL)
     assert updated._solver.is_data_update_allowed()
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import clarabel
 import cvxpy.settings as cps
 import numpy as np
@@ -40,4 +42,15 @@ def test_setpoint_is_power_at_the_first_filtered_ct(tau: float) -> None:
     a = params.lag_a
     expected = params.kappa_P * data.U_ms**3 * (a * data.ct_filtered + (1 - a) * ct[:, 0])
     np.testing.assert_allclose(setpoints_W(params, data, ct), expected, rtol=1e-14)
-    np.testing.assert_allclose(predict(params, data, ct).power_W[:, 1], expected)
+    # Independently of the QP's own properties: ĉ(1) and κ_P = powerscale·½ρ·πD²/4 by hand, and
+    # only c(0) may reach ĉ(1) — the later commands act after the setpoint's step.
+    a_hand = math.exp(-params.h_s / tau) if tau > 0 else 0.0
+    kappa_hand = params.powerscale * 0.5 * params.rho * math.pi * params.diameter_m**2 / 4
+    by_hand = kappa_hand * np.array([7.0, 9.0])**3 * (a_hand * np.array([1.0, 1.5])
+                                                      + (1 - a_hand) * np.array([1.2, 1.4]))
+    np.testing.assert_allclose(setpoints_W(params, data, ct), by_hand, rtol=1e-12)
+    later = ct.copy()
+    later[:, 1:] = params.ct_min
+    np.testing.assert_array_equal(setpoints_W(params, data, later), setpoints_W(params, data, ct))
+    # and the setpoint is the power the prediction model expects one step ahead, not now
+    assert not np.allclose(predict(params, data, ct).power_W[:, 0], by_hand)
