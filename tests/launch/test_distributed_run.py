@@ -24,7 +24,6 @@ def runs(tmp_path_factory):
     from wfdmpc.launch import run_distributed
 
     base = tmp_path_factory.mktemp("dist")
-    os.environ["WFDMPC_CACHE"] = str(base / "cache")
     sc = with_overrides(load_scenario("wfsim-9turb"),
                         [f"run.duration_s={float(STEPS)}", "plant.time.spinup_s=150.0"])
     hostile: dict[str, int] = {}
@@ -38,8 +37,10 @@ def runs(tmp_path_factory):
                 bus.publish_bytes(key, payload)
                 hostile[key] = hostile.get(key, 0) + 1
 
-    dist = run_distributed(sc, base / "distributed", progress=False, on_start=inject)
-    cent = run_closed_loop(sc, base / "centralized", progress=False)
+    with pytest.MonkeyPatch.context() as env:  # restored after the runs; the roles inherit it
+        env.setenv("WFDMPC_CACHE", str(base / "cache"))
+        dist = run_distributed(sc, base / "distributed", progress=False, on_start=inject)
+        cent = run_closed_loop(sc, base / "centralized", progress=False)
     return sc, dist, cent, base, hostile
 
 

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import os
 
 import pytest
 
@@ -25,10 +24,10 @@ def test_bad_fault_plans_are_refused(kills, freezes, needle):
         parse_faults(kills, freezes, [], n_turbines=9, duration_s=10)
 
 
-def test_deployment_survives_killed_frozen_and_restarted_agents(tmp_path):
+def test_deployment_survives_killed_frozen_and_restarted_agents(tmp_path, monkeypatch):
     from wfdmpc.launch import run_distributed
 
-    os.environ["WFDMPC_CACHE"] = str(tmp_path / "cache")
+    monkeypatch.setenv("WFDMPC_CACHE", str(tmp_path / "cache"))  # the roles inherit it
     steps = 60  # a restarted agent needs a few wall seconds to start: leave it room
     sc = with_overrides(load_scenario("wfsim-9turb"),
                         [f"run.duration_s={float(steps)}", "plant.time.spinup_s=150.0",
