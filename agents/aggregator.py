@@ -1,4 +1,4 @@
-"""The aggregator: ADMM averaging, convergence, fault handling and verification (DESIGN §5, §6).
+"""The aggregator: ADMM averaging, convergence, faults and verification (docs/design.md §5, §6).
 
 Per control step: it waits for the reference and every live agent's start-of-step state, runs the
 ADMM coordinator (one broadcast per iteration, O(M) numbers whatever N is) until the residuals
@@ -152,10 +152,15 @@ class Aggregator:
         if self.active is not None and i in self.active_live:
             self._reopen(now)
 
+    def _running_step(self) -> int:
+        """The step whose ADMM is running (only called while one is)."""
+        assert self.active is not None, "no ADMM step is running"
+        return self.active
+
     def _reopen(self, now: float) -> None:
         """An agent of the running step is gone: the step starts again over the new live set,
         so that it still ends at the optimum of the live set's QP (verified like any other)."""
-        s = self.active
+        s = self._running_step()
         st = self.steps[s]
         b = Broadcast(step=s, iteration=self.waiting_iteration + 1,
                       price=np.zeros(self.coordinator.M), mean_force_N=np.zeros(self.coordinator.M),
@@ -213,7 +218,7 @@ class Aggregator:
         return True
 
     def _advance(self, now: float) -> bool:
-        s = self.active
+        s = self._running_step()
         st = self.steps[s]
         got = st.iterates.get(self.waiting_iteration, {})
         if not self.active_live <= set(got):
@@ -227,7 +232,7 @@ class Aggregator:
         return True
 
     def _send(self, b, now: float) -> None:
-        time_s = self._time_s(self.active)
+        time_s = self._time_s(self._running_step())
         self.publish(self.ctx.keys.admm_broadcast(), broadcast_to_bus(b, time_s))
         if b.done:
             self._finish(b, now, published=True)
@@ -239,7 +244,7 @@ class Aggregator:
         return float(st.reference.time_s) if st and st.reference else 0.0
 
     def _finish(self, b, now: float, published: bool = False, aborted: str = "") -> None:
-        s, live = self.active, sorted(self.active_live)
+        s, live = self._running_step(), sorted(self.active_live)
         if not published:
             self.publish(self.ctx.keys.admm_broadcast(), broadcast_to_bus(b, self._time_s(s)))
         st = self.steps[s]

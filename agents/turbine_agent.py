@@ -1,4 +1,4 @@
-"""The turbine agent: one OS process per turbine (DESIGN §5, §6).
+"""The turbine agent: one OS process per turbine (docs/design.md §5, §6).
 
 Per control step: its measurement arrives → its Kalman filter updates (U, ĉ(0)) → it publishes
 the QP data it will use (for the aggregator's verification) and its start-of-step ADMM state →

@@ -1,7 +1,7 @@
-"""The plant: a WFSim-class 2-D dynamic wake model with actuator-disk turbines (DESIGN §2).
+"""The plant: a WFSim-class 2-D dynamic wake model with actuator-disk turbines (docs/design.md §2).
 
 Agreement with WFSim (its 'sowfa 9 turbine' case at C'_T = 2 from a uniform start, reference
-``shared/reference/wfsim-9turb-greedy.json``): with ``[plant.numerics] stress_stencil = "wfsim"``
+``tests/data/wfsim-9turb-greedy.json``): with ``[plant.numerics] stress_stencil = "wfsim"``
 and ``first_step_relaxation = 0.1`` every turbine's power matches WFSim's within 0.1 % over all
 300 s (farm 34.244 MW vs 34.245 MW at 300 s). With the defaults (mirror-symmetric stress stencil,
 no first-step relaxation) the farm power at 300 s is 34.30 MW (+0.16 %); per turbine the

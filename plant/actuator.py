@@ -9,8 +9,8 @@ from the one nearest ``y - D/2`` to the one nearest ``y + D/2``. At each rotor c
 - reported thrust ``F = ½ρA C'_T mean_j(U_j²)``, ``A = πD²/4``
 
 ``U_disk = (mean_j U_j³)^(1/3)`` (the cube-mean rotor speed) is this project's "rotor-averaged
-disk speed": with it the power is exactly ``κ_P C'_T U_disk³``, the QP's power model (DESIGN §4),
-so a turbine given ``P*`` produces ``P*`` when its C'_T is not clipped.
+disk speed": with it the power is exactly ``κ_P C'_T U_disk³``, the QP's power model
+(docs/design.md §4), so a turbine given ``P*`` produces ``P*`` when its C'_T is not clipped.
 """
 
 from __future__ import annotations

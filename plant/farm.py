@@ -4,7 +4,7 @@ Step contract (input → output): ``step_ct(c)`` or ``step_power(P*)`` advance t
 return a :class:`PlantMeasurement`. Within a step, in this order:
 
 1. the applied C'_T follows the command through the lag ``ĉ ← a ĉ + (1-a) c``, ``a = exp(-h/τ)``
-   (DESIGN §4's filter; ``lag=False`` or τ = 0 applies c directly);
+   (docs/design.md §4's filter; ``lag=False`` or τ = 0 applies c directly);
 2. rotor speeds are sampled from the flow at the start of the step and the rotor forces built from
    them and ĉ (explicit actuator, as WFSim); power and thrust of the step are computed from the
    same speeds and ĉ, so the measurement of step k is the power extracted during step k

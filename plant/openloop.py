@@ -7,6 +7,7 @@ from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from plant.farm import PlantMeasurement, WindFarm
 
@@ -14,8 +15,8 @@ if TYPE_CHECKING:
     from wfdmpc.config import PlantConfig
 
 
-def simulate_open_loop(config: PlantConfig, ct: np.ndarray | float, steps: int,
-                       on_step: Callable[[PlantMeasurement], None] | None = None) -> dict:
+def simulate_open_loop(config: PlantConfig, ct: ArrayLike, steps: int,
+                       on_step: Callable[[PlantMeasurement], object] | None = None) -> dict:
     """Run ``steps`` steps at C'_T ``ct`` (one value or one per turbine) applied directly.
 
     Returns a JSON-ready dict: the last step's ``power_W`` and ``thrust_N`` per turbine (W, N),
@@ -25,6 +26,7 @@ def simulate_open_loop(config: PlantConfig, ct: np.ndarray | float, steps: int,
     if steps < 1:
         raise ValueError(f"steps must be ≥ 1, got {steps}")
     farm = WindFarm(config, lag=False)
+    ct = np.asarray(ct, dtype=float)
     walls = []
     m = None
     for _ in range(steps):

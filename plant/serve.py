@@ -1,4 +1,4 @@
-"""The plant as a bus process: the wake model is the clock of a distributed run (DESIGN §6).
+"""The plant as a bus process: the wake model is the clock of a distributed run (docs/design.md §6).
 
 Per step t: announce the step (Control STEP), publish every turbine's (noisy) measurement, wait
 for the setpoints of step t until ``step_timeout_s`` (a turbine with no fresh setpoint holds its
@@ -168,7 +168,8 @@ def run_plant_server(ctx: RoleContext, start_now: bool = False) -> int:
                 server._handle(event, -1)
         for i in range(server.n):  # a measurement put before its agent subscribed is lost
             bus.wait_subscribers(keys.measurement(i), SUBSCRIBER_WAIT_S)
-        meta = {"scenario": sc.name, "mode": "distributed", "turbines": server.n,
+        meta: dict[str, str | float | int] = {
+                "scenario": sc.name, "mode": "distributed", "turbines": server.n,
                 "steps_planned": sc.controlled_steps, "h_s": server.h, "w": sc.control.w,
                 "s": sc.control.s, "u_inf_ms": sc.plant.site.u_inf,
                 "available_power_W": server.available_W}

@@ -14,7 +14,7 @@ import os
 import tempfile
 import zipfile
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -61,7 +61,10 @@ def _save_atomic(path: Path, snap: dict[str, np.ndarray], key: str) -> None:
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.stem, suffix=".tmp")
     try:
         with os.fdopen(fd, "wb") as f:
-            np.savez(f, cache_key=np.frombuffer(key.encode(), dtype=np.uint8), **snap)
+            # Any: numpy's stub matches unpacked **arrays against savez's allow_pickle flag
+            arrays: dict[str, Any] = {"cache_key": np.frombuffer(key.encode(), dtype=np.uint8),
+                                      **snap}
+            np.savez(f, **arrays)
             f.flush()
             os.fsync(f.fileno())
         os.replace(tmp, path)

@@ -1,4 +1,4 @@
-"""BusSettings → zenoh.Config: DESIGN §6 defaults, validated endpoints, accepted by real Zenoh."""
+"""BusSettings → zenoh.Config: docs/design.md §6 defaults, checked endpoints, accepted by Zenoh."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The prediction model and the SI cost against explicit loops written from DESIGN §4."""
+"""The prediction model and the SI cost against explicit loops written from docs/design.md §4."""
 
 from __future__ import annotations
 
@@ -23,7 +23,7 @@ def _data(rng: np.random.Generator, n: int, m: int) -> QPStepData:
 
 
 def _loop_cost(p: QPParameters, d: QPStepData, c: np.ndarray) -> float:
-    """J by the recursion, one term at a time, as DESIGN §4 writes it."""
+    """J by the recursion, one term at a time, as docs/design.md §4 writes it."""
     n, m = c.shape
     a = math.exp(-p.h_s / p.tau_s) if p.tau_s > 0 else 0.0
     area = math.pi * p.diameter_m**2 / 4

@@ -1,4 +1,4 @@
-"""Distributed solution of the farm QP by ADMM (DESIGN §5): pure math, no transport.
+"""Distributed solution of the farm QP by ADMM (docs/design.md §5): pure math, no transport.
 
 ``agent.AdmmAgent`` (one turbine) and ``coordinator.AdmmCoordinator`` (the aggregator) talk
 only through the plain messages of ``messages``; ``inprocess.InProcessADMM`` runs both in one

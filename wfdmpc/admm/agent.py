@@ -1,4 +1,4 @@
-"""One turbine's side of the ADMM (DESIGN §5): local QP, own state, own Anderson memory.
+"""One turbine's side of the ADMM (docs/design.md §5): local QP, own state, own Anderson memory.
 
 The agent never sees another turbine's data: it gets the O(M) broadcast (price λ, consensus mean
 m, Anderson coefficients) and answers with an O(M) ``LocalIterate``.

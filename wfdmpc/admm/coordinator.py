@@ -1,4 +1,4 @@
-"""The aggregator's side of the ADMM (DESIGN §5): sharing z-update, consensus mean, stopping.
+"""The aggregator's side of ADMM (docs/design.md §5): sharing z-update, consensus mean, stopping.
 
 The aggregator owns (z_1..z_N, m). With the agents' states s_i = z_i + u_i it needs only two
 sums per iteration: Σ α_i s_P,i (a power, (M,)) and Σ s_m,i ((M,)). The z-update of the sharing

@@ -20,7 +20,7 @@ from wfdmpc.qp.scaling import check_step
 
 
 class InProcessADMM:
-    """The farm QP of DESIGN §4 by distributed ADMM, run in-process.
+    """The farm QP of docs/design.md §4 by distributed ADMM, run in-process.
 
     Keeps the agents' states across ``solve`` calls: each call warm-starts from the previous
     step's time-shifted state and duals (``settings.warm_start``); ``reset()`` forgets them.

@@ -1,4 +1,4 @@
-"""One turbine's ADMM subproblem (DESIGN §5) in solver units, solved exactly by Clarabel.
+"""One turbine's ADMM subproblem (docs/design.md §5) in solver units, solved exactly by Clarabel.
 
 Turbine i with power gain α = κ_P U³ (MW per unit C'_T), thrust gain β = κ_F U² (MN), present
 filtered C'_T ĉ0 and last command c_prev. Decision c (M,), c(k) for k = 0..M−1; the predicted
@@ -11,10 +11,10 @@ The agent minimises, over c and its copy m_i of the mean thrust,
 
 subject to the box, the rate limit (k = 0 against c_prev) and optionally α x ≤ P_rated, where E
 is the first difference, t_P (ĉ units) and t_m (MN) are the targets ADMM hands in. The power
-coupling is written in ĉ units (P_i = α x): this is the per-turbine scaling of DESIGN §5, so one
-ρ fits every turbine whatever its wind speed. m_i is eliminated in closed form, leaving a QP in
-M variables whose Hessian and constraints are fixed over a step; only its linear term changes
-between iterations, so the solver is set up once per step and updated.
+coupling is written in ĉ units (P_i = α x): this is the per-turbine scaling of docs/design.md
+§5, so one ρ fits every turbine whatever its wind speed. m_i is eliminated in closed form, leaving
+a QP in M variables whose Hessian and constraints are fixed over a step; only its linear term
+changes between iterations, so the solver is set up once per step and updated.
 
 Two exact backends: DAQP (a dual active-set solver for small dense QPs; it keeps the active set
 between iterations, ≈ 15 µs per solve at M = 10, optimal to machine precision) and Clarabel
@@ -24,7 +24,7 @@ between iterations, ≈ 15 µs per solve at M = 10, optimal to machine precision
 from __future__ import annotations
 
 import importlib.util
-from typing import Literal
+from typing import Any, Literal
 
 import clarabel
 import numpy as np
@@ -82,7 +82,7 @@ class LocalQP:
         self.settings.tol_gap_rel = 1e-10
         self.settings.tol_feas = 1e-10
         self.solver: clarabel.DefaultSolver | None = None
-        self.daqp = None
+        self.daqp: Any = None  # daqp.Model once set up (daqp has no type information)
         self.kappa_m = 0.0
         # DAQP form: simple bounds on c, then rate rows E c and (optionally) cap rows G c
         self.A_daqp = np.vstack([self.E] + ([self.G] if self.p_rated_MW is not None else []))
@@ -119,8 +119,10 @@ class LocalQP:
         b = [np.full(m, p.ct_max), np.full(m, -p.ct_min), rate + e1 * ct_prev,
              rate - e1 * ct_prev]
         if self.p_rated_MW is not None:  # the shared, always-feasible form of the cap
-            bound = rated_ct_bound(p, np.array([alpha * UNIT_W]), np.array([ct_filtered]),
-                                   np.array([ct_prev]))[0]
+            bounds = rated_ct_bound(p, np.array([alpha * UNIT_W]), np.array([ct_filtered]),
+                                    np.array([ct_prev]))
+            assert bounds is not None  # params carry the cap
+            bound = bounds[0]
             b.append(np.minimum(bound, 1e6) - g)
         if self.backend == "daqp":
             self._setup_daqp(H, b)
@@ -160,6 +162,7 @@ class LocalQP:
                 raise LocalInfeasible(f"local QP (DAQP) exit flag {exitflag}")
             c = np.asarray(c, dtype=float)
         else:
+            assert self.solver is not None  # checked above
             self.solver.update(q=lin)
             sol = self.solver.solve()
             status = str(sol.status)

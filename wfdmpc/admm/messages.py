@@ -5,9 +5,9 @@ inner products (memory ≤ 20); everything the aggregator broadcasts is O(M) + O
 whatever the number of turbines. Power and force are SI (W, N) on the wire; the solver's MW/MN
 scaling is applied at the two ends.
 
-Vocabulary (DESIGN §5, Douglas–Rachford form of the two-block ADMM): each agent holds a state
-s_i = z_i + u_i (aggregator variable plus scaled dual) for its power coupling and for its copy of
-the mean thrust; the aggregator needs only the sums of α_i s_P,i (a power) and of s_m,i.
+Vocabulary (docs/design.md §5, Douglas–Rachford form of the two-block ADMM): each agent holds a
+state s_i = z_i + u_i (aggregator variable plus scaled dual) for its power coupling and for its
+copy of the mean thrust; the aggregator needs only the sums of α_i s_P,i (a power) and of s_m,i.
 """
 
 from __future__ import annotations
@@ -63,7 +63,8 @@ class Broadcast:
     """Aggregator → all agents.
 
     price (M,): λ(k) = 2q (P_ref − Σ z), the tracking term's marginal cost, in solver cost units
-        per MW (DESIGN §5 sharing: agent i's power variable is z_i = α_i s_P,i + α_i² λ/ρ_i).
+        per MW (docs/design.md §5, sharing: agent i's power variable is
+        z_i = α_i s_P,i + α_i² λ/ρ_i).
     mean_force_N (M,): the consensus mean thrust m(k).
     mix (≤ memory,): Anderson coefficients γ; empty for a plain ADMM step.
     restart: the agents drop their Anderson memory before mixing.

@@ -1,4 +1,4 @@
-"""Settings of the distributed ADMM solver (DESIGN §5): tolerances, caps, ρ and acceleration."""
+"""Settings of the distributed ADMM (docs/design.md §5): tolerances, caps, ρ and acceleration."""
 
 from __future__ import annotations
 

@@ -62,9 +62,9 @@ def run_benchmark(n_turbines: int = 64, horizon: int = 10, steps: int = 60, skip
     params = QPParameters(horizon=horizon, w=1e3, s=0.5)
     sequence = closed_loop_steps(params, n_turbines, steps)
     solvers = {method: _make(method, params, n_turbines) for method in methods}
-    times = {method: [] for method in methods}
-    iters = {method: [] for method in methods}
-    cts = {method: [] for method in methods}
+    times: dict[str, list[float]] = {method: [] for method in methods}
+    iters: dict[str, list[int]] = {method: [] for method in methods}
+    cts: dict[str, list[np.ndarray]] = {method: [] for method in methods}
     # Interleaved per step, so that load from other processes hits every method alike.
     for data in sequence:
         for method, solver in solvers.items():
@@ -73,10 +73,11 @@ def run_benchmark(n_turbines: int = 64, horizon: int = 10, steps: int = 60, skip
             times[method].append(time.perf_counter() - t0)
             iters[method].append(sol.iterations)
             cts[method].append(sol.ct)
-    results = {method: {"solve_s_median": float(np.median(times[method][skip:])),
-                        "solve_s_max": float(np.max(times[method][skip:])),
-                        "iterations_median": float(np.median(iters[method][skip:]))}
-               for method in methods}
+    results: dict[str, dict[str, float]] = {
+        method: {"solve_s_median": float(np.median(times[method][skip:])),
+                 "solve_s_max": float(np.max(times[method][skip:])),
+                 "iterations_median": float(np.median(iters[method][skip:]))}
+        for method in methods}
     answers = {method: np.stack(cts[method][skip:]) for method in methods}
     first = methods[0]
     out = {"turbines": n_turbines, "horizon": horizon,
@@ -84,10 +85,10 @@ def run_benchmark(n_turbines: int = 64, horizon: int = 10, steps: int = 60, skip
            "steps": steps, "excluded_first": skip, "w": params.w, "s": params.s,
            "methods": {k: v["solve_s_median"] for k, v in results.items()},
            "details": results}
-    for method in methods[1:]:
-        out["details"][method]["max_abs_ct_diff_vs_" + first] = float(
+    for method in methods[1:]:  # results is out["details"]
+        results[method]["max_abs_ct_diff_vs_" + first] = float(
             np.max(np.abs(answers[method] - answers[first])))
-        out["details"][method]["ratio_to_" + first] = (
+        results[method]["ratio_to_" + first] = (
             results[method]["solve_s_median"] / results[first]["solve_s_median"])
     return out
 

@@ -59,8 +59,8 @@ def _endpoint_echo(port: int, count: int) -> None:
             event = bus.recv(timeout_s=TIMEOUT_S)
             if event is None:
                 return
-            if not isinstance(event, Received):
-                continue
+            if not isinstance(event, Received) or not isinstance(event.message, AdmmBroadcast):
+                continue  # subscribed to broadcasts only
             msg = event.message
             bus.publish(key, AdmmIterate(
                 step=msg.step, iteration=msg.iteration, time_s=msg.time_s, turbine=0,
@@ -88,7 +88,8 @@ def _bench_raw(n: int, warmup: int) -> dict[str, Any]:
         child.start()
         try:
             deadline = time.monotonic() + TIMEOUT_S
-            while not pub.matching_status.matching:
+            # zenoh's stub says bool; at runtime it is a MatchingStatus (zenoh 1.x)
+            while not pub.matching_status.matching:  # type: ignore[attr-defined]
                 if time.monotonic() > deadline:
                     raise RuntimeError("echo child never subscribed")
                 time.sleep(0.005)
@@ -130,7 +131,8 @@ def _bench_endpoint(n: int, warmup: int) -> dict[str, Any]:
                     select_iteration=-1, price=arrays[0], mean_force_N=arrays[1],
                     mix=np.concatenate(arrays[2:])[:schema.MAX_EXTRAS]))
                 event = bus.recv(timeout_s=TIMEOUT_S)
-                if not isinstance(event, Received) or event.message.iteration != i:
+                if (not isinstance(event, Received) or not isinstance(event.message, AdmmIterate)
+                        or event.message.iteration != i):
                     raise RuntimeError(f"round trip {i}: got {event!r}")
                 if i >= warmup:
                     rtt.append(time.perf_counter() - t0)

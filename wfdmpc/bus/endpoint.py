@@ -10,7 +10,7 @@ Usage (any role)::
 
 Subscriber callbacks run on Zenoh's threads. They only decode + validate and push into a
 thread-safe queue: a bad payload is counted (per key and check) and dropped, never raised, and
-no Zenoh call is ever made from a callback (DESIGN §6). The role's main loop reads the queue
+no Zenoh call is ever made from a callback (docs/design.md §6). The role's main loop reads the queue
 with :meth:`Endpoint.recv` / :meth:`Endpoint.drain`; liveliness changes of the other processes
 (with history, so tokens that existed before we joined are reported too) come through the same
 queue, so one blocking ``recv`` wakes on data and on a peer's death alike.
@@ -132,7 +132,7 @@ class Endpoint:
         impairment = impairment if impairment is not None else Impairment.from_env()
         self._line: DelayLine | None = None
         self._session = zenoh.open(settings.to_zenoh())
-        self._token = None
+        self._token: Any = None  # the zenoh liveliness token once announced
         try:
             if announce:
                 self.announce()

@@ -16,7 +16,7 @@ session's outgoing link that way, for every message :meth:`Endpoint.publish` put
 
 Draws come from a :class:`random.Random` seeded with (``seed``, the endpoint's name): runs
 are reproducible and every process has its own stream. The delayed messages are put by one
-timer thread per endpoint, never by a Zenoh callback (DESIGN §6).
+timer thread per endpoint, never by a Zenoh callback (docs/design.md §6).
 
 Where the impairment comes from: a scenario's ``[distributed] link_*`` fields
 (:meth:`Impairment.from_config`), or, per process, the environment variable

@@ -55,7 +55,7 @@ ROUTER_CN = "router"
 FIXED_ROLE_CNS = ("plant", "aggregator", "reference", "launcher", "recorder")
 MAX_AGENTS = 4096
 DEFAULT_DAYS = 365
-LEASE_MS = 1000  # DESIGN §6: a frozen process is declared dead after about a second
+LEASE_MS = 1000  # docs/design.md §6: a frozen process is declared dead after about a second
 
 # Messages an ACL rule may name in Zenoh 1.x (zenoh's AclMessage).
 ACL_MESSAGES = ("put", "delete", "declare_subscriber", "query", "declare_queryable", "reply",

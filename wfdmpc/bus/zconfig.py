@@ -1,6 +1,6 @@
 """Zenoh session configuration of a wfdmpc process, from one small frozen :class:`BusSettings`.
 
-Defaults follow DESIGN §6: peer mode (no router needed), multicast scouting off, explicit
+Defaults follow docs/design.md §6: peer mode (no router needed), multicast scouting off, explicit
 loopback endpoints, lease 1000 ms (a frozen process is declared dead after about a second; a
 killed one is seen at once because its TCP link closes). A typical single-host deployment has
 one *hub* that listens on a known port and *spokes* that connect to it
@@ -26,7 +26,8 @@ from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal
 
-if TYPE_CHECKING:  # zenoh is imported lazily: importing it before a fork is unsafe (DESIGN §6)
+# zenoh is imported lazily: importing it before a fork is unsafe (docs/design.md §6)
+if TYPE_CHECKING:
     import zenoh
 
 Mode = Literal["peer", "client", "router"]

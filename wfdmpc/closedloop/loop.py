@@ -84,7 +84,8 @@ def run_closed_loop(scenario: Scenario, out_dir: Path, *, mode: str | None = Non
     observer = observer or make_observer(scenario, params)
     sensors = Sensors(scenario.sensors)
 
-    meta = {"scenario": scenario.name, "mode": mode, "turbines": n, "steps_planned": steps,
+    meta: dict[str, str | float | int] = {
+            "scenario": scenario.name, "mode": mode, "turbines": n, "steps_planned": steps,
             "h_s": h, "w": scenario.control.w, "s": scenario.control.s,
             "u_inf_ms": scenario.plant.site.u_inf, "available_power_W": available_W}
     history = History()
@@ -107,7 +108,7 @@ def run_closed_loop(scenario: Scenario, out_dir: Path, *, mode: str | None = Non
             plant_s = time.perf_counter() - tp
             ct_prev = np.asarray(action.ct_command, dtype=float)
             ref = reference.at(t0_s + h)
-            record = {
+            record: dict[str, np.ndarray | float] = {
                 "power_W": meas.power_W, "thrust_N": meas.thrust_N,
                 "ct_applied": meas.ct_applied, "ct_command": action.ct_command,
                 "power_setpoint_W": action.power_setpoint_W, "U_disk_ms": meas.U_disk_ms,

@@ -39,7 +39,7 @@ def field(
     default_factory: Any = None,
 ) -> Any:
     """A described field. ``unit`` and the bounds are shown in errors and in the reference."""
-    extra = {"unit": unit}
+    extra: dict[str, Any] = {"unit": unit}
     if default_factory is not None:
         return Field(
             default_factory=default_factory, description=doc, ge=ge, gt=gt, le=le, lt=lt,

@@ -9,7 +9,7 @@ from __future__ import annotations
 import copy
 from typing import Any
 
-# WFSim "sowfa 9 turbine" case, exactly WFSim's parameters (DESIGN §2).
+# WFSim "sowfa 9 turbine" case, exactly WFSim's parameters (docs/design.md §2).
 _WFSIM_9TURB: dict[str, Any] = {
     "name": "wfsim-9turb",
     "description": "WFSim's 'sowfa 9 turbine' case: steady inflow, no rated cap",

@@ -1,4 +1,4 @@
-"""Scenario section of the farm controller: the MPC weights and horizon (DESIGN §4)."""
+"""Scenario section of the farm controller: the MPC weights and horizon (docs/design.md §4)."""
 
 from __future__ import annotations
 

@@ -1,6 +1,6 @@
 """Scenario sections of the plant: mesh, site (inflow and turbulence model), turbines, time.
 
-Every WFSim case parameter is settable here, under the keys WFSim users know (DESIGN §2).
+Every WFSim case parameter is settable here, under the keys WFSim users know (docs/design.md §2).
 """
 
 from __future__ import annotations

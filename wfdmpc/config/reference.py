@@ -1,4 +1,4 @@
-"""Scenario section of the grid signals: the power command and the measured frequency (DESIGN §3).
+"""Scenario section of the grid signals: power command and measured frequency (docs/design.md §3).
 
 The numerical side lives in :mod:`wfdmpc.signals`; this module only describes and validates.
 """

@@ -149,7 +149,8 @@ def scenario_to_toml(scenario: Scenario) -> str:
     lines: list[str] = []
 
     def emit(model: Section, path: str) -> None:
-        scalars, sections = [], []
+        scalars: list[tuple[str, Any, Any]] = []
+        sections: list[tuple[str, Any, Any]] = []
         for name, info in type(model).model_fields.items():
             value = getattr(model, name)
             (sections if isinstance(value, Section) else scalars).append((name, info, value))

@@ -1,4 +1,4 @@
-"""The paper's controller: the farm QP solved every step, first command applied (DESIGN §4)."""
+"""The paper's controller: the farm QP every step, its first command applied (docs/design.md §4)."""
 
 from __future__ import annotations
 

@@ -7,7 +7,7 @@ from wfdmpc.qp.instance import QPParameters
 
 
 def qp_parameters(scenario: Scenario) -> QPParameters:
-    """The farm QP of DESIGN §4 for ``scenario`` (rated cap only if the plant has one)."""
+    """The farm QP of docs/design.md §4 for ``scenario`` (rated cap only if the plant has one)."""
     p, c = scenario.plant, scenario.control
     rated = p.turbines.rated_power_W if (c.rated_cap and p.turbines.rated_power_W > 0) else None
     return QPParameters(

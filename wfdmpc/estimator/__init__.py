@@ -1,4 +1,4 @@
-"""Per-turbine state estimation (DESIGN §4: replaces the paper's correction term)."""
+"""Per-turbine state estimation (docs/design.md §4: replaces the paper's correction term)."""
 
 from wfdmpc.estimator.settings import EstimatorSettings
 from wfdmpc.estimator.turbine import Estimate, TurbineEstimator

@@ -1,9 +1,9 @@
 """Per-turbine unscented Kalman filter (filterpy) for the rotor-disk speed and filtered C'_T.
 
 State x = [U (m/s), ĉ (filtered C'_T)]. Process over one step h: U random walk,
-ĉ(k+1) = a ĉ(k) + (1 − a) c_cmd(k) with a = exp(−h/τ) (DESIGN §4). Measurements, a configurable
-subset: P = κ_P U³ ĉ, F = κ_F U² ĉ, the applied C'_T ĉ and U itself. Power and thrust are
-handled in MW and MN inside the filter (SI outside) so the covariances stay well scaled.
+ĉ(k+1) = a ĉ(k) + (1 − a) c_cmd(k) with a = exp(−h/τ) (docs/design.md §4). Measurements, a
+configurable subset: P = κ_P U³ ĉ, F = κ_F U² ĉ, the applied C'_T ĉ and U itself. Power and thrust
+are handled in MW and MN inside the filter (SI outside) so the covariances stay well scaled.
 Innovation gating: a sample whose normalised innovation squared exceeds the χ² quantile of the
 chosen false-rejection probability is rejected (the filter only predicts) and counted.
 """
@@ -109,7 +109,8 @@ class TurbineEstimator:
         if not np.isfinite(ct_command):
             raise ValueError(f"ct_command = {ct_command!r} must be finite")
         scale = {"power": _UNIT, "thrust": _UNIT, "ct_applied": 1.0, "U_disk": 1.0}
-        z = np.array([float(given[m]) / scale[m] for m in self.meas])
+        measured = {m: float(v) for m, v in given.items() if v is not None}  # all configured
+        z = np.array([measured[m] / scale[m] for m in self.meas])
         ukf = self.ukf
         ukf.predict(ct_command=float(ct_command))
         sigmas_h = np.array([self._hx(s) for s in ukf.sigmas_f])

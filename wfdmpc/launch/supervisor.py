@@ -1,8 +1,9 @@
 """A group of role processes started from one place and never left behind.
 
 Each role is a fresh interpreter (``python -m wfdmpc ROLE …``): no process inherits the
-launcher's Zenoh state (DESIGN §6: spawn, never fork after zenoh is imported). Every child gets
-its own log file in the run directory and its own session id, so the whole group can be signalled.
+launcher's Zenoh state (docs/design.md §6: spawn, never fork after zenoh is imported). Every child
+gets its own log file in the run directory and its own session id, so the whole group can be
+signalled.
 ``ProcessGroup`` is a context manager: leaving it, normally, on an exception or on Ctrl-C,
 terminates every child (SIGTERM, then SIGKILL after a grace period) and reaps it.
 """

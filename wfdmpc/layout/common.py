@@ -58,7 +58,7 @@ class _IncludeLoader:
         # YAML 1.2 floats: PyYAML (YAML 1.1) reads "6.0e6" or "1e3" as strings
         Loader.add_implicit_resolver("tag:yaml.org,2002:float", _FLOAT_12, list("-+0123456789."))
 
-        def include(loader: yaml.SafeLoader, node: yaml.Node) -> Any:
+        def include(loader: yaml.SafeLoader, node: yaml.ScalarNode) -> Any:
             target = path.parent / loader.construct_scalar(node)
             return read_yaml(target)
 

@@ -1,4 +1,4 @@
-"""Counts of C'_T commands that break the QP's box and rate constraints (DESIGN §4)."""
+"""Counts of C'_T commands that break the QP's box and rate constraints (docs/design.md §4)."""
 
 from __future__ import annotations
 

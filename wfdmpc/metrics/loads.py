@@ -1,4 +1,4 @@
-"""The paper's fatigue indices (eqs. 14–15, DESIGN §7) and the tracking error.
+"""The paper's fatigue indices (eqs. 14–15, docs/design.md §7) and the tracking error.
 
 Arrays are sampled every h: thrust ``F_N`` of shape (T, N) (time × turbine), in N.
 

@@ -1,4 +1,4 @@
-"""One call that turns a run's arrays into the JSON-ready metrics record (DESIGN §7)."""
+"""One call that turns a run's arrays into the JSON-ready metrics record (docs/design.md §7)."""
 
 from __future__ import annotations
 

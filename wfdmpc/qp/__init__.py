@@ -1,4 +1,4 @@
-"""The farm QP of DESIGN §4: its data, its solvers, and its objective in SI units."""
+"""The farm QP of docs/design.md §4: its data, its solvers, and its objective in SI units."""
 
 from wfdmpc.qp.instance import QPParameters, QPSolution, QPStepData, SolveStatus
 from wfdmpc.qp.prediction import (

@@ -1,4 +1,4 @@
-"""Sparse conic form of the farm QP (DESIGN §4) for Clarabel: min ½xᵀPx + qᵀx, Ax + s = b, s ∈ K.
+"""Sparse conic form of the farm QP (docs/design.md §4): min ½xᵀPx + qᵀx, Ax + s = b, s ∈ K.
 
 The filter states are eliminated analytically, ĉ_i(k) = a^k ĉ_i(0) + Σ_j L[k, j] c_i(j), so the
 per-turbine Hessian blocks are dense M×M but turbines never couple directly. The two couplings go
@@ -6,7 +6,7 @@ through auxiliary variables instead of a dense N·M × N·M block:
 
 - farm tracking error e(k) = P_ref(k) − Σ_i P_i(k), an equality row per k, cost q e(k)²;
 - mean thrust m(k): w_e Σ_i (F_i(k) − m(k))² minimised over m equals w_e Σ_i (F_i(k) − F̄(k))²
-  (the minimiser is the mean, DESIGN §5), so m needs no constraint at all.
+  (the minimiser is the mean, docs/design.md §5), so m needs no constraint at all.
 
 Decision vector x = [c (N·M, turbine-major: i·M + j), e (M), m (M, only when w_e > 0)].
 The sparsity pattern depends only on (N, M, which terms are on); a step's data changes only the
@@ -184,8 +184,9 @@ class FarmConicForm:
             # ĉ(k) never exceeds max(ct_max, ĉ(0)), so a larger bound is inactive; clipping
             # keeps the slack O(1) for turbines with U ≈ 0 instead of dividing by zero.
             inactive = 2.0 * max(p.ct_max, float(np.max(c0, initial=0.0))) + 1.0
-            bound = np.minimum(rated_ct_bound(p, step.power_gain_MW * UNIT_W, c0,
-                                              step.ct_prev), inactive)
+            cap = rated_ct_bound(p, step.power_gain_MW * UNIT_W, c0, step.ct_prev)
+            assert cap is not None  # params carry the cap
+            bound = np.minimum(cap, inactive)
             parts.append((bound - free).ravel())
         return np.concatenate(parts)
 

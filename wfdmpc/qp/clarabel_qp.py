@@ -1,4 +1,4 @@
-"""The farm QP (DESIGN §4) solved through Clarabel's own Python API (the "centralized" method).
+"""The farm QP (docs/design.md §4) solved by Clarabel's own Python API (the "centralized" method).
 
 The sparse conic form comes from :mod:`wfdmpc.qp.clarabel_assembly`. The solver is built on the
 first step; later steps change only values, pushed with ``DefaultSolver.update`` (which needs
@@ -71,6 +71,7 @@ class ClarabelFarmQP:
         check_step(self.params, data, self.n_turbines)
         t0 = time.perf_counter()
         constant = self._load(ScaledStep.of(self.params, data))
+        assert self._solver is not None  # _load built it
         result = self._solver.solve()
         solve_s = time.perf_counter() - t0
         status = from_clarabel(result.status)

@@ -1,4 +1,4 @@
-"""The farm QP (DESIGN §4) as a parametrised cvxpy problem solved by Clarabel.
+"""The farm QP (docs/design.md §4) as a parametrised cvxpy problem solved by Clarabel.
 
 Built once per run; each step only assigns parameter values. The problem is DPP (asserted), so
 cvxpy compiles it once and later solves skip canonicalisation. Products of data (κ_P U_i³ times
@@ -103,6 +103,7 @@ class CvxpyFarmQP:
         if self.power_cap is not None:
             bound = rated_ct_bound(self.params, step.power_gain_MW * UNIT_W, step.ct_filtered,
                                    step.ct_prev)
+            assert bound is not None  # params carry the cap
             self.power_cap.value = step.power_gain_MW[:, None] * np.minimum(bound, 1e6)
 
     def solve(self, data: QPStepData, *, warm: QPSolution | None = None) -> QPSolution:

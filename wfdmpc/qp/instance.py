@@ -1,4 +1,4 @@
-"""The farm QP's data (DESIGN §4): parameters fixed for a run, and the data of one time step.
+"""The farm QP's data (docs/design.md §4): parameters fixed for a run, the data of one time step.
 
 Shapes: N turbines, horizon M. Units are SI (W, N, m/s); solvers scale internally.
 """

@@ -14,6 +14,7 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -65,7 +66,7 @@ def instance_from_dict(obj: object) -> tuple[QPParameters, QPStepData]:
                             f"(allowed: {', '.join(ALL_KEYS)})")
     if missing:
         raise InstanceError(f"missing key(s) {', '.join(map(repr, missing))}")
-    values: dict[str, object] = {}
+    values: dict[str, Any] = {}
     for key, field in PARAMETER_KEYS.items():
         if key == "M":
             m = obj[key]

@@ -1,4 +1,4 @@
-"""The farm QP's prediction model and cost in SI units (DESIGN §4, paper eqs. 6–9), pure numpy.
+"""The farm QP's prediction model and SI cost (docs/design.md §4, paper eqs. 6–9), pure numpy.
 
 This module is the single reference for what the QP means. Solvers assemble the same model in
 their own form; the objective they report is recomputed here so that every method's J is the
@@ -117,7 +117,7 @@ def objective_terms_SI(params: QPParameters, data: QPStepData, ct: np.ndarray) -
 
 
 def objective_SI(params: QPParameters, data: QPStepData, ct: np.ndarray) -> float:
-    """The cost J of DESIGN §4 in SI units for commands ``ct`` of shape (N, M)."""
+    """The cost J of docs/design.md §4 in SI units for commands ``ct`` of shape (N, M)."""
     return float(sum(objective_terms_SI(params, data, ct).values()))
 
 

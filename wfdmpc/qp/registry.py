@@ -18,7 +18,7 @@ from wfdmpc.qp.instance import QPParameters, QPSolution, QPStepData
 
 
 class FarmQPSolver(Protocol):
-    """A solver of the farm QP of DESIGN §4 for a fixed turbine count and parameters."""
+    """A solver of the farm QP of docs/design.md §4 for a fixed turbine count and parameters."""
 
     def solve(self, data: QPStepData, *, warm: QPSolution | None = None) -> QPSolution: ...
 

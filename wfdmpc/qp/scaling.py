@@ -1,4 +1,4 @@
-"""Solver units for the farm QP: MW and MN, cost divided by 1e12 (DESIGN §4).
+"""Solver units for the farm QP: MW and MN, cost divided by 1e12 (docs/design.md §4).
 
 With SI weights (q per W², w per N², r = 1e12 per C'_T²) the QP's data span 24 orders of
 magnitude and interior-point solvers return wrong answers. In MW/MN the same problem has weights

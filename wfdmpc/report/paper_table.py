@@ -1,6 +1,6 @@
 """``results/paper-sweep.json`` and ``results/paper-comparison.md``: our sweep beside the paper.
 
-The paper's headline (Zhong et al. §4.1–4.2, DESIGN §7): at w = 1e3, going from s = 1 to
+The paper's headline (Zhong et al. §4.1–4.2, docs/design.md §7): at w = 1e3, going from s = 1 to
 s = 0.75 / 0.5 changes eF by −33 % / −41 % at 9 m/s and −39 % / −50 % at 12 m/s, and dF by
 +2 % / +5 % at both; w = 1e4 ruins the power tracking.
 """

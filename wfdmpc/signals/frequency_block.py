@@ -1,4 +1,4 @@
-"""The farm's frequency block (paper eq. 5, DESIGN §3) and the filtered derivative of the PMU.
+"""The farm's frequency block (paper eq. 5, docs/design.md §3) and the PMU's filtered derivative.
 
 ``P_ref(t) = P_cmd(t) + K_D·(f_0 − f_meas(t)) − K_I·df_meas/dt``
 

@@ -94,14 +94,17 @@ def run_sweep(runs: list[SweepRun], out_dir: Path, *, jobs: int | None = None,
     if meta is not None:
         write_json_atomic(out_dir / META_FILE, meta)
     result = SweepResult(records=[])
-    todo = []
+    todo: list[SweepRun] = []
     for run in runs:
-        (result.skipped if is_finished(run) else todo).append(run)
-    result.skipped = [r.rel_dir for r in result.skipped]
+        if is_finished(run):
+            result.skipped.append(run.rel_dir)
+        else:
+            todo.append(run)
     for run in todo:
         prepare_run_dir(run)
 
-    bar = tqdm(total=sum(r.steps for r in todo), unit="step", desc="sweep",
+    total_steps = sum(r.steps for r in todo)
+    bar = tqdm(total=total_steps, unit="step", desc="sweep",
                disable=not progress or not todo, dynamic_ncols=True)
     pool = ProcessPoolExecutor(max_workers=min(jobs, max(1, len(todo))),
                                mp_context=multiprocessing.get_context("spawn"))
@@ -128,7 +131,7 @@ def run_sweep(runs: list[SweepRun], out_dir: Path, *, jobs: int | None = None,
                 (result.ran if ok else result.failed).append(run.rel_dir)
             live = sum(int((read_summary(r.run_dir) or {}).get("steps", 0))
                        for r in running.values())
-            bar.n = min(bar.total, done_steps + live)
+            bar.n = min(total_steps, done_steps + live)
             bar.refresh()
     except BaseException:
         pool.shutdown(wait=True, cancel_futures=True)
