@@ -2,12 +2,16 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import wfdmpc.bus.keys as keys
 from wfdmpc.bus.schema import schema_table
 
 DOCS = Path(__file__).resolve().parents[2] / "docs"
+ROOT = DOCS.parent
+SOURCE_DIRS = ("wfdmpc", "plant", "agents", "tests", "deploy", "docs")
+CITATION = re.compile(r"docs/design\.md §(\d+)")
 
 
 def test_architecture_quotes_the_key_table_and_the_schemas() -> None:
@@ -28,3 +32,35 @@ def test_tutorial_commands_name_existing_subcommands() -> None:
             if line.startswith("wfdmpc ") and not line.startswith("wfdmpc --")}
     assert used <= set(COMMANDS), used - set(COMMANDS)
     assert {"run", "report", "sweep", "compare", "scenarios"} <= used
+
+
+def _project_texts() -> dict[Path, str]:
+    files = [ROOT / "README.md"]
+    for top in SOURCE_DIRS:
+        files += [f for f in (ROOT / top).rglob("*") if f.suffix in (".py", ".md", ".toml")]
+    return {f: f.read_text(errors="replace") for f in files}
+
+
+def test_design_citations_point_to_sections_of_docs_design() -> None:
+    """Code cites the design as 'docs/design.md §N'; N exists there, and nothing cites a design
+    file that a clean clone does not have."""
+    design = (DOCS / "design.md").read_text()
+    sections = {int(n) for n in re.findall(r"^## (\d+)\. ", design, flags=re.MULTILINE)}
+    assert sections == set(range(1, 8))
+    cited: set[int] = set()
+    for path, text in _project_texts().items():
+        for old in ("DESIGN" + " §", "DESIGN" + ".md"):  # split: this file must pass too
+            assert old not in text, f"{path}: cites {old}, use docs/design.md §N"
+        numbers = {int(n) for n in CITATION.findall(text)}
+        assert numbers <= sections, f"{path}: cites missing sections {numbers - sections}"
+        cited |= numbers
+    assert cited >= sections - {1}  # every section but the overview is the design of some code
+
+
+def test_design_names_files_that_exist() -> None:
+    design = (DOCS / "design.md").read_text()
+    named = set(re.findall(r"`((?:wfdmpc|plant|agents|tests|deploy|results|docs)/[^`\s:<]*"
+                           r"(?:\.py|\.md|\.json|/))[`:\s]", design))
+    assert len(named) > 40
+    missing = sorted(n for n in named if not (ROOT / n).exists())
+    assert not missing, f"docs/design.md names files that do not exist: {missing}"
