@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from plant import spun_up_with_available_power
 from wfdmpc.bus.endpoint import Endpoint, Liveness, Received
 from wfdmpc.bus.schema import AdmmDone, Command, Control, Kind, Measurement, Setpoint
 from wfdmpc.closedloop.loop import SUMMARY_EVERY_STEPS, History
@@ -32,6 +33,7 @@ from wfdmpc.launch.role import (
     role_context,
     write_role_report,
 )
+from wfdmpc.signals import GridReference
 
 SUBSCRIBER_WAIT_S = 30.0
 
@@ -40,19 +42,15 @@ class PlantServer:
     """Steps the farm with the setpoints that arrive; owns the run's time series."""
 
     def __init__(self, ctx: RoleContext, bus: Endpoint, stop: StopFlag) -> None:
-        from plant import spun_up_farm
-        from wfdmpc.signals import GridReference
-
         self.ctx, self.bus, self.stop = ctx, bus, stop
         sc = ctx.scenario
         self.params = qp_parameters(sc)
-        self.farm = spun_up_farm(sc.plant)
+        self.farm, self.available_W = spun_up_with_available_power(sc.plant)
         self.n = self.farm.n_turbines
         self.h = sc.plant.time.h
         self.sensors = Sensors(sc.sensors)
         # The reference role publishes P_ref for control; the plant evaluates the same
         # deterministic signal only to record P_ref(t + h) beside the power it made.
-        self.available_W = float(np.sum(self.farm.available_power_W()))
         self.reference = GridReference.for_scenario(sc, self.available_W)
         meas = self.farm.measure()
         self.meas = meas

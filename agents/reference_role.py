@@ -9,8 +9,7 @@ from __future__ import annotations
 
 import argparse
 
-import numpy as np
-
+from plant import spun_up_with_available_power
 from wfdmpc.bus.endpoint import Received
 from wfdmpc.bus.schema import Command, Control, Kind, Reference
 from wfdmpc.launch.role import (
@@ -21,15 +20,13 @@ from wfdmpc.launch.role import (
     role_context,
     write_role_report,
 )
+from wfdmpc.signals import GridReference
 
 
 def run_reference(ctx: RoleContext) -> int:
-    from plant import spun_up_farm
-    from wfdmpc.signals import GridReference
-
     sc = ctx.scenario
     h, M = sc.plant.time.h, sc.control.horizon
-    available_W = float(np.sum(spun_up_farm(sc.plant).available_power_W()))
+    _, available_W = spun_up_with_available_power(sc.plant)
     reference = GridReference.for_scenario(sc, available_W)
     stop = StopFlag()
     published = 0

@@ -13,7 +13,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from wfdmpc.qp.clarabel_qp import ClarabelFarmQP
 from wfdmpc.qp.instance import QPParameters, QPStepData
+from wfdmpc.qp.prediction import objective_SI
 
 
 @dataclass(frozen=True)
@@ -42,9 +44,6 @@ class VerifyResult:
 
 def verify(params: QPParameters, solvers: dict, task: VerifyTask) -> VerifyResult:
     """Solve the centralized QP over the live set and compare with the distributed answer."""
-    from wfdmpc.qp.clarabel_qp import ClarabelFarmQP
-    from wfdmpc.qp.prediction import objective_SI
-
     n = len(task.live)
     if n not in solvers:
         solvers[n] = ClarabelFarmQP(params, n)

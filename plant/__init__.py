@@ -15,7 +15,7 @@ saddle-point LU).
 """
 
 from plant.farm import SOLVER_VERSION, PlantMeasurement, WindFarm
-from plant.spinup import cache_path, default_cache_dir, spun_up_farm
+from plant.spinup import cache_path, default_cache_dir, spun_up_farm, spun_up_with_available_power
 
 __all__ = ["SOLVER_VERSION", "PlantMeasurement", "WindFarm", "cache_path", "default_cache_dir",
-           "spun_up_farm"]
+           "spun_up_farm", "spun_up_with_available_power"]

@@ -97,3 +97,14 @@ def spun_up_farm(config: PlantConfig, cache_dir: Path | None = None) -> WindFarm
     with contextlib.suppress(OSError):
         _save_atomic(path, farm.snapshot(), key)
     return farm
+
+
+def spun_up_with_available_power(config: PlantConfig,
+                                 cache_dir: Path | None = None) -> tuple[WindFarm, float]:
+    """The spun-up farm and its available (greedy, rated-capped) farm power in W at that state.
+
+    The one place the available power of a run is obtained: it scales the built-in dispatch
+    command, so the closed loop, the plant process and the reference role must agree on it.
+    """
+    farm = spun_up_farm(config, cache_dir)
+    return farm, float(np.sum(farm.available_power_W()))

@@ -17,6 +17,9 @@ import tempfile
 from pathlib import Path
 
 from deploy.netns import hosts, topology
+from deploy.netns.deployment import run_netns_deployment
+from wfdmpc.bus.impairment import Impairment
+from wfdmpc.config import load_scenario, with_overrides
 
 PROBE_HOSTS = Path(__file__).with_name("hosts.probe.json")
 REPO_ROOT = Path(__file__).resolve().parents[2]  # so "-m deploy..." resolves in namespaces
@@ -49,10 +52,6 @@ DEPLOY_REPORT = ("status", "steps", "verified_steps", "admm_iterations_mean",
 
 
 def deploy(args: argparse.Namespace) -> dict:
-    from deploy.netns.deployment import run_netns_deployment
-    from wfdmpc.bus.impairment import Impairment
-    from wfdmpc.config import load_scenario, with_overrides
-
     scenario = with_overrides(load_scenario(args.scenario), list(args.set))
     imp = Impairment(delay_ms=args.delay_ms, loss=args.loss, retransmit_ms=args.retransmit_ms,
                      drop=args.drop, seed=args.seed)

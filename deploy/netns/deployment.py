@@ -31,6 +31,7 @@ from typing import Any
 
 from deploy.netns import hosts, topology
 from deploy.netns.hosts import Command
+from plant import spun_up_farm
 from wfdmpc.bus.impairment import Impairment
 from wfdmpc.bus.zconfig import LEAN_ZENOH_RUNTIME
 from wfdmpc.config import Scenario, scenario_to_toml
@@ -102,8 +103,6 @@ def run_netns_deployment(scenario: Scenario, out_dir: str | Path, *, farm: str =
     ``timeout_s`` bounds the whole run (default: start-up allowance + 15 s per step); on
     expiry every process is stopped and the status says so. Needs root (see topology).
     """
-    from plant import spun_up_farm
-
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     (out / "verification.jsonl").unlink(missing_ok=True)

@@ -16,6 +16,7 @@ from pathlib import Path
 
 from wfdmpc.config import Scenario, scenario_from_dict
 from wfdmpc.config.builtin import builtin_scenario_dict
+from wfdmpc.launch import run_distributed
 
 
 def bench_scenario(agents: int, duration_s: float) -> Scenario:
@@ -30,8 +31,6 @@ def bench_scenario(agents: int, duration_s: float) -> Scenario:
 
 
 def run_bench(agents: int, duration_s: float, out: Path | None) -> dict:
-    from wfdmpc.launch import run_distributed
-
     scenario = bench_scenario(agents, duration_s)
     with tempfile.TemporaryDirectory(prefix="wfdmpc-bench-admm-") as tmp:
         run_dir = out or Path(tmp) / "run"

@@ -16,14 +16,14 @@ import time
 
 import numpy as np
 
+from plant.farm import WindFarm
+from wfdmpc.config import load_scenario
+
 DEFAULT_CASES = ("wfsim-9turb", "paper-9ms")
 
 
 def measure_case(name: str, steps: int, warmup: int) -> dict:
     """Median wall time of ``steps`` steps after ``warmup`` steps, and this process's peak RSS."""
-    from plant.farm import WindFarm
-    from wfdmpc.config import load_scenario
-
     farm = WindFarm(load_scenario(name).plant, lag=False)
     for _ in range(warmup):
         farm.step_ct(2.0)

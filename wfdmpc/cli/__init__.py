@@ -2,32 +2,36 @@
 
 Each module in :data:`COMMANDS` exposes ``register(subparsers)``, which adds its parser and sets
 ``func(args) -> int``. Handlers parse, build a config, and call library code; no logic lives here.
+The CLI is the top layer (see :mod:`wfdmpc.layers`): it imports the bus processes directly.
 """
 
 from __future__ import annotations
 
 import argparse
-import importlib
 import sys
+from types import ModuleType
 
+from agents import aggregator, reference_role, turbine_agent
 from wfdmpc import __version__
+from wfdmpc.cli import bench, compare, launch, mpc, plant, report, run, scenarios, sweep
 from wfdmpc.config import ScenarioError
+from wfdmpc.launch import router
 
 # subcommand -> module; one line per subcommand, in the order shown by --help.
-COMMANDS: dict[str, str] = {
-    "scenarios": "wfdmpc.cli.scenarios",
-    "mpc": "wfdmpc.cli.mpc",
-    "run": "wfdmpc.cli.run",
-    "compare": "wfdmpc.cli.compare",
-    "launch": "wfdmpc.cli.launch",
-    "agent": "agents.turbine_agent",
-    "aggregator": "agents.aggregator",
-    "reference": "agents.reference_role",
-    "router": "wfdmpc.launch.router",
-    "plant": "wfdmpc.cli.plant",
-    "bench": "wfdmpc.cli.bench",
-    "sweep": "wfdmpc.cli.sweep",
-    "report": "wfdmpc.cli.report",
+COMMANDS: dict[str, ModuleType] = {
+    "scenarios": scenarios,
+    "mpc": mpc,
+    "run": run,
+    "compare": compare,
+    "launch": launch,
+    "agent": turbine_agent,
+    "aggregator": aggregator,
+    "reference": reference_role,
+    "router": router,
+    "plant": plant,
+    "bench": bench,
+    "sweep": sweep,
+    "report": report,
 }
 
 
@@ -38,7 +42,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"wfdmpc {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for module in COMMANDS.values():
-        importlib.import_module(module).register(sub)
+        module.register(sub)
     return parser
 
 

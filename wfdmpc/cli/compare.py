@@ -12,7 +12,9 @@ import json
 from pathlib import Path
 
 from wfdmpc.cli.run import add_scenario_arguments, scenario_from_args
+from wfdmpc.closedloop import run_closed_loop
 from wfdmpc.io.summary import write_json_atomic
+from wfdmpc.launch import run_distributed
 
 # (summary key, label, unit scale, unit) — the rows of the table
 ROWS = [
@@ -68,9 +70,6 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from wfdmpc.closedloop import run_closed_loop
-    from wfdmpc.launch import run_distributed
-
     out: Path = args.out
     cent = run_closed_loop(scenario_from_args(args, "centralized"), out / "centralized",
                            progress=not args.quiet)

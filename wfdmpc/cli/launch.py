@@ -7,6 +7,9 @@ import json
 from pathlib import Path
 
 from wfdmpc.config import ScenarioError
+from wfdmpc.launch import run_distributed
+from wfdmpc.launch.config import load_launch_config
+from wfdmpc.launch.faults import parse_faults
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -18,10 +21,6 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from wfdmpc.launch import run_distributed
-    from wfdmpc.launch.config import load_launch_config
-    from wfdmpc.launch.faults import parse_faults
-
     cfg, scenario = load_launch_config(args.config)
     try:
         faults = parse_faults(cfg.faults.kill, cfg.faults.freeze, cfg.faults.restart,

@@ -11,6 +11,10 @@ import json
 import math
 import sys
 
+from tqdm import tqdm
+
+from agents.plant_process import register_serve
+from plant.openloop import simulate_open_loop
 from wfdmpc.config import ScenarioError, load_scenario, with_overrides
 
 
@@ -26,8 +30,6 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="override a scenario key, e.g. plant.numerics.stress_stencil=wfsim")
     s.add_argument("--json", action="store_true", help="print one JSON object")
     s.set_defaults(func=run_simulate)
-    from plant.serve import register_serve
-
     register_serve(actions)
 
 
@@ -50,8 +52,6 @@ def parse_ct(text: str, n_turbines: int) -> list[float]:
 
 
 def run_simulate(args: argparse.Namespace) -> int:
-    from plant.openloop import simulate_open_loop
-
     scenario = load_scenario(args.case)
     if args.set:
         scenario = with_overrides(scenario, args.set)
@@ -64,8 +64,6 @@ def run_simulate(args: argparse.Namespace) -> int:
         result["scenario"] = scenario.name
         print(json.dumps(result))
         return 0
-    from tqdm import tqdm
-
     with tqdm(total=args.steps, unit="step", file=sys.stderr) as bar:
         result = simulate_open_loop(config, ct, args.steps, on_step=lambda _m: bar.update())
     print(f"{scenario.name}: {result['steps']} steps to t = {result['time_s']:g} s, "

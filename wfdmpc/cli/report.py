@@ -23,6 +23,9 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    # Imported here for start-up time: wfdmpc.report pulls in matplotlib and xarray (0.6 s of
+    # the 0.9 s import, measured with -X importtime), which every role process started as
+    # 'python -m wfdmpc agent …' would otherwise pay.
     from wfdmpc.report import ReportError, build_report
     from wfdmpc.report.data import directory_kind
 
@@ -38,7 +41,7 @@ def run(args: argparse.Namespace) -> int:
     for note in result.notes:
         print(f"note: {note}", file=sys.stderr)
     if args.paper_table is not None:
-        from wfdmpc.report.paper_table import write_paper_table
+        from wfdmpc.report.paper_table import write_paper_table  # start-up time, as above
 
         for path in write_paper_table(args.dir, args.paper_table):
             print(f"results: {path}")

@@ -6,15 +6,13 @@ import argparse
 import json
 from pathlib import Path
 
-from wfdmpc.config import DEFAULT_SCENARIO, Scenario, load_scenario, with_overrides
+from wfdmpc.closedloop import run_closed_loop
+from wfdmpc.config import DEFAULT_SCENARIO, Scenario, ScenarioError, load_scenario, with_overrides
+from wfdmpc.io.run_summary import HEADLINE_KEYS
+from wfdmpc.launch import run_distributed
+from wfdmpc.launch.faults import parse_faults
 
 RUN_MODES = ("centralized", "proportional", "distributed")
-HEADLINE_KEYS = ("status", "mode", "turbines", "steps", "rms_tracking_error_W", "dF_N", "eF_N",
-                 "del_m4_N", "del_m10_N", "ct_bound_violations", "ct_rate_violations",
-                 "mpc_solve_s_median", "agent_processes", "admm_iterations_mean",
-                 "admm_iterations_max", "max_ct_gap_vs_centralized", "max_rel_objective_gap",
-                 "verified_steps", "step_wall_s_median", "step_wall_s_max", "agents_dropped",
-                 "agents_rejoined", "steps_missed", "bad_messages_dropped", "wall_s")
 
 
 def add_scenario_arguments(p: argparse.ArgumentParser) -> None:
@@ -60,9 +58,6 @@ def add_fault_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def faults_from_args(args: argparse.Namespace, scenario: Scenario) -> list:
-    from wfdmpc.config import ScenarioError
-    from wfdmpc.launch.faults import parse_faults
-
     try:
         return parse_faults(args.kill_agent, args.freeze_agent, args.restart_agent,
                             scenario.plant.turbines.count, scenario.run.duration_s)
@@ -76,18 +71,12 @@ def run(args: argparse.Namespace) -> int:
     out = args.out or Path("runs") / f"{scenario.name}-{mode}"
     faults = faults_from_args(args, scenario)
     if mode == "distributed":
-        from wfdmpc.launch import run_distributed
-
         summary = run_distributed(scenario, out, progress=not (args.quiet or args.json),
                                   faults=faults)
     else:
         if faults:
-            from wfdmpc.config import ScenarioError
-
             raise ScenarioError("--kill-agent/--freeze-agent/--restart-agent need "
                                 "--mode distributed (there are no agents to fault otherwise)")
-        from wfdmpc.closedloop import run_closed_loop
-
         summary = run_closed_loop(scenario, out, progress=not (args.quiet or args.json))
     if args.json:
         print(json.dumps(summary, indent=2))

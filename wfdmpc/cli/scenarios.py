@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 from wfdmpc.config import BUILTIN_SCENARIOS, DEFAULT_SCENARIO, load_scenario, scenario_to_toml
+from wfdmpc.layout import import_layout
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -38,8 +39,6 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _import(args: argparse.Namespace) -> int:
-    from wfdmpc.layout import import_layout
-
     if not args.name:
         print("wfdmpc scenarios import: give the layout file, e.g. 'wfdmpc scenarios import "
               "farm.yaml -o farm.toml'", file=sys.stderr)

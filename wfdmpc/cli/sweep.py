@@ -9,13 +9,12 @@ import sys
 from pathlib import Path
 
 from wfdmpc.cli.run import scenario_from_args
+from wfdmpc.sweep import DEFAULT_SCENARIOS, SweepError, paper_grid, plan_sweep, run_sweep
 
 SWEEP_MODES = ("centralized", "distributed")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    from wfdmpc.sweep import DEFAULT_SCENARIOS
-
     p = sub.add_parser(
         "sweep", help="run the paper's (w, s) grid on scenarios, in parallel and resumable",
         description="Runs w in {0, 1e2, 1e3, 1e4} at s = 1 and s in {1, 0.75, 0.5, 0.25, 0} at "
@@ -37,7 +36,6 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from wfdmpc.sweep import DEFAULT_SCENARIOS, SweepError, paper_grid, plan_sweep, run_sweep
 
     if args.jobs is not None and args.jobs < 1:
         print(f"wfdmpc sweep: --jobs must be ≥ 1; got {args.jobs}", file=sys.stderr)

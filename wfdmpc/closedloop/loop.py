@@ -14,7 +14,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from tqdm import tqdm
 
+from plant import spun_up_with_available_power
 from wfdmpc.closedloop.series import RUN_SERIES
 from wfdmpc.closedloop.summary import run_summary
 from wfdmpc.config import Scenario, scenario_to_toml
@@ -27,6 +29,7 @@ from wfdmpc.control.sensors import Sensors
 from wfdmpc.io.summary import write_json_atomic
 from wfdmpc.io.timeseries import TimeSeriesWriter
 from wfdmpc.qp.instance import QPParameters
+from wfdmpc.signals import GridReference
 
 SUMMARY_EVERY_STEPS = 25  # how often the partial summary is refreshed during a run
 
@@ -65,20 +68,16 @@ def run_closed_loop(scenario: Scenario, out_dir: Path, *, mode: str | None = Non
                     observer: Observer | None = None, progress: bool = True,
                     on_step: Callable[[int], None] | None = None) -> dict:
     """Run spin-up then the controlled window; write ``timeseries.nc`` and ``summary.json``."""
-    from plant import spun_up_farm
-    from wfdmpc.signals import GridReference
-
     mode = mode or scenario.control.mode
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "scenario.toml").write_text(scenario_to_toml(scenario))  # what ran, exactly
     wall0 = time.perf_counter()
     params = qp_parameters(scenario)
-    farm = spun_up_farm(scenario.plant)
+    farm, available_W = spun_up_with_available_power(scenario.plant)
     n = farm.n_turbines
     h = scenario.plant.time.h
     steps = scenario.controlled_steps
-    available_W = float(np.sum(farm.available_power_W()))
     reference = GridReference.for_scenario(scenario, available_W)
     controller = make_controller(scenario, params, n, mode)
     observer = observer or make_observer(scenario, params)
@@ -137,6 +136,4 @@ def run_closed_loop(scenario: Scenario, out_dir: Path, *, mode: str | None = Non
 
 
 def _progress(total: int, desc: str, enabled: bool):
-    from tqdm import tqdm
-
     return tqdm(total=total, desc=desc, unit="step", disable=not enabled, dynamic_ncols=True)

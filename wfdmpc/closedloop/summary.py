@@ -6,6 +6,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from wfdmpc.metrics import summarise
 from wfdmpc.qp.instance import QPParameters
 
 if TYPE_CHECKING:
@@ -15,8 +16,6 @@ if TYPE_CHECKING:
 def run_summary(meta: dict, history: History, params: QPParameters, wall_s: float,
                 status: str) -> dict:
     """Metrics of the steps recorded so far; ``status``: incomplete (so far), complete, failed."""
-    from wfdmpc.metrics import summarise
-
     out = {**meta, "status": status, "steps": history.steps, "wall_s": wall_s}
     if history.steps < 2:
         return out

@@ -13,7 +13,8 @@ from typing import Any
 
 from pydantic import model_validator
 
-from wfdmpc.config.base import ScenarioError, Section, build, field
+from wfdmpc.config.base import ScenarioError, Section, allowed_range, build, field
+from wfdmpc.config.builtin import BUILTIN_SCENARIOS, builtin_scenario_dict
 from wfdmpc.config.control import ControlConfig
 from wfdmpc.config.distributed import DistributedConfig
 from wfdmpc.config.plant import PlantConfig
@@ -66,8 +67,6 @@ def scenario_from_dict(data: dict[str, Any], source: str = "scenario") -> Scenar
 
 def load_scenario(name_or_path: str | Path) -> Scenario:
     """A built-in scenario by name, or a TOML file by path."""
-    from wfdmpc.config.builtin import BUILTIN_SCENARIOS, builtin_scenario_dict
-
     text = str(name_or_path)
     if text in BUILTIN_SCENARIOS:
         return scenario_from_dict(builtin_scenario_dict(text), f"built-in scenario '{text}'")
@@ -144,8 +143,6 @@ def _toml_value(value: Any) -> str:
 
 def scenario_to_toml(scenario: Scenario) -> str:
     """The full scenario as TOML, every key with its description, unit and range as a comment."""
-    from wfdmpc.config.base import allowed_range
-
     lines: list[str] = []
 
     def emit(model: Section, path: str) -> None:

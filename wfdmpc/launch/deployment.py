@@ -15,19 +15,21 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
+from tqdm import tqdm
 
-from wfdmpc.bus.zconfig import BusSettings
+from plant import spun_up_farm
+from wfdmpc.bus.codec import Limits
+from wfdmpc.bus.endpoint import Endpoint, Received
+from wfdmpc.bus.keys import FarmKeys
+from wfdmpc.bus.schema import Command, Control, Kind
+from wfdmpc.bus.zconfig import BusSettings, free_loopback_port
 from wfdmpc.config import Scenario, scenario_to_toml
 from wfdmpc.io.summary import write_json_atomic
 from wfdmpc.launch.faults import Fault
 from wfdmpc.launch.role import DEFAULT_FARM, LAUNCHER_ID
 from wfdmpc.launch.supervisor import ProcessGroup
-
-if TYPE_CHECKING:
-    from wfdmpc.bus.endpoint import Endpoint
 
 ROUTER_WAIT_S = 20.0
 SHUTDOWN_WAIT_S = 30.0
@@ -56,8 +58,6 @@ class DeploymentBus:
     @classmethod
     def loopback(cls) -> DeploymentBus:
         """A plain-TCP router on a free loopback port (the default)."""
-        from wfdmpc.bus.zconfig import free_loopback_port
-
         port = free_loopback_port()
         endpoint = f"tcp/127.0.0.1:{port}"
         return cls(router_args=("router", "--listen", endpoint), port=port, connect=endpoint,
@@ -86,8 +86,6 @@ def run_distributed(scenario: Scenario, out_dir: Path, *, progress: bool = True,
     starts (tests use it to put hostile messages on the roles' keys). ``bus_plan`` says how the
     processes connect (default: a plain router on loopback).
     """
-    from plant import spun_up_farm
-
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     for stale in ("verification.jsonl",):
@@ -127,11 +125,6 @@ def run_distributed(scenario: Scenario, out_dir: Path, *, progress: bool = True,
 
 
 def _launcher_endpoint(scenario: Scenario, settings: BusSettings, farm: str):
-    from wfdmpc.bus.codec import Limits
-    from wfdmpc.bus.endpoint import Endpoint
-    from wfdmpc.bus.keys import FarmKeys
-    from wfdmpc.bus.schema import Kind
-
     keys = FarmKeys(farm)
     bus = Endpoint(settings, keys, "launcher",
                    LAUNCHER_ID, Limits(scenario.plant.turbines.count, scenario.control.horizon))
@@ -158,11 +151,6 @@ def _wait_tokens(bus, group: ProcessGroup, n: int, timeout_s: float) -> None:
 def _drive(bus, group: ProcessGroup, scenario: Scenario, faults: list[Fault],
            args_of: Callable[[str, list[str]], list[str]], progress: bool, on_start) -> str:
     """Start the run, follow the plant's steps, inject faults; returns the run status."""
-    from tqdm import tqdm
-
-    from wfdmpc.bus.endpoint import Received
-    from wfdmpc.bus.schema import Command, Control
-
     keys = bus.keys
     bus.publish(keys.control(), Control(step=0, time_s=0.0, command=Command.START))
     if on_start is not None:

@@ -22,8 +22,12 @@ import time
 from dataclasses import dataclass
 from typing import Any
 
+from wfdmpc.bus.codec import Limits
+from wfdmpc.bus.endpoint import Endpoint, Liveness, Received
+from wfdmpc.bus.keys import FarmKeys
+from wfdmpc.bus.schema import Command, Control, Kind
 from wfdmpc.bus.zconfig import BusSettings
-from wfdmpc.config import Scenario
+from wfdmpc.config import Scenario, load_scenario
 from wfdmpc.launch.role import DEFAULT_FARM, LAUNCHER_ID, bus_settings
 
 POLL_S = 0.2
@@ -60,11 +64,6 @@ def drive(settings: BusSettings, scenario: Scenario, farm: str = DEFAULT_FARM,
     ``startup_timeout_s``: None takes the scenario's ``distributed.startup_timeout_s``;
     ``run_timeout_s`` bounds the run after START (s).
     """
-    from wfdmpc.bus.codec import Limits
-    from wfdmpc.bus.endpoint import Endpoint, Liveness, Received
-    from wfdmpc.bus.keys import FarmKeys
-    from wfdmpc.bus.schema import Command, Control, Kind
-
     keys = FarmKeys(farm)
     n = scenario.plant.turbines.count
     steps = scenario.controlled_steps
@@ -100,8 +99,6 @@ def drive(settings: BusSettings, scenario: Scenario, farm: str = DEFAULT_FARM,
 
 
 def main(argv: list[str] | None = None) -> int:
-    from wfdmpc.config import load_scenario
-
     ap = argparse.ArgumentParser(prog="python -m wfdmpc.launch.netns", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--scenario", required=True, help="scenario name or TOML file (the roles')")

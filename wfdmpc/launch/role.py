@@ -15,7 +15,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from wfdmpc.bus.codec import Limits
-from wfdmpc.bus.endpoint import BusCounters, Liveness
+from wfdmpc.bus.endpoint import BusCounters, Endpoint, Liveness
+from wfdmpc.bus.impairment import Impairment
 from wfdmpc.bus.keys import FarmKeys
 from wfdmpc.bus.zconfig import BusSettings
 from wfdmpc.config import DEFAULT_SCENARIO, Scenario, load_scenario
@@ -41,9 +42,6 @@ class RoleContext:
     def endpoint(self, role: str, ident: str | int):
         """This role's bus endpoint: the scenario's link impairment (tests), and the liveliness
         token held back until the role calls ``announce()`` after subscribing."""
-        from wfdmpc.bus.endpoint import Endpoint
-        from wfdmpc.bus.impairment import Impairment
-
         return Endpoint(self.bus, self.keys, role, ident, self.limits, announce=False,
                         impairment=Impairment.from_config(self.scenario.distributed))
 

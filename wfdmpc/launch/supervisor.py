@@ -17,6 +17,8 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from wfdmpc.bus.zconfig import LEAN_ZENOH_RUNTIME
+
 
 @dataclass
 class RoleProcess:
@@ -47,7 +49,6 @@ class ProcessGroup:
             raise ValueError(f"role '{name}' started twice")
         log_path = self.log_dir / f"{name}.log"
         log = open(log_path, "ab")
-        from wfdmpc.bus.zconfig import LEAN_ZENOH_RUNTIME
 
         # the user's own ZENOH_RUNTIME wins; otherwise the lean one (see LEAN_ZENOH_RUNTIME)
         full_env = {"ZENOH_RUNTIME": LEAN_ZENOH_RUNTIME, **os.environ, "PYTHONUNBUFFERED": "1",

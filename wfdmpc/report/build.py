@@ -6,6 +6,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from wfdmpc.io.run_summary import HEADLINE_KEYS
 from wfdmpc.report import fig_loads, fig_series
 from wfdmpc.report.data import (
     CompareData,
@@ -27,6 +28,7 @@ from wfdmpc.report.document import (
     to_html,
     to_markdown,
 )
+from wfdmpc.report.fig_flow import flow_field_figure
 from wfdmpc.report.style import KN, MW, point_label
 from wfdmpc.sweep.grid import S_FOR_W, W_FOR_S, format_weight
 
@@ -78,7 +80,6 @@ class _Builder:
             self.note(f"No flow-field figure: {run.run_dir} has no scenario.toml to rebuild the "
                       "spun-up farm from.")
             return
-        from wfdmpc.report.fig_flow import flow_field_figure
 
         self.figure(f"{stem}-flow", f"{run.scenario.name}: flow field after spin-up, turbines "
                     "numbered WT1… (cf. paper Fig. 4)",
@@ -99,8 +100,6 @@ class _Builder:
 
 
 def _headline_table(runs: list[RunData]) -> Table:
-    from wfdmpc.cli.run import HEADLINE_KEYS
-
     keys = [k for k in HEADLINE_KEYS if any(k in r.summary for r in runs)]
     return Table(["quantity", *[r.label for r in runs]],
                  [[k, *[_fmt(r.summary.get(k)) for r in runs]] for k in keys])

@@ -8,6 +8,7 @@ import matplotlib.patches as mpatches
 import matplotlib.pyplot as plt
 import numpy as np
 
+from plant import spun_up_farm
 from wfdmpc.config import Scenario
 from wfdmpc.report.style import REPRESENTATIVE, save
 
@@ -18,8 +19,6 @@ def flow_field_figure(scenario: Scenario, path: Path) -> Path:
     The farm comes from :func:`plant.spun_up_farm`, i.e. from the spin-up cache when the run
     (or its sweep) created it; otherwise the spin-up is computed here.
     """
-    from plant import spun_up_farm
-
     farm = spun_up_farm(scenario.plant)
     turbines = scenario.plant.turbines
     # column 0 of u is a dummy copy of the inflow column (see plant.grid); leave it out

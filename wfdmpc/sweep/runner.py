@@ -18,6 +18,9 @@ from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wai
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from tqdm import tqdm
+
+from plant import cache_path
 from wfdmpc.io.summary import write_json_atomic
 from wfdmpc.sweep import worker
 from wfdmpc.sweep.plan import (
@@ -63,8 +66,6 @@ def check_mode_available(mode: str) -> None:
 
 def _pending_spinups(runs: list[SweepRun]) -> list[SweepRun]:
     """One run per distinct plant configuration whose spin-up is not cached yet."""
-    from plant import cache_path
-
     seen, todo = set(), []
     for run in runs:
         path = cache_path(run.scenario.plant)
@@ -83,8 +84,6 @@ def run_sweep(runs: list[SweepRun], out_dir: Path, *, jobs: int | None = None,
     ``jobs``: runs at once (default ``os.cpu_count()``). ``meta`` (e.g. the command line) goes to
     ``out_dir/sweep-meta.json``.
     """
-    from tqdm import tqdm
-
     wall0 = time.perf_counter()
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)

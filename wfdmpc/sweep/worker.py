@@ -11,12 +11,12 @@ import contextlib
 import traceback
 from pathlib import Path
 
+from plant import cache_path, spun_up_farm
+from wfdmpc.config import load_scenario
+
 
 def spin_up(scenario_path: str) -> str:
     """Spin the scenario's plant up into the cache (no-op if cached); the cache file's path."""
-    from plant import cache_path, spun_up_farm
-    from wfdmpc.config import load_scenario
-
     scenario = load_scenario(scenario_path)
     spun_up_farm(scenario.plant)
     return str(cache_path(scenario.plant))
@@ -28,8 +28,6 @@ def execute(scenario_path: str, run_dir: str, farm: str) -> str:
     ``farm`` names the bus prefix of a distributed run, distinct per run so that parallel
     deployments never hear each other.
     """
-    from wfdmpc.config import load_scenario
-
     scenario = load_scenario(scenario_path)
     out = Path(run_dir)
     with open(out / "run.log", "a") as log, contextlib.redirect_stdout(log), \
