@@ -18,13 +18,11 @@ import numpy as np
 from plant import spun_up_with_available_power
 from wfdmpc.bus.endpoint import Endpoint, Liveness, Received
 from wfdmpc.bus.schema import AdmmDone, Command, Control, Kind, Measurement, Setpoint
-from wfdmpc.closedloop.loop import SUMMARY_EVERY_STEPS, History
 from wfdmpc.closedloop.series import RUN_SERIES
-from wfdmpc.closedloop.summary import run_summary
+from wfdmpc.closedloop.summary import run_base
 from wfdmpc.control.params import qp_parameters
 from wfdmpc.control.sensors import Sensors
-from wfdmpc.io.summary import write_json_atomic
-from wfdmpc.io.timeseries import TimeSeriesWriter
+from wfdmpc.io.recorder import History, RunRecorder
 from wfdmpc.launch.role import (
     RoleContext,
     StopFlag,
@@ -61,6 +59,16 @@ class PlantServer:
         self.setpoints_clamped = 0
         self.fresh: dict[int, Setpoint] = {}
         self.decided: set[int] | None = None  # the ADMM live set of this step, once announced
+
+    def counters(self, history: History) -> dict[str, float | int]:
+        """The plant's own summary fields: missed and clamped setpoints, wall time per step."""
+        out: dict[str, float | int] = {"steps_missed": self.steps_missed,
+                                       "setpoints_clamped": self.setpoints_clamped}
+        if history.steps:
+            step_s = history.array("solve_s")
+            out["step_wall_s_median"] = float(np.median(step_s))
+            out["step_wall_s_max"] = float(np.max(step_s))
+        return out
 
     def _handle(self, event: object, step: int) -> None:
         if is_launcher_gone(event, self.ctx):
@@ -166,52 +174,23 @@ def run_plant_server(ctx: RoleContext, start_now: bool = False) -> int:
                 server._handle(event, -1)
         for i in range(server.n):  # a measurement put before its agent subscribed is lost
             bus.wait_subscribers(keys.measurement(i), SUBSCRIBER_WAIT_S)
-        meta = {"scenario": sc.name, "mode": "distributed", "turbines": server.n,
-                "steps_planned": sc.controlled_steps, "h_s": server.h, "w": sc.control.w,
-                "s": sc.control.s, "u_inf_ms": sc.plant.site.u_inf,
-                "available_power_W": server.available_W}
-        history = History()
-        status = "incomplete"  # until the last step: what a killed run leaves on disk
-        write_json_atomic(run_dir / "summary.json", {**meta, "status": status, "steps": 0})
-        writer = TimeSeriesWriter(run_dir / "timeseries.nc", RUN_SERIES, server.n, attrs={
-            k: v for k, v in meta.items() if not isinstance(v, bool)})
+        base = run_base(sc, "distributed", server.n, server.available_W)
+        recorder = RunRecorder(run_dir, RUN_SERIES, server.n, server.params, base,
+                               extra=server.counters, wall0_s=wall0)
         try:
-            for t in range(sc.controlled_steps):
-                if stop:
-                    break
-                record = server.step(t)
-                writer.append((t + 1) * server.h, record)
-                history.add(record)
-                if (t + 1) % SUMMARY_EVERY_STEPS == 0:
-                    write_json_atomic(run_dir / "summary.json", _summary(
-                        meta, history, server, time.perf_counter() - wall0, "incomplete"))
-            status = "complete" if history.steps == sc.controlled_steps else "incomplete"
-        except BaseException:
-            status = "failed"
-            raise
+            with recorder:  # stopped early (STOP, SIGTERM/SIGINT via the StopFlag): interrupted
+                for t in range(sc.controlled_steps):
+                    if stop:
+                        break
+                    recorder.record((t + 1) * server.h, server.step(t))
         finally:
-            writer.close()
-            write_json_atomic(run_dir / "summary.json", _summary(
-                meta, history, server, time.perf_counter() - wall0, status))
-            bus.publish(keys.control(), Control(step=max(history.steps - 1, 0),
-                                                time_s=history.steps * server.h,
+            steps = recorder.history.steps
+            bus.publish(keys.control(), Control(step=max(steps - 1, 0), time_s=steps * server.h,
                                                 command=Command.STOP))
-            write_role_report(ctx, "plant", bus.counters(), steps=history.steps,
+            write_role_report(ctx, "plant", bus.counters(), steps=steps,
                               steps_missed=server.steps_missed,
                               setpoints_clamped=server.setpoints_clamped)
-    return 0 if status == "complete" else 1
-
-
-def _summary(meta: dict, history: History, server: PlantServer, wall_s: float,
-             status: str) -> dict:
-    out = run_summary(meta, history, server.params, wall_s, status)
-    out["steps_missed"] = server.steps_missed
-    out["setpoints_clamped"] = server.setpoints_clamped
-    if history.steps:
-        step_s = history.array("solve_s")
-        out["step_wall_s_median"] = float(np.median(step_s))
-        out["step_wall_s_max"] = float(np.max(step_s))
-    return out
+    return 0 if recorder.status == "complete" else 1
 
 
 def register_serve(actions: argparse._SubParsersAction) -> None:

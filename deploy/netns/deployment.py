@@ -121,7 +121,7 @@ def run_netns_deployment(scenario: Scenario, out_dir: str | Path, *, farm: str =
     launcher = _last_json(out / "logs" / f"{PLACEMENT['launcher']}.launcher.log")
     status = launcher.get("status", "failed")
     summary = merge_results(out, scenario.plant.turbines.count, wall_s,
-                            status if status in ("complete", "incomplete") else "failed")
+                            status if status in ("complete", "interrupted") else "failed")
     summary["netns"] = {"exit_codes": codes, "launcher": launcher, "netem": netem,
                         "impairment": None if impairment is None else asdict(impairment),
                         "placement": PLACEMENT, "endpoint": ENDPOINT}

@@ -26,6 +26,8 @@ from wfdmpc.bus.keys import FarmKeys
 from wfdmpc.bus.schema import Command, Control, Kind
 from wfdmpc.bus.zconfig import BusSettings, free_loopback_port
 from wfdmpc.config import Scenario, scenario_to_toml
+from wfdmpc.io.provenance import provenance
+from wfdmpc.io.run_summary import RunSummary, read_summary, utc_now
 from wfdmpc.io.summary import write_json_atomic
 from wfdmpc.launch.faults import Fault
 from wfdmpc.launch.role import DEFAULT_FARM, LAUNCHER_ID
@@ -103,6 +105,7 @@ def run_distributed(scenario: Scenario, out_dir: Path, *, progress: bool = True,
 
     faults = sorted(faults or [])
     wall0 = time.perf_counter()
+    started_utc = utc_now()
     status = "failed"
     with ProcessGroup(out_dir / "logs") as group:
         group.start("router", list(plan.router_args))
@@ -119,7 +122,8 @@ def run_distributed(scenario: Scenario, out_dir: Path, *, progress: bool = True,
         finally:
             bus.close()  # roles that follow the launcher see its token go and exit
             group.wait([r for r in group.roles if r != "router"], SHUTDOWN_WAIT_S)
-    summary = merge_results(out_dir, n, time.perf_counter() - wall0, status)
+    summary = merge_results(out_dir, n, time.perf_counter() - wall0, status,
+                            started_utc=started_utc)
     write_json_atomic(out_dir / "summary.json", summary)
     return summary
 
@@ -169,14 +173,14 @@ def _drive(bus, group: ProcessGroup, scenario: Scenario, faults: list[Fault],
                                                                     "reference", "router")]:
                 raise DeploymentError(f"role {crashed[0].name} crashed; see {crashed[0].log_path}")
             if group.roles["plant"].popen.poll() is not None:
-                return "complete" if done_steps >= steps else "incomplete"
+                return "complete" if done_steps >= steps else "interrupted"
             event = bus.recv(timeout_s=0.2)
             if not (isinstance(event, Received) and isinstance(event.message, Control)):
                 continue
             msg = event.message
             if msg.command is Command.STOP:
                 group.wait(["plant"], SHUTDOWN_WAIT_S)
-                return "complete" if msg.step + 1 >= steps else "incomplete"
+                return "complete" if msg.step + 1 >= steps else "interrupted"
             if msg.command is not Command.STEP:
                 continue
             bar.update(msg.step + 1 - done_steps)
@@ -238,11 +242,17 @@ def _drop_detection_s_max(out_dir: Path, dropped: list[dict]) -> float | None:
     return max(delays) if delays else None
 
 
-def merge_results(out_dir: Path, n_turbines: int, wall_s: float, status: str) -> dict:
-    """The plant's summary plus the distributed-only numbers from the other roles' files."""
+def merge_results(out_dir: Path, n_turbines: int, wall_s: float, status: str, *,
+                  started_utc: str | None = None) -> dict:
+    """The plant's summary plus the distributed-only numbers from the other roles' files.
+
+    ``status`` is the launcher's (complete, interrupted or failed); a plant that failed keeps
+    ``failed``. The provenance becomes the launcher's (this process): it owns the run.
+    """
     out_dir = Path(out_dir)
     summary_path = out_dir / "summary.json"
-    summary = json.loads(summary_path.read_text()) if summary_path.exists() else {}
+    plant = read_summary(summary_path) if summary_path.exists() else RunSummary()
+    summary = plant.to_json_dict()
     roles = {}
     for p in sorted((out_dir / "roles").glob("*.json")) if (out_dir / "roles").exists() else []:
         roles[p.stem] = json.loads(p.read_text())
@@ -263,9 +273,11 @@ def merge_results(out_dir: Path, n_turbines: int, wall_s: float, status: str) ->
     planned = summary.get("steps_planned", summary.get("steps", 0))
     # agents that leave once the run is over are not faults
     dropped = [d for d in agg.get("dropped", []) if d.get("step", 0) < planned]
-    summary.update({
+    now = utc_now()
+    merged = plant.updated(**provenance(), **{
+        "started_utc": started_utc or plant.started_utc, "ended_utc": now, "heartbeat_utc": now,
         "mode": "distributed",
-        "status": status if summary.get("status") != "failed" else "failed",
+        "status": status if plant.status != "failed" else "failed",
         "wall_s": wall_s,
         "agent_processes": len({r["pid"] for r in agents}),
         "admm_iterations_mean": float(its.mean()) if its.size else None,
@@ -289,4 +301,4 @@ def merge_results(out_dir: Path, n_turbines: int, wall_s: float, status: str) ->
         "agents_rejoined": len(agg.get("rejoined", [])),
         "admm_steps_skipped": len(agg.get("skipped_steps", [])),
     })
-    return summary
+    return merged.to_json_dict()

@@ -9,7 +9,7 @@ roles started with ``--follow-launcher`` leave when it goes. It prints one JSON 
 
     {"status": "complete", "steps": 10, "startup_s": 8.1, "run_s": 6.3}
 
-``status`` is ``complete`` (the plant stopped after its last step), ``incomplete`` (it stopped
+``status`` is ``complete`` (the plant stopped after its last step), ``interrupted`` (it stopped
 early or left), ``no-start`` (a token never came) or ``timeout``. Exit code 0 only if complete.
 """
 
@@ -85,7 +85,7 @@ def drive(settings: BusSettings, scenario: Scenario, farm: str = DEFAULT_FARM,
         while time.monotonic() - t_start < run_timeout_s:
             event = bus.recv(timeout_s=POLL_S)
             if isinstance(event, Liveness) and event.role == "plant" and not event.alive:
-                return DriveResult("complete" if done >= steps else "incomplete", done,
+                return DriveResult("complete" if done >= steps else "interrupted", done,
                                    t_start - t0, time.monotonic() - t_start)
             if not (isinstance(event, Received) and isinstance(event.message, Control)):
                 continue
@@ -93,7 +93,7 @@ def drive(settings: BusSettings, scenario: Scenario, farm: str = DEFAULT_FARM,
             if msg.command is Command.STEP:
                 done = max(done, msg.step + 1)
             elif msg.command is Command.STOP:
-                return DriveResult("complete" if msg.step + 1 >= steps else "incomplete", done,
+                return DriveResult("complete" if msg.step + 1 >= steps else "interrupted", done,
                                    t_start - t0, time.monotonic() - t_start)
         return DriveResult("timeout", done, t_start - t0, time.monotonic() - t_start)
 

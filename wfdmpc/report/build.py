@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from wfdmpc.io.run_summary import HEADLINE_KEYS
+from wfdmpc.io.run_summary import HEADLINE_KEYS, displayed_status
 from wfdmpc.report import fig_loads, fig_series
 from wfdmpc.report.data import (
     CompareData,
@@ -101,8 +101,12 @@ class _Builder:
 
 def _headline_table(runs: list[RunData]) -> Table:
     keys = [k for k in HEADLINE_KEYS if any(k in r.summary for r in runs)]
+    def cell(r: RunData, k: str) -> str:
+        # a 'running' summary whose writer is gone says so
+        return displayed_status(r.summary) if k == "status" else _fmt(r.summary.get(k))
+
     return Table(["quantity", *[r.label for r in runs]],
-                 [[k, *[_fmt(r.summary.get(k)) for r in runs]] for k in keys])
+                 [[k, *[cell(r, k) for r in runs]] for k in keys])
 
 
 def _sweep_table(runs: list[RunData]) -> Table:

@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from wfdmpc.config import Scenario, ScenarioError, load_scenario
+from wfdmpc.io.run_summary import read_summary
 
 COMPARE_FILE = "compare.json"
 COMPARE_MODES = ("centralized", "distributed")
@@ -76,7 +77,10 @@ def load_run(run_dir: Path, label: str | None = None, record: dict | None = None
         if not path.exists():
             raise ReportError(f"{run_dir}: no {path.name} (not a run directory, or the run has "
                               "not started)")
-    summary = json.loads(summary_path.read_text())
+    try:
+        summary = read_summary(summary_path).to_json_dict()
+    except ValueError as err:
+        raise ReportError(str(err)) from None
     scenario = None
     if (run_dir / "scenario.toml").exists():
         try:

@@ -10,12 +10,12 @@ from __future__ import annotations
 
 import contextlib
 import hashlib
-import json
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
 from wfdmpc.config import Scenario, ScenarioError, load_scenario, scenario_to_toml, with_overrides
+from wfdmpc.io import run_summary
 from wfdmpc.sweep.grid import GridPoint
 
 SCENARIO_FILE = "scenario.toml"
@@ -63,9 +63,10 @@ def plan_sweep(bases: list[Scenario], out_dir: Path, grid: list[GridPoint]) -> l
 
 
 def read_summary(run_dir: Path) -> dict | None:
-    """The run's ``summary.json`` or None if missing or unreadable (e.g. mid-replace)."""
+    """The run's ``summary.json`` (migrated to the current schema) or None if missing or
+    unreadable (e.g. mid-replace)."""
     try:
-        return json.loads((Path(run_dir) / SUMMARY_FILE).read_text())
+        return run_summary.read_summary(Path(run_dir) / SUMMARY_FILE).to_json_dict()
     except (OSError, ValueError):
         return None
 
