@@ -25,6 +25,7 @@ import numpy as np
 from agents.verifier import Verifier, VerifyResult, VerifyTask
 from wfdmpc.admm.coordinator import AdmmCoordinator
 from wfdmpc.admm.messages import Broadcast, LocalIterate
+from wfdmpc.admm.settings import AdmmSettings
 from wfdmpc.admm.wire import RESTART_STEP, broadcast_to_bus, iterate_from_bus
 from wfdmpc.bus.endpoint import Liveness, Received
 from wfdmpc.bus.schema import (
@@ -40,7 +41,6 @@ from wfdmpc.bus.schema import (
     Verification,
 )
 from wfdmpc.control.params import qp_parameters
-from wfdmpc.launch.admm_settings import admm_settings
 from wfdmpc.launch.role import (
     RoleContext,
     StopFlag,
@@ -80,7 +80,8 @@ class Aggregator:
         self.params = qp_parameters(ctx.scenario)
         self.d = ctx.scenario.distributed
         self.n = ctx.n_turbines
-        self.coordinator = AdmmCoordinator(self.params, self.n, admm_settings(ctx.scenario))
+        self.coordinator = AdmmCoordinator(self.params, self.n,
+                                           AdmmSettings.of(self.d.admm))
         self.expected: set[int] = set(range(self.n))  # agents believed alive
         self.steps: dict[int, StepState] = {}
         self.active: int | None = None  # step whose ADMM is running

@@ -15,6 +15,7 @@ import time
 import numpy as np
 
 from wfdmpc.admm.agent import AdmmAgent
+from wfdmpc.admm.settings import AdmmSettings
 from wfdmpc.admm.wire import RESTART_STEP, broadcast_from_bus, iterate_to_bus
 from wfdmpc.bus.endpoint import Received
 from wfdmpc.bus.schema import AdmmBroadcast, Command, Control, Kind, Measurement, Setpoint, StepData
@@ -22,7 +23,6 @@ from wfdmpc.control.observer import estimator_settings, readings_for
 from wfdmpc.control.params import qp_parameters
 from wfdmpc.control.setpoint import power_setpoint_W
 from wfdmpc.estimator import TurbineEstimator
-from wfdmpc.launch.admm_settings import admm_settings
 from wfdmpc.launch.role import (
     RoleContext,
     StopFlag,
@@ -46,7 +46,8 @@ class TurbineAgent:
         self.params = qp_parameters(ctx.scenario)
         self.estimator_settings = estimator_settings(ctx.scenario)
         self.setpoint_form = ctx.scenario.control.setpoint
-        self.admm = AdmmAgent(self.params, turbine, n, admm_settings(ctx.scenario))
+        self.admm = AdmmAgent(self.params, turbine, n,
+                              AdmmSettings.of(ctx.scenario.distributed.admm))
         self.estimator: TurbineEstimator | None = None
         self.step: int | None = None
         self.time_s = 0.0

@@ -46,8 +46,8 @@ class AdmmAgent:
         """Set the local QP up for this step and announce the initial state (``evaluated`` False).
 
         The agent picks its own power penalty ρ_i (ĉ units) from its own curvature
-        (``curvature_rho``) times ``rho_factor``, or ``rho0``; ρ_m = rho_m_factor · 2 w_e is
-        common to all agents. The aggregator learns α_i²/ρ_i from the iterate.
+        (``curvature_rho``) times ``rho_factor``, or ``rho0`` when > 0; ρ_m = rho_m_factor · 2 w_e
+        is common to all agents. The aggregator learns α_i²/ρ_i from the iterate.
         """
         p = self.params
         for name, value in (("U_ms", U_ms), ("ct_filtered", ct_filtered), ("ct_prev", ct_prev)):
@@ -59,7 +59,7 @@ class AdmmAgent:
         self.alpha = p.kappa_P * U_ms**3 / UNIT_W
         self.beta = p.kappa_F * U_ms**2 / UNIT_N
         s_set = self.settings
-        self.rho = (s_set.rho0 if s_set.rho0 is not None
+        self.rho = (s_set.rho0 if s_set.rho0 > 0
                     else s_set.rho_factor * curvature_rho(self.qp, np.array([self.beta])))
         self.rho_m = mean_force_penalty(p, s_set)
         self.qp.setup(self.alpha, self.beta, ct_filtered, ct_prev, self.rho, self.rho_m)

@@ -1,21 +1,18 @@
-"""Scenario section of the distributed controller: ADMM stopping, deadlines, verification."""
+"""Scenario section of the distributed controller: ADMM (``[distributed.admm]``), deadlines,
+verification, link impairment."""
 
 from __future__ import annotations
 
-from typing import Literal
-
+from wfdmpc.config.admm import AdmmConfig
 from wfdmpc.config.base import Section, field
+
+# keys that moved from [distributed] into [distributed.admm] (scenario files before 0.2 use them)
+MOVED_TO_ADMM = ("eps_abs", "eps_rel", "max_iterations", "max_wall_s", "acceleration")
 
 
 class DistributedConfig(Section):
-    eps_abs: float = field(1e-7, doc="ADMM absolute residual tolerance (solver units)",
-                           gt=0.0, le=1.0)
-    eps_rel: float = field(1e-5, doc="ADMM relative residual tolerance", gt=0.0, le=1.0)
-    max_iterations: int = field(300, doc="ADMM iteration cap per control step", ge=1, le=100000)
-    max_wall_s: float = field(0.8, doc="ADMM wall-time cap per control step (the loop never "
-                              "misses its period)", unit="s", gt=0.0, le=60.0)
-    acceleration: Literal["anderson", "none"] = field(
-        "anderson", doc="acceleration of the ADMM fixed-point iteration")
+    admm: AdmmConfig = field(default_factory=AdmmConfig,
+                             doc="ADMM stopping rule, penalties and acceleration")
     iteration_timeout_s: float = field(
         0.5, doc="an agent that has not answered an ADMM broadcast by then is silent",
         unit="s", gt=0.0, le=60.0)

@@ -17,6 +17,7 @@ from wfdmpc.config.base import ScenarioError, Section, allowed_range, build, fie
 from wfdmpc.config.builtin import BUILTIN_SCENARIOS, builtin_scenario_dict
 from wfdmpc.config.control import ControlConfig
 from wfdmpc.config.distributed import DistributedConfig
+from wfdmpc.config.migrate import migrate_keys, new_key
 from wfdmpc.config.plant import PlantConfig
 from wfdmpc.config.reference import ReferenceConfig
 from wfdmpc.config.run import RunConfig
@@ -58,9 +59,10 @@ class Scenario(Section):
 
 
 def scenario_from_dict(data: dict[str, Any], source: str = "scenario") -> Scenario:
-    """Validate a plain dict (as read from TOML) into a :class:`Scenario`."""
+    """Validate a plain dict (as read from TOML) into a :class:`Scenario` (old key names are
+    accepted: :mod:`wfdmpc.config.migrate`)."""
     try:
-        return build(Scenario, data)
+        return build(Scenario, migrate_keys(data, source))
     except ScenarioError as err:
         raise ScenarioError(f"{source} refused:\n{err}") from None
 
@@ -109,7 +111,7 @@ def with_overrides(scenario: Scenario, assignments: list[str]) -> Scenario:
         if "=" not in item:
             raise ScenarioError(f"--set {item!r}: expected KEY=VALUE, e.g. --set w=1e3")
         key, _, raw = item.partition("=")
-        key = OVERRIDE_ALIASES.get(key.strip(), key.strip())
+        key = new_key(OVERRIDE_ALIASES.get(key.strip(), key.strip()))
         value = _parse_value(raw.strip())
         node = data
         parts = key.split(".")

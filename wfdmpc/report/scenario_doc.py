@@ -17,6 +17,7 @@ from pydantic_core import PydanticUndefined
 
 from wfdmpc.config import BUILTIN_SCENARIOS, Scenario
 from wfdmpc.config.base import allowed_range
+from wfdmpc.config.migrate import RENAMED_KEYS
 from wfdmpc.config.scenario import OVERRIDE_ALIASES, SCHEMA_VERSION
 
 DOC_PATH = Path("docs") / "scenario-reference.md"
@@ -83,6 +84,10 @@ def scenario_reference() -> str:
         "",
         "Short names accepted by `--set`: " + ", ".join(
             f"`{k}` → `{v}`" for k, v in OVERRIDE_ALIASES.items()) + ".",
+        "",
+        "Renamed keys (old scenario files and `--set` with the old name still work; giving "
+        "both names is refused): " + ", ".join(
+            f"`{k}` → `{v}`" for k, v in RENAMED_KEYS.items()) + ".",
     ]
     for path, model in _sections(Scenario, ""):
         rows = []

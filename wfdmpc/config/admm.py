@@ -1,0 +1,62 @@
+"""Scenario section ``[distributed.admm]``: how ADMM iterates and when it stops (DESIGN §5).
+
+This section is the one definition (and the one validator) of the ADMM settings:
+:class:`wfdmpc.admm.settings.AdmmSettings` is this model. All penalties are in solver units
+(ĉ, MN). ρ_i follows each turbine's curvature, which moves with U: it changes only at a step
+boundary, where the agent rescales its scaled duals, so the map that Anderson accelerates stays
+fixed within a step. A sweep at N = 64 showed rho_factor in [0.3, 1] within ±15 % of the best
+iteration count at w = 1e3 and w = 0; there is no within-step residual balancing.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import model_validator
+
+from wfdmpc.config.base import Section, field
+
+
+class AdmmConfig(Section):
+    """ADMM among the turbine agents: stopping rule, caps, penalties ρ, over-relaxation and
+    Anderson acceleration (the one definition of the ADMM settings)."""
+
+    eps_abs: float = field(1e-7, doc="absolute residual tolerance of Boyd et al. (2011) §3.3 "
+                           "(solver units)", ge=0.0, le=1.0)
+    eps_rel: float = field(1e-5, doc="relative residual tolerance (eps_abs and eps_rel not both "
+                           "0)", ge=0.0, le=1.0)
+    max_iterations: int = field(300, doc="iteration cap per control step", ge=1, le=100000)
+    max_wall_s: float = field(0.8, doc="wall-time cap per control step (inside the period, so "
+                              "the loop never misses it)", unit="s", gt=0.0, le=3600.0)
+    rho0: float = field(
+        0.0, doc="power-coupling penalty ρ in (ĉ units)⁻²; 0: from each turbine's local "
+        "curvature (wfdmpc.admm.local_qp.curvature_rho) times rho_factor", ge=0.0, le=1e12)
+    rho_factor: float = field(1.0, doc="multiplier on the curvature-based ρ when rho0 "
+                                   "is 0", gt=0.0, le=1e6)
+    rho_m_factor: float = field(1.0, doc="mean-force penalty ρ_m as a multiple of 2 w_e "
+                                     "(unused at w_e = 0)", gt=0.0, le=1e6)
+    over_relaxation: float = field(1.0, doc="relaxation α of the Douglas–Rachford/ADMM step",
+                                   gt=0.0, lt=2.0)
+    acceleration: Literal["anderson", "none"] = field(
+        "anderson", doc="'anderson' (type-II Anderson on the ADMM fixed-point map, distributed "
+        "through inner products) or 'none'")
+    anderson_memory: int = field(10, doc="stored differences of the Anderson acceleration",
+                                 ge=1, le=20)
+    anderson_regularization: float = field(1e-10, doc="Tikhonov weight of the Anderson mixing "
+                                           "least squares, relative to the Gram matrix's scale",
+                                           ge=0.0, le=1.0)
+    safeguard: float = field(10.0, doc="an accelerated residual above safeguard × the step's "
+                             "best residual restarts the acceleration from a plain step",
+                             gt=1.0, le=1e6)
+    warm_start: bool = field(True, doc="start each step from the previous step's time-shifted "
+                             "state")
+    local_solver: Literal["auto", "daqp", "clarabel"] = field(
+        "auto", doc="the agents' exact local QP backend: 'auto' (DAQP when installed, else "
+        "Clarabel), 'daqp' or 'clarabel'")
+
+    @model_validator(mode="after")
+    def _tolerance_given(self) -> AdmmConfig:
+        if self.eps_abs == 0.0 and self.eps_rel == 0.0:
+            raise ValueError("eps_abs and eps_rel are both 0: ADMM would never stop on its "
+                             "residuals; give at least one > 0")
+        return self
