@@ -262,7 +262,7 @@ class Aggregator:
                 and all(i in st.step_data for i in live) and st.reference is not None):
             sd = [st.step_data[i] for i in live]
             self.verifier.submit(VerifyTask(
-                step=s, live=tuple(live), U_ms=np.array([d.U_ms for d in sd]),
+                step=s, live=tuple(live), U_mps=np.array([d.U_mps for d in sd]),
                 ct_filtered=np.array([d.ct_filtered for d in sd]),
                 ct_prev=np.array([d.ct_prev for d in sd]),
                 p_ref_W=np.asarray(st.p_ref_live_W, dtype=float),

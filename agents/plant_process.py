@@ -52,7 +52,7 @@ class PlantServer:
         self.reference = GridReference.for_scenario(sc, self.available_W)
         meas = self.farm.measure()
         self.meas = meas
-        self.p_star = self.farm.kappa_P * meas.U_disk_ms**3 * meas.ct_command
+        self.p_star = self.farm.kappa_P * meas.U_disk_mps**3 * meas.ct_command
         self.ct_cmd = np.asarray(meas.ct_command, dtype=float).copy()
         self.agents_alive: set[int] = set(range(self.n))
         self.steps_missed = 0
@@ -105,12 +105,12 @@ class PlantServer:
         t0_s = t * self.h
         bus.publish(keys.control(), Control(step=t, time_s=t0_s, command=Command.STEP))
         m = self.meas
-        r = self.sensors.read(m.power_W, m.thrust_N, m.U_disk_ms, m.ct_applied, m.ct_command)
+        r = self.sensors.read(m.power_W, m.thrust_N, m.U_disk_mps, m.ct_applied, m.ct_command)
         for i in range(self.n):
             bus.publish(keys.measurement(i), Measurement(
                 step=t, time_s=t0_s, turbine=i, power_W=float(r.power_W[i]),
                 thrust_N=float(r.thrust_N[i]), ct_applied=float(r.ct_applied[i]),
-                ct_command=float(r.ct_command[i]), U_disk_ms=float(r.U_disk_ms[i])))
+                ct_command=float(r.ct_command[i]), U_disk_mps=float(r.U_disk_mps[i])))
         t_pub = time.monotonic()
         deadline = t_pub + self.ctx.scenario.distributed.step_timeout_s
         self.fresh = {}
@@ -143,10 +143,10 @@ class PlantServer:
         return {
             "power_W": self.meas.power_W, "thrust_N": self.meas.thrust_N,
             "ct_applied": self.meas.ct_applied, "ct_command": self.ct_cmd.copy(),
-            "power_setpoint_W": self.p_star.copy(), "U_disk_ms": self.meas.U_disk_ms,
-            "U_est_ms": np.full(self.n, np.nan), "farm_power_W": float(np.sum(self.meas.power_W)),
+            "power_setpoint_W": self.p_star.copy(), "U_disk_mps": self.meas.U_disk_mps,
+            "U_est_mps": np.full(self.n, np.nan), "farm_power_W": float(np.sum(self.meas.power_W)),
             "p_ref_W": ref.p_ref_W, "p_cmd_W": ref.p_cmd_W, "f_Hz": ref.f_meas_Hz,
-            "u_inflow_ms": self.meas.u_inflow_ms, "solve_s": control_s, "plant_step_s": plant_s,
+            "u_inflow_mps": self.meas.u_inflow_mps, "solve_s": control_s, "plant_step_s": plant_s,
         }
 
 

@@ -51,7 +51,7 @@ class TurbineAgent:
         self.estimator: TurbineEstimator | None = None
         self.step: int | None = None
         self.time_s = 0.0
-        self.U_ms = self.ct_filtered = self.ct_prev = float("nan")
+        self.U_mps = self.ct_filtered = self.ct_prev = float("nan")
         self.steps_done = 0
         self.iterations = 0
         self.estimates_rejected = 0
@@ -61,18 +61,18 @@ class TurbineAgent:
         keys, p = self.ctx.keys, self.params
         if self.estimator is None:
             self.estimator = TurbineEstimator(p, self.estimator_settings,
-                                              U0=max(m.U_disk_ms, 0.5), ct0=m.ct_applied)
+                                              U0=max(m.U_disk_mps, 0.5), ct0=m.ct_applied)
             self.ct_prev = float(m.ct_command)
         est = self.estimator.step(m.ct_command, **readings_for(
-            self.estimator_settings, m.power_W, m.thrust_N, m.ct_applied, m.U_disk_ms))
+            self.estimator_settings, m.power_W, m.thrust_N, m.ct_applied, m.U_disk_mps))
         self.estimates_rejected += int(est.rejected)
-        self.U_ms = max(float(est.U_ms), 0.0)
+        self.U_mps = max(float(est.U_mps), 0.0)
         self.ct_filtered = float(np.clip(est.ct_filtered, p.ct_min, p.ct_max))
         self.step, self.time_s = m.step, m.time_s
-        first = self.admm.begin_step(m.step, self.U_ms, self.ct_filtered, self.ct_prev)
+        first = self.admm.begin_step(m.step, self.U_mps, self.ct_filtered, self.ct_prev)
         return [
             (keys.step_data(self.turbine), StepData(
-                step=m.step, time_s=m.time_s, turbine=self.turbine, U_ms=self.U_ms,
+                step=m.step, time_s=m.time_s, turbine=self.turbine, U_mps=self.U_mps,
                 ct_filtered=self.ct_filtered, ct_prev=self.ct_prev)),
             (keys.admm_iterate(self.turbine), iterate_to_bus(first, m.time_s, None)),
         ]
@@ -83,14 +83,14 @@ class TurbineAgent:
         keys, b = self.ctx.keys, broadcast_from_bus(msg)
         if b.select_iteration == RESTART_STEP:
             # another agent left mid-step: open the step again over the new live set
-            first = self.admm.begin_step(msg.step, self.U_ms, self.ct_filtered, self.ct_prev)
+            first = self.admm.begin_step(msg.step, self.U_mps, self.ct_filtered, self.ct_prev)
             return [(keys.admm_iterate(self.turbine), iterate_to_bus(first, self.time_s, None))]
         if b.done:
             if b.select_iteration >= 0:
                 c0 = float(self.admm.finish(b)[0])
             else:  # the step was aborted before any local solve: hold the last command
                 c0 = float(np.clip(self.ct_prev, self.params.ct_min, self.params.ct_max))
-            p_star = float(power_setpoint_W(self.params, np.array([self.U_ms]),
+            p_star = float(power_setpoint_W(self.params, np.array([self.U_mps]),
                                             np.array([self.ct_filtered]), np.array([c0]),
                                             self.setpoint_form)[0])
             self.ct_prev = c0

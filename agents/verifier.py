@@ -22,7 +22,7 @@ from wfdmpc.qp.prediction import objective_SI
 class VerifyTask:
     step: int
     live: tuple[int, ...]  # turbines in the ADMM set, rows of the arrays below
-    U_ms: np.ndarray
+    U_mps: np.ndarray
     ct_filtered: np.ndarray
     ct_prev: np.ndarray
     p_ref_W: np.ndarray
@@ -47,7 +47,7 @@ def verify(params: QPParameters, solvers: dict, task: VerifyTask) -> VerifyResul
     n = len(task.live)
     if n not in solvers:
         solvers[n] = ClarabelFarmQP(params, n)
-    data = QPStepData(U_ms=task.U_ms, ct_filtered=task.ct_filtered, ct_prev=task.ct_prev,
+    data = QPStepData(U_mps=task.U_mps, ct_filtered=task.ct_filtered, ct_prev=task.ct_prev,
                       p_ref_W=task.p_ref_W)
     t0 = time.perf_counter()
     sol = solvers[n].solve(data)

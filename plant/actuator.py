@@ -28,27 +28,27 @@ from wfdmpc.config.plant import TurbinesConfig, nearest_node, rotor_rows
 class RotorSample:
     """Rotor-cell speeds aggregated per turbine (m/s, (m/s)², (m/s)³), shapes (N,)."""
 
-    mean_U_ms: np.ndarray
+    mean_U_mps: np.ndarray
     mean_U2: np.ndarray
     mean_U3: np.ndarray
-    U_cells_ms: np.ndarray  # (n_cells,)
+    U_cells_mps: np.ndarray  # (n_cells,)
 
     @property
-    def U_disk_ms(self) -> np.ndarray:
+    def U_disk_mps(self) -> np.ndarray:
         return np.cbrt(self.mean_U3)
 
 
 class Rotors:
     """Index maps of all rotor cells (vectorised over turbines)."""
 
-    def __init__(self, grid: Grid, turbines: TurbinesConfig, rho: float) -> None:
+    def __init__(self, grid: Grid, turbines: TurbinesConfig, rho_air_kgm3: float) -> None:
         self.grid = grid
         self.n = turbines.count
-        self.rho = rho
+        self.rho_air_kgm3 = rho_air_kgm3
         self.forcescale = turbines.forcescale
         area = math.pi * turbines.diameter**2 / 4
-        self.kappa_P = turbines.powerscale * 0.5 * rho * area  # W/(m/s)^3
-        self.kappa_F = 0.5 * rho * area  # N/(m/s)^2
+        self.kappa_P = turbines.powerscale * 0.5 * rho_air_kgm3 * area  # W/(m/s)^3
+        self.kappa_F = 0.5 * rho_air_kgm3 * area  # N/(m/s)^2
         cols, rows, owner = [], [], []
         for k, (x, y) in enumerate(zip(turbines.x, turbines.y, strict=True)):
             col = nearest_node(x, grid.dx_m, grid.Nx)
@@ -74,7 +74,7 @@ class Rotors:
     def force_field(self, sample: RotorSample, ct: np.ndarray) -> np.ndarray:
         """Force on the flow (N/m), full ``(Nx, Ny)`` array, non-zero on rotor cells only."""
         f = np.zeros((self.grid.Nx, self.grid.Ny))
-        cell = -self.forcescale * 0.5 * self.rho * ct[self.owner] * sample.U_cells_ms**2
+        cell = -self.forcescale * 0.5 * self.rho_air_kgm3 * ct[self.owner] * sample.U_cells_mps**2
         np.add.at(f, (self.col, self.row), cell * self.grid.dy_m)
         return f
 
@@ -90,11 +90,11 @@ def rated_cap_W(power_W: np.ndarray, rated_power_W: float) -> np.ndarray:
     return np.minimum(power_W, rated_power_W) if rated_power_W > 0 else power_W.copy()
 
 
-def ct_from_power(power_setpoint_W: np.ndarray, U_disk_ms: np.ndarray, kappa_P: float,
+def ct_from_power(power_setpoint_W: np.ndarray, U_disk_mps: np.ndarray, kappa_P: float,
                   ct_min: float, ct_max: float, rated_power_W: float) -> np.ndarray:
     """Turbine-level conversion ``c = P*/(κ_P U³)``, limited to rated power, then to
     ``[ct_min, ct_max]`` (the actuator's hard range wins over the rated limit)."""
-    U3 = np.maximum(U_disk_ms, 1e-6) ** 3
+    U3 = np.maximum(U_disk_mps, 1e-6) ** 3
     ct = power_setpoint_W / (kappa_P * U3)
     if rated_power_W > 0:
         ct = np.minimum(ct, rated_power_W / (kappa_P * U3))

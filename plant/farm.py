@@ -39,9 +39,9 @@ class PlantMeasurement:
 
     ``power_W`` (W, rated cap applied) and ``thrust_N`` (N) are those of the step just taken,
     with ``ct_applied`` (the lagged C'_T used in it) and the rotor speeds at its start;
-    ``ct_command`` is the command in force during the step. ``U_disk_ms`` is the cube-mean rotor
+    ``ct_command`` is the command in force during the step. ``U_disk_mps`` is the cube-mean rotor
     speed ``(mean_j U_j³)^(1/3)`` over the rotor cells (m/s), so ``P = κ_P C'_T U_disk³``
-    exactly before the cap; ``u_inflow_ms`` is the lateral mean of the inflow u at ``time_s``.
+    exactly before the cap; ``u_inflow_mps`` is the lateral mean of the inflow u at ``time_s``.
     """
 
     time_s: float
@@ -49,8 +49,8 @@ class PlantMeasurement:
     thrust_N: np.ndarray
     ct_applied: np.ndarray
     ct_command: np.ndarray
-    U_disk_ms: np.ndarray
-    u_inflow_ms: float
+    U_disk_mps: np.ndarray
+    u_inflow_mps: float
 
 
 class WindFarm:
@@ -66,15 +66,16 @@ class WindFarm:
         site, turb, tc = config.site, config.turbines, config.time
         self.n_turbines = turb.count
         self.h_s = tc.h
-        self.rotors = Rotors(self.grid, turb, site.rho)
+        self.rotors = Rotors(self.grid, turb, site.rho_air_kgm3)
         self.kappa_P = self.rotors.kappa_P
         self.kappa_F = self.rotors.kappa_F
         self.lag_a = lag_coefficient(tc.h, turb.tau_s) if lag else 0.0
         wind_dir = math.atan2(site.v_inf, site.u_inf)
         lm = mixing_length_m(self.grid, np.asarray(turb.x), np.asarray(turb.y), turb.diameter,
                              site.d_lower, site.d_upper, site.lm_slope, wind_dir)
-        self.flow = FlowSolver(self.grid, rho=site.rho, dt_star_s=tc.momentum_dt_factor * tc.h,
-                               lm_m=lm, u_init_ms=site.u_inf, v_init_ms=site.v_inf,
+        self.flow = FlowSolver(self.grid, rho_air_kgm3=site.rho_air_kgm3,
+                               dt_star_s=tc.momentum_dt_factor * tc.h,
+                               lm_m=lm, u_init_mps=site.u_inf, v_init_mps=site.v_inf,
                                outer_iterations=config.numerics.outer_iterations,
                                stencil=config.numerics.stress_stencil)
         self.inflow = None
@@ -90,12 +91,12 @@ class WindFarm:
 
     # --- flow fields for figures (copies; full arrays incl. boundary/ghost entries) ----------
     @property
-    def u_ms(self) -> np.ndarray:
+    def u_mps(self) -> np.ndarray:
         """u (m/s), shape (Nx, Ny), at (x_u[i], y_u[j])."""
         return self.flow.u.copy()
 
     @property
-    def v_ms(self) -> np.ndarray:
+    def v_mps(self) -> np.ndarray:
         """v (m/s), shape (Nx, Ny), at (x_v[i], y_v[j])."""
         return self.flow.v.copy()
 
@@ -143,7 +144,7 @@ class WindFarm:
     def _sample(self) -> RotorSample:
         return self.rotors.sample(self.flow.u, self.flow.v)
 
-    def _u_inflow_ms(self) -> float:
+    def _u_inflow_mps(self) -> float:
         return float(np.mean(self.flow.u[1, 1:-1]))
 
     def _measurement(self, sample: RotorSample) -> PlantMeasurement:
@@ -153,7 +154,7 @@ class WindFarm:
             power_W=rated_cap_W(power, self.config.turbines.rated_power_W),
             thrust_N=self.rotors.thrust_N(sample, self.ct_applied),
             ct_applied=self.ct_applied.copy(), ct_command=self.ct_command.copy(),
-            U_disk_ms=sample.U_disk_ms, u_inflow_ms=self._u_inflow_ms())
+            U_disk_mps=sample.U_disk_mps, u_inflow_mps=self._u_inflow_mps())
 
     def step_ct(self, ct_command: np.ndarray | float) -> PlantMeasurement:
         """One step of h with C'_T command(s) ``ct_command`` (dimensionless, ≥ 0)."""
@@ -164,7 +165,7 @@ class WindFarm:
         force = self.rotors.force_field(sample, self.ct_applied)
         if self.inflow is not None:
             self.inflow.advance()
-            u_in = self.inflow.u_ms()
+            u_in = self.inflow.u_mps()
         else:
             u_in = np.full(self.grid.Ny, self.config.site.u_inf)
         # WFSim under-relaxes the very first step from its uniform start (numerics option)
@@ -177,7 +178,7 @@ class WindFarm:
         """Turbine-level conversion of P* (W) into a C'_T command, with each rotor's own U_disk."""
         P = self._vector(power_setpoint_W, "power_setpoint_W", "W")
         t = self.config.turbines
-        return ct_from_power(P, self._sample().U_disk_ms, self.kappa_P, t.ct_min, t.ct_max,
+        return ct_from_power(P, self._sample().U_disk_mps, self.kappa_P, t.ct_min, t.ct_max,
                              t.rated_power_W)
 
     def step_power(self, power_setpoint_W: np.ndarray | float) -> PlantMeasurement:

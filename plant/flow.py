@@ -56,25 +56,25 @@ class StepStats:
 class FlowSolver:
     """State (u, v, p) on a :class:`Grid` (full arrays, m/s and Pa) and its time step."""
 
-    def __init__(self, grid: Grid, *, rho: float, dt_star_s: float, lm_m: np.ndarray,
-                 u_init_ms: float, v_init_ms: float, outer_iterations: int = 1,
+    def __init__(self, grid: Grid, *, rho_air_kgm3: float, dt_star_s: float, lm_m: np.ndarray,
+                 u_init_mps: float, v_init_mps: float, outer_iterations: int = 1,
                  stencil: str = "symmetric", momentum_tol: float = 1e-9,
                  max_sweeps: int = 30) -> None:
         if outer_iterations < 1:
             raise ValueError(f"outer_iterations must be ≥ 1, got {outer_iterations}")
         self.grid = grid
-        self.rho = rho
+        self.rho_air_kgm3 = rho_air_kgm3
         self.dt_star_s = dt_star_s
         self.lm_m = lm_m
         self.outer_iterations = outer_iterations
         self.stencil = stencil
         self.momentum_tol = momentum_tol
         self.max_sweeps = max_sweeps
-        self.a0 = rho * grid.dx_m * grid.dy_m / dt_star_s
+        self.a0 = rho_air_kgm3 * grid.dx_m * grid.dy_m / dt_star_s
         self.projection = Projection(grid)
         shape = (grid.Nx, grid.Ny)
-        self.u = np.full(shape, float(u_init_ms))
-        self.v = np.full(shape, float(v_init_ms))
+        self.u = np.full(shape, float(u_init_mps))
+        self.v = np.full(shape, float(v_init_mps))
         self.p = np.zeros(shape)
 
     def _solve(self, system, pressure: np.ndarray, x0: np.ndarray) -> tuple[np.ndarray, int, float]:
@@ -84,24 +84,24 @@ class FlowSolver:
                                         rhs, x, self.momentum_tol, self.max_sweeps)
         return x, int(sweeps), float(res)
 
-    def step(self, force_u_N: np.ndarray, u_inflow_ms: np.ndarray, v_inflow_ms: float,
+    def step(self, force_u_N: np.ndarray, u_inflow_mps: np.ndarray, v_inflow_mps: float,
              relaxation: float = 1.0) -> StepStats:
         """Advance one step. ``force_u_N``: (Nx, Ny) force per unit depth on u nodes (N/m);
-        ``u_inflow_ms``: (Ny,) inflow u at the new time; ``v_inflow_ms``: inflow v.
+        ``u_inflow_mps``: (Ny,) inflow u at the new time; ``v_inflow_mps``: inflow v.
 
         ``relaxation`` α < 1 keeps ``(1-α)`` of the old state (WFSim does this with α = 0.1 in its
         very first step); a blend of two divergence-free fields stays divergence-free."""
         if not 0.0 < relaxation <= 1.0:
             raise ValueError(f"relaxation must be in (0, 1], got {relaxation}")
         g, u, v, p = self.grid, self.u, self.v, self.p
-        u[0, :] = u_inflow_ms
-        u[1, :] = u_inflow_ms
-        v[0, :] = v_inflow_ms
+        u[0, :] = u_inflow_mps
+        u[1, :] = u_inflow_mps
+        v[0, :] = v_inflow_mps
         apply_zero_gradient(u, v)
         old = (u.copy(), v.copy(), p.copy()) if relaxation < 1.0 else None
-        su = u_system(u, v, u, self.lm_m, g, self.rho, self.dt_star_s, force_u_N[g.u_block],
-                      self.stencil)
-        sv = v_system(u, v, v, self.lm_m, g, self.rho, self.dt_star_s, self.stencil)
+        su = u_system(u, v, u, self.lm_m, g, self.rho_air_kgm3, self.dt_star_s,
+                      force_u_N[g.u_block], self.stencil)
+        sv = v_system(u, v, v, self.lm_m, g, self.rho_air_kgm3, self.dt_star_s, self.stencil)
         stats = None
         for _ in range(self.outer_iterations):
             xu, nu, ru = self._solve(su, u_pressure_force(p, g), u[g.u_block])

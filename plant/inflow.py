@@ -19,10 +19,10 @@ import numpy as np
 class InflowTurbulence:
     """Seeded, correlated inflow fluctuations on the nodes ``y_m`` (m), one step of ``h_s``."""
 
-    def __init__(self, y_m: np.ndarray, u_mean_ms: float, intensity: float, time_s: float,
+    def __init__(self, y_m: np.ndarray, u_mean_mps: float, intensity: float, time_s: float,
                  length_m: float, seed: int, h_s: float) -> None:
-        self.u_mean_ms = u_mean_ms
-        self.sigma_ms = intensity * u_mean_ms
+        self.u_mean_mps = u_mean_mps
+        self.sigma_mps = intensity * u_mean_mps
         self.a = math.exp(-h_s / time_s)
         corr = np.exp(-np.abs(y_m[:, None] - y_m[None, :]) / length_m)
         self._chol = np.linalg.cholesky(corr)
@@ -33,8 +33,8 @@ class InflowTurbulence:
         xi = self._rng.standard_normal(len(self.z))
         self.z = self.a * self.z + math.sqrt(1.0 - self.a**2) * (self._chol @ xi)
 
-    def u_ms(self) -> np.ndarray:
-        return self.u_mean_ms + self.sigma_ms * self.z
+    def u_mps(self) -> np.ndarray:
+        return self.u_mean_mps + self.sigma_mps * self.z
 
     def state(self) -> dict[str, np.ndarray]:
         rng = json.dumps(self._rng.bit_generator.state).encode()

@@ -19,7 +19,7 @@ def simulate_open_loop(config: PlantConfig, ct: np.ndarray | float, steps: int,
     """Run ``steps`` steps at C'_T ``ct`` (one value or one per turbine) applied directly.
 
     Returns a JSON-ready dict: the last step's ``power_W`` and ``thrust_N`` per turbine (W, N),
-    ``farm_power_W``, ``U_disk_ms``, ``steps``, ``time_s``, ``wall_s_per_step`` (median over the
+    ``farm_power_W``, ``U_disk_mps``, ``steps``, ``time_s``, ``wall_s_per_step`` (median over the
     steps after the first, which carries one-off setup costs), ``unknowns`` and the grid size.
     """
     if steps < 1:
@@ -38,7 +38,7 @@ def simulate_open_loop(config: PlantConfig, ct: np.ndarray | float, steps: int,
     return {
         "steps": steps, "time_s": m.time_s, "ct": m.ct_applied.tolist(),
         "power_W": m.power_W.tolist(), "thrust_N": m.thrust_N.tolist(),
-        "farm_power_W": float(np.sum(m.power_W)), "U_disk_ms": m.U_disk_ms.tolist(),
+        "farm_power_W": float(np.sum(m.power_W)), "U_disk_mps": m.U_disk_mps.tolist(),
         "wall_s_per_step": float(np.median(timed)), "unknowns": farm.unknowns,
         "grid": [farm.grid.Nx, farm.grid.Ny],
     }

@@ -16,11 +16,11 @@ from wfdmpc.qp.instance import QPParameters, QPStepData
 
 def reference_solve(p: QPParameters, d: QPStepData) -> tuple[np.ndarray, float]:
     """Return the optimal commands (N, M) and J in SI units."""
-    N, M = d.U_ms.size, p.horizon
+    N, M = d.U_mps.size, p.horizon
     area = math.pi * p.diameter_m**2 / 4
     a = math.exp(-p.h_s / p.tau_s) if p.tau_s > 0 else 0.0
-    kP = p.powerscale * 0.5 * p.rho * area * d.U_ms**3 / 1e6  # MW per unit C'_T
-    kF = 0.5 * p.rho * area * d.U_ms**2 / 1e6  # MN per unit C'_T
+    kP = p.powerscale * 0.5 * p.rho_air_kgm3 * area * d.U_mps**3 / 1e6  # MW per unit C'_T
+    kF = 0.5 * p.rho_air_kgm3 * area * d.U_mps**2 / 1e6  # MN per unit C'_T
     c = cp.Variable((N, M))
     chat = cp.Variable((N, M + 1))
     cons = [chat[:, 0] == d.ct_filtered,
@@ -49,8 +49,8 @@ def objective_reference(p: QPParameters, d: QPStepData, ct: np.ndarray) -> float
     M = ct.shape[1]
     area = math.pi * p.diameter_m**2 / 4
     a = math.exp(-p.h_s / p.tau_s) if p.tau_s > 0 else 0.0
-    kP = p.powerscale * 0.5 * p.rho * area * d.U_ms**3
-    kF = 0.5 * p.rho * area * d.U_ms**2
+    kP = p.powerscale * 0.5 * p.rho_air_kgm3 * area * d.U_mps**3
+    kF = 0.5 * p.rho_air_kgm3 * area * d.U_mps**2
     chat = d.ct_filtered.copy()
     prev_c = d.ct_prev.copy()
     J = 0.0

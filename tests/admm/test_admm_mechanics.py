@@ -60,7 +60,7 @@ def _messages(N: int, M: int) -> tuple[int, int]:
     agents = [AdmmAgent(p, i, N, settings) for i in range(N)]
     coord = AdmmCoordinator(p, N, settings)
     coord.begin_step(0, d.p_ref_W)
-    its = {i: a.begin_step(0, d.U_ms[i], d.ct_filtered[i], d.ct_prev[i]) for i, a in
+    its = {i: a.begin_step(0, d.U_mps[i], d.ct_filtered[i], d.ct_prev[i]) for i, a in
            enumerate(agents)}
     local, bcast = max(it.size() for it in its.values()), 0
     b = coord.update(its)
@@ -90,11 +90,11 @@ def test_coordinator_rejects_bad_iterates() -> None:
     agents = [AdmmAgent(p, i, 3) for i in range(3)]
     coord = AdmmCoordinator(p, 3)
     coord.begin_step(4, d.p_ref_W, live={0, 2})
-    its = {i: agents[i].begin_step(4, d.U_ms[i], d.ct_filtered[i], d.ct_prev[i])
+    its = {i: agents[i].begin_step(4, d.U_mps[i], d.ct_filtered[i], d.ct_prev[i])
            for i in (0, 2)}
     with pytest.raises(ValueError, match="no iterate from live turbines \\[2\\]"):
         coord.update({0: its[0]})
-    wrong = agents[1].begin_step(3, d.U_ms[1], d.ct_filtered[1], d.ct_prev[1])
+    wrong = agents[1].begin_step(3, d.U_mps[1], d.ct_filtered[1], d.ct_prev[1])
     with pytest.raises(ValueError, match="does not match"):
         coord.update({0: its[0], 2: wrong})
     b = coord.update({0: its[0], 2: its[2], 1: wrong})  # non-live turbine 1 is ignored
@@ -104,7 +104,7 @@ def test_coordinator_rejects_bad_iterates() -> None:
 
 
 @pytest.mark.parametrize(("field", "value"), [
-    ("eps_abs", -1.0), ("max_iterations", 0), ("max_wall_s", 0.0), ("rho0", -2.0),
+    ("eps_abs", -1.0), ("max_iterations", 0), ("max_wall_s", 0.0), ("admm_rho0", -2.0),
     ("over_relaxation", 2.0), ("acceleration", "nesterov"), ("anderson_memory", 21),
     ("safeguard", 1.0), ("eps_rel", float("nan")),
 ])

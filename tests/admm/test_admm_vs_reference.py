@@ -25,7 +25,7 @@ def random_instance(p: QPParameters, N: int, seed: int) -> QPStepData:
     ct_prev = np.clip(ct0 + rng.uniform(-0.1, 0.1, N), p.ct_min, p.ct_max)
     base = float(np.sum(alpha * ct0))
     p_ref = base * (1.0 + 0.05 * np.sin(np.arange(1, p.horizon + 1) / 3.0)) * rng.uniform(0.9, 1.05)
-    return QPStepData(U_ms=U, ct_filtered=ct0, ct_prev=ct_prev, p_ref_W=p_ref)
+    return QPStepData(U_mps=U, ct_filtered=ct0, ct_prev=ct_prev, p_ref_W=p_ref)
 
 
 def violations(p: QPParameters, d: QPStepData, ct: np.ndarray) -> float:
@@ -37,7 +37,7 @@ def violations(p: QPParameters, d: QPStepData, ct: np.ndarray) -> float:
         chat = d.ct_filtered.copy()
         for k in range(p.horizon):
             chat = a * chat + (1 - a) * ct[:, k]
-            worst = max(worst, np.max(p.kappa_P * d.U_ms**3 * chat - p.p_rated_W) / 1e6)
+            worst = max(worst, np.max(p.kappa_P * d.U_mps**3 * chat - p.p_rated_W) / 1e6)
     return float(max(worst, 0.0))
 
 
@@ -87,9 +87,9 @@ def test_live_subset_solves_the_subfarm() -> None:
     d = random_instance(p, 9, seed=5)
     live = {0, 1, 3, 4, 6, 7, 8}
     idx = sorted(live)
-    sub = QPStepData(U_ms=d.U_ms[idx], ct_filtered=d.ct_filtered[idx], ct_prev=d.ct_prev[idx],
+    sub = QPStepData(U_mps=d.U_mps[idx], ct_filtered=d.ct_filtered[idx], ct_prev=d.ct_prev[idx],
                      p_ref_W=d.p_ref_W * 7 / 9)
-    d_scaled = QPStepData(U_ms=d.U_ms, ct_filtered=d.ct_filtered, ct_prev=d.ct_prev,
+    d_scaled = QPStepData(U_mps=d.U_mps, ct_filtered=d.ct_filtered, ct_prev=d.ct_prev,
                           p_ref_W=sub.p_ref_W)
     c_ref, J_ref = reference_solve(p, sub)
     sol = InProcessADMM(p, 9, SETTINGS).solve(d_scaled, live=live)
@@ -103,7 +103,7 @@ def test_live_subset_solves_the_subfarm() -> None:
 def test_infeasible_local_constraints_reported() -> None:
     p = QPParameters()
     d = random_instance(p, 3, seed=1)
-    bad = QPStepData(U_ms=d.U_ms, ct_filtered=d.ct_filtered,
+    bad = QPStepData(U_mps=d.U_mps, ct_filtered=d.ct_filtered,
                      ct_prev=np.array([3.0, 1.0, 1.0]), p_ref_W=d.p_ref_W)  # 1.0 above ct_max
     sol = InProcessADMM(p, 3, SETTINGS).solve(bad)
     assert sol.status is SolveStatus.INFEASIBLE

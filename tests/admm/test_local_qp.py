@@ -17,7 +17,7 @@ def test_daqp_and_clarabel_agree_and_are_optimal(rated: float | None) -> None:
     U = 9.5
     alpha, beta = p.kappa_P * U**3 / 1e6, p.kappa_F * U**2 / 1e6
     for q in qps.values():
-        q.setup(alpha, beta, ct_filtered=0.8, ct_prev=0.85, rho=3.0, rho_m=0.1)
+        q.setup(alpha, beta, ct_filtered=0.8, ct_prev=0.85, admm_rho=3.0, admm_rho_m=0.1)
     for _ in range(20):
         t_x = rng.uniform(0.2, 1.6, p.horizon)  # ĉ targets, some beyond the reachable set
         t_m = rng.uniform(0.2, 0.8, p.horizon)
@@ -28,8 +28,8 @@ def test_daqp_and_clarabel_agree_and_are_optimal(rated: float | None) -> None:
         # lowers the local cost (convexity makes this a certificate along each segment)
         q = qps["daqp"]
         H = 2 * (q.weights.w_dynamic * beta**2 * q.EG.T @ q.EG + q.weights.r * q.E.T @ q.E
-                 + q.kappa_m * beta**2 * q.G.T @ q.G) + q.rho * q.G.T @ q.G
-        lin = q.h0 - q.G.T @ (q.rho * t_x + 2 * q.kappa_m * beta * t_m)
+                 + q.kappa_m * beta**2 * q.G.T @ q.G) + q.admm_rho * q.G.T @ q.G
+        lin = q.h0 - q.G.T @ (q.admm_rho * t_x + 2 * q.kappa_m * beta * t_m)
         cost = lambda c, H=H, lin=lin: 0.5 * c @ H @ c + lin @ c  # noqa: E731
         full = np.concatenate([[0.85], c_d])
         assert np.all(np.abs(np.diff(full)) <= p.dct_max + 1e-9)

@@ -20,14 +20,14 @@ def sample_messages() -> dict[schema.Kind, schema.Message]:
     return {
         schema.Kind.MEASUREMENT: schema.Measurement(
             step=12, time_s=12.0, turbine=3, power_W=4.1e6, thrust_N=5.3e5, ct_applied=1.7,
-            ct_command=1.9, U_disk_ms=8.6),
+            ct_command=1.9, U_disk_mps=8.6),
         schema.Kind.SETPOINT: schema.Setpoint(
             step=12, time_s=12.0, turbine=0, power_setpoint_W=3.3e6, ct_command=1.25),
         schema.Kind.REFERENCE: schema.Reference(
             step=5, time_s=5.0, p_ref_W=1.2e7 + 1e5 * rng.standard_normal(M), p_cmd_W=1.19e7,
             f_Hz=49.93, dfdt_Hz_per_s=-0.011),
         schema.Kind.STEP_DATA: schema.StepData(
-            step=7, time_s=7.5, turbine=2, U_ms=9.25, ct_filtered=1.61, ct_prev=1.58),
+            step=7, time_s=7.5, turbine=2, U_mps=9.25, ct_filtered=1.61, ct_prev=1.58),
         schema.Kind.ADMM_ITERATE: schema.AdmmIterate(
             step=7, iteration=41, time_s=7.5, turbine=1, power_W=3e6 + 1e4 * rng.random(M),
             mean_force_N=4e5 + 1e3 * rng.random(M), ct=1.5 + 0.1 * rng.random(M),

@@ -181,10 +181,10 @@ def test_wrong_array_lengths_and_counts_are_refused(kind: Kind) -> None:
 BOUNDS_CASES = [
     (Kind.MEASUREMENT, "power_W", -1.0), (Kind.MEASUREMENT, "power_W", 1.5e9),
     (Kind.MEASUREMENT, "thrust_N", -0.5), (Kind.MEASUREMENT, "ct_applied", 10.5),
-    (Kind.MEASUREMENT, "ct_command", -0.1), (Kind.MEASUREMENT, "U_disk_ms", 150.0),
+    (Kind.MEASUREMENT, "ct_command", -0.1), (Kind.MEASUREMENT, "U_disk_mps", 150.0),
     (Kind.SETPOINT, "power_setpoint_W", -3.0), (Kind.SETPOINT, "ct_command", 11.0),
     (Kind.REFERENCE, "f_Hz", -1.0), (Kind.REFERENCE, "dfdt_Hz_per_s", 1e3),
-    (Kind.STEP_DATA, "U_ms", -2.0), (Kind.STEP_DATA, "ct_prev", 12.0),
+    (Kind.STEP_DATA, "U_mps", -2.0), (Kind.STEP_DATA, "ct_prev", 12.0),
     (Kind.ADMM_BROADCAST, "select_iteration", -3.0),
     (Kind.ADMM_BROADCAST, "restart", 0.5),
     (Kind.ADMM_BROADCAST, "done", 0.5), (Kind.ADMM_BROADCAST, "done", 2.0),
@@ -228,7 +228,7 @@ def test_array_out_of_bounds_is_refused(kind: Kind, name: str, value: float) -> 
 
 def test_bounds_are_inclusive() -> None:
     edge = dataclasses.replace(SAMPLES[Kind.MEASUREMENT], power_W=0.0, ct_applied=10.0,
-                               ct_command=0.0, U_disk_ms=100.0)
+                               ct_command=0.0, U_disk_mps=100.0)
     assert_same(edge, decode(encode(edge, LIMITS), LIMITS))
 
 

@@ -13,10 +13,11 @@ from wfdmpc.config.builtin import builtin_scenario_dict
 
 def test_every_admm_setting_comes_from_the_scenario() -> None:
     sc = with_overrides(load_scenario("wfsim-9turb"), [
-        "distributed.admm.rho0=2.5", "distributed.admm.over_relaxation=1.6",
+        "distributed.admm.admm_rho0=2.5", "distributed.admm.over_relaxation=1.6",
         "distributed.admm.anderson_memory=4", "distributed.admm.acceleration=none"])
     s = AdmmSettings.of(sc.distributed.admm)
-    assert (s.rho0, s.over_relaxation, s.anderson_memory, s.acceleration) == (2.5, 1.6, 4, "none")
+    assert (s.admm_rho0, s.over_relaxation, s.anderson_memory, s.acceleration) == (
+        2.5, 1.6, 4, "none")
     assert AdmmSettings.of(load_scenario("wfsim-9turb").distributed.admm) == AdmmSettings()
 
 
@@ -35,7 +36,7 @@ def test_old_distributed_keys_move_into_the_admm_section() -> None:
 
 @pytest.mark.parametrize(("key", "value", "allowed"), [
     ("over_relaxation", "2.0", "< 2"), ("anderson_memory", "0", "≥ 1"),
-    ("safeguard", "1.0", "> 1"), ("rho0", "-1.0", "≥ 0")])
+    ("safeguard", "1.0", "> 1"), ("admm_rho0", "-1.0", "≥ 0")])
 def test_out_of_range_is_refused_naming_the_key_and_range(key: str, value: str,
                                                           allowed: str) -> None:
     with pytest.raises(ScenarioError, match=f"distributed.admm.{key}: .*{allowed}"):

@@ -62,7 +62,7 @@ def test_unknown_key_is_refused_with_suggestion():
         ("mesh", "Nx", 2, "≥ 5"),
         ("site", "u_inf", -3.0, "> 0"),
         ("site", "u_inf", float("nan"), "finite"),
-        ("site", "rho", "1.2", "valid number"),
+        ("site", "rho_air_kgm3", "1.2", "valid number"),
         ("turbines", "diameter", 0.0, "> 0"),
     ],
 )

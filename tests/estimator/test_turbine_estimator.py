@@ -22,16 +22,16 @@ class Truth:
     def step(self, cmd: float, walk: bool = True) -> dict[str, float]:
         s, rng, a = self.s, self.rng, P.lag_a
         if walk:
-            self.U += s.U_walk_ms * rng.standard_normal()
+            self.U += s.U_walk_mps * rng.standard_normal()
         self.ct = a * self.ct + (1 - a) * cmd + s.ct_process * rng.standard_normal()
         values = {"power_W": P.kappa_P * self.U**3 * self.ct + s.power_noise_W
                   * rng.standard_normal(),
                   "thrust_N": P.kappa_F * self.U**2 * self.ct + s.thrust_noise_N
                   * rng.standard_normal(),
                   "ct_applied": self.ct + s.ct_noise * rng.standard_normal(),
-                  "U_disk_ms": self.U + s.U_noise_ms * rng.standard_normal()}
+                  "U_disk_mps": self.U + s.U_noise_mps * rng.standard_normal()}
         names = {"power": "power_W", "thrust": "thrust_N", "ct_applied": "ct_applied",
-                 "U_disk": "U_disk_ms"}
+                 "U_disk": "U_disk_mps"}
         return {names[m]: values[names[m]] for m in s.measurements}
 
 
@@ -47,7 +47,7 @@ def run(settings: EstimatorSettings, steps: int, seed: int = 0, U0: float = 7.0,
     for k in range(steps):
         cmd = command(k)
         e = est.step(cmd, **truth.step(cmd))
-        d = np.array([e.U_ms - truth.U, e.ct_filtered - truth.ct])
+        d = np.array([e.U_mps - truth.U, e.ct_filtered - truth.ct])
         cov = est.covariance
         assert np.all(np.linalg.eigvalsh(cov) > 0)  # positive definite at every step
         err.append(d)
@@ -79,7 +79,7 @@ def test_more_measurements_shrink_the_errors() -> None:
 
 
 def test_tracks_a_step_in_wind_speed() -> None:
-    s = EstimatorSettings(U_walk_ms=0.1)
+    s = EstimatorSettings(U_walk_mps=0.1)
     truth = Truth(s, U=8.0, ct=1.0, seed=5)
     est = TurbineEstimator(P, s, U0=8.0, ct0=1.0)
     errors = []
@@ -88,7 +88,7 @@ def test_tracks_a_step_in_wind_speed() -> None:
             truth.U = 9.5  # a 1.5 m/s gust front
         cmd = command(k)
         e = est.step(cmd, **truth.step(cmd, walk=False))
-        errors.append(e.U_ms - truth.U)
+        errors.append(e.U_mps - truth.U)
     errors = np.abs(np.array(errors))
     assert errors[100] > 0.5  # the step is seen
     assert np.max(errors[140:]) < 0.25  # and tracked within 40 s
@@ -107,7 +107,7 @@ def test_rejects_an_outlier_and_keeps_its_state() -> None:
     e = est.step(command(150), **meas)
     assert e.rejected and e.n_rejected == before + 1
     assert e.nis > chi2.ppf(1 - 1e-3, df=2)
-    assert abs(e.U_ms - truth.U) < 0.3  # the spike did not drag U
+    assert abs(e.U_mps - truth.U) < 0.3  # the spike did not drag U
 
 
 @pytest.mark.parametrize("gate", [1e-2, 5e-2])
@@ -129,6 +129,6 @@ def test_bad_inputs_name_the_field() -> None:
     with pytest.raises(ValueError, match="thrust"):
         est.step(1.0, power_W=3e6)
     with pytest.raises(ValueError, match="U_disk"):
-        est.step(1.0, power_W=3e6, thrust_N=4e5, U_disk_ms=8.0)
+        est.step(1.0, power_W=3e6, thrust_N=4e5, U_disk_mps=8.0)
     with pytest.raises(ValueError, match="U0"):
         est.reset(-1.0, 1.0)

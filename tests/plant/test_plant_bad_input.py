@@ -52,7 +52,7 @@ def test_mesh_too_coarse_for_a_rotor():
 @pytest.mark.parametrize(("section", "key", "value", "needle"), [
     ("site", "u_inf", -3.0, "plant.site.u_inf"),
     ("site", "u_inf", math.nan, "plant.site.u_inf"),
-    ("site", "rho", 0.0, "plant.site.rho"),
+    ("site", "rho_air_kgm3", 0.0, "plant.site.rho_air_kgm3"),
     ("site", "lm_slope", -0.1, "plant.site.lm_slope"),
     ("site", "turbulence_intensity", math.inf, "plant.site.turbulence_intensity"),
     ("turbines", "diameter", -126.4, "plant.turbines.diameter"),

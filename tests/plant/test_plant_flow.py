@@ -61,12 +61,12 @@ def test_uniform_flow_stays_uniform(make_plant):
     assert np.max(np.abs(farm.flow.u - 9.5)) < 1e-10
     assert np.max(np.abs(farm.flow.v)) < 1e-10
     assert np.max(np.abs(farm.flow.p)) < 1e-8
-    assert m.U_disk_ms[0] == pytest.approx(9.5, abs=1e-10)
+    assert m.U_disk_mps[0] == pytest.approx(9.5, abs=1e-10)
 
 
 def _induction(config, ct):
     _, m = _run(config, ct, 300)
-    return 1.0 - m.U_disk_ms[0] / config.site.u_inf
+    return 1.0 - m.U_disk_mps[0] / config.site.u_inf
 
 
 INDUCTION_CASE = dict(mesh={"Lx": 3000.0, "Ly": 2000.0, "Nx": 121, "Ny": 81}, x=[1000.0],

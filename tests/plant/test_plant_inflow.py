@@ -18,7 +18,7 @@ def _series(seed, steps, intensity=0.1, T=30.0, L=300.0, u=9.0):
     out = np.empty((steps, len(Y_M)))
     for k in range(steps):
         gen.advance()
-        out[k] = gen.u_ms()
+        out[k] = gen.u_mps()
     return out
 
 
@@ -52,7 +52,7 @@ def test_farm_inflow_is_reproducible_and_fluctuates(make_plant):
         farm = WindFarm(config, lag=False)
         runs.append([farm.step_ct(1.5) for _ in range(40)])
     np.testing.assert_array_equal([m.power_W for m in runs[0]], [m.power_W for m in runs[1]])
-    inflow = np.array([m.u_inflow_ms for m in runs[0]])
+    inflow = np.array([m.u_inflow_mps for m in runs[0]])
     assert inflow.std() > 0.01 and abs(inflow.mean() - 8.0) < 1.0
     steady = WindFarm(make_plant(), lag=False)
-    assert all(steady.step_ct(1.5).u_inflow_ms == 8.0 for _ in range(3))
+    assert all(steady.step_ct(1.5).u_inflow_mps == 8.0 for _ in range(3))

@@ -23,12 +23,12 @@ def test_spin_up_runs_and_is_cached(make_plant, tmp_path):
     # the same state as spinning up by hand (turbulence running, lag on)
     manual = WindFarm(config, lag=True)
     spinup.spin_up(manual)
-    np.testing.assert_array_equal(farm.u_ms, manual.u_ms)
+    np.testing.assert_array_equal(farm.u_mps, manual.u_mps)
     # continuing from the cache equals continuing from the spun-up farm
     again = spun_up_farm(config, tmp_path)
     a, b = farm.step_ct(1.3), again.step_ct(1.3)
     np.testing.assert_array_equal(a.power_W, b.power_W)
-    assert a.u_inflow_ms == b.u_inflow_ms
+    assert a.u_inflow_mps == b.u_inflow_mps
 
 
 def test_cached_state_is_what_is_loaded(make_plant, tmp_path):
@@ -41,16 +41,16 @@ def test_cached_state_is_what_is_loaded(make_plant, tmp_path):
     spinup._save_atomic(path, {k: v for k, v in snap.items() if k != "cache_key"},
                         cache_key(config))
     loaded = spun_up_farm(config, tmp_path)
-    np.testing.assert_array_equal(loaded.u_ms, snap["u"])
+    np.testing.assert_array_equal(loaded.u_mps, snap["u"])
 
 
 def test_corrupt_cache_is_ignored_and_rebuilt(make_plant, tmp_path):
     config = _case(make_plant)
-    reference = spun_up_farm(config, tmp_path).u_ms
+    reference = spun_up_farm(config, tmp_path).u_mps
     path = cache_path(config, tmp_path)
     path.write_bytes(b"not an npz file")
     farm = spun_up_farm(config, tmp_path)
-    np.testing.assert_array_equal(farm.u_ms, reference)
+    np.testing.assert_array_equal(farm.u_mps, reference)
     with np.load(path) as data:  # rewritten, valid again
         np.testing.assert_array_equal(data["u"], reference)
 

@@ -30,22 +30,22 @@ def test_power_and_thrust_follow_the_formulas(make_plant):
     ct = np.array([1.8, 1.1])
     for _ in range(60):
         farm.step_ct(ct)
-    u, v = farm.u_ms, farm.v_ms  # copies: the step below advances the flow in place
+    u, v = farm.u_mps, farm.v_mps  # copies: the step below advances the flow in place
     m_now = farm.measure()
     m_step = farm.step_ct(ct)  # the step's power is extracted with the start-of-step speeds
-    rho, D, t = config.site.rho, config.turbines.diameter, config.turbines
+    rho_air_kgm3, D, t = config.site.rho_air_kgm3, config.turbines.diameter, config.turbines
     area = math.pi * D**2 / 4
-    assert farm.kappa_P == pytest.approx(0.93 * 0.5 * rho * area)
-    assert farm.kappa_F == pytest.approx(0.5 * rho * area)
+    assert farm.kappa_P == pytest.approx(0.93 * 0.5 * rho_air_kgm3 * area)
+    assert farm.kappa_F == pytest.approx(0.5 * rho_air_kgm3 * area)
     for k, (col, rows) in enumerate(_rotor_cells(farm)):
         U = np.hypot(u[col, rows], 0.5 * (v[col, rows] + v[col, rows + 1]))
-        P = t.powerscale * 0.5 * rho * area * ct[k] * np.mean(U**3)
-        F = 0.5 * rho * area * ct[k] * np.mean(U**2)
+        P = t.powerscale * 0.5 * rho_air_kgm3 * area * ct[k] * np.mean(U**3)
+        F = 0.5 * rho_air_kgm3 * area * ct[k] * np.mean(U**2)
         for m in (m_now, m_step):
             assert m.power_W[k] == pytest.approx(P, rel=1e-12)
             assert m.thrust_N[k] == pytest.approx(F, rel=1e-12)
-            assert m.U_disk_ms[k] == pytest.approx(np.mean(U**3) ** (1 / 3), rel=1e-12)
-        assert P == pytest.approx(farm.kappa_P * ct[k] * m_now.U_disk_ms[k] ** 3, rel=1e-12)
+            assert m.U_disk_mps[k] == pytest.approx(np.mean(U**3) ** (1 / 3), rel=1e-12)
+        assert P == pytest.approx(farm.kappa_P * ct[k] * m_now.U_disk_mps[k] ** 3, rel=1e-12)
     assert m_step.time_s == pytest.approx(m_now.time_s + config.time.h)
 
 
@@ -56,11 +56,11 @@ def test_rotor_force_on_the_flow(make_plant):
         farm.step_ct(2.0)
     sample = farm.rotors.sample(farm.flow.u, farm.flow.v)
     force = farm.rotors.force_field(sample, np.array([2.0, 1.0]))
-    rho, dy = config.site.rho, farm.grid.dy_m
+    rho_air_kgm3, dy = config.site.rho_air_kgm3, farm.grid.dy_m
     for k, (col, rows) in enumerate(_rotor_cells(farm)):
         u, v = farm.flow.u, farm.flow.v
         U2 = u[col, rows] ** 2 + (0.5 * (v[col, rows] + v[col, rows + 1])) ** 2
-        expected = -1.9 * 0.5 * rho * (2.0, 1.0)[k] * U2 * dy  # N per m of depth, per cell
+        expected = -1.9 * 0.5 * rho_air_kgm3 * (2.0, 1.0)[k] * U2 * dy  # N per m of depth, per cell
         np.testing.assert_allclose(force[col, rows], expected, rtol=1e-12)
     assert np.count_nonzero(force) == sum(len(r) for _, r in _rotor_cells(farm))
 
@@ -70,11 +70,11 @@ def test_rated_cap_limits_reported_and_available_power(make_plant):
     farm = WindFarm(config, lag=False)
     for _ in range(80):
         m = farm.step_ct(2.0)
-    raw = farm.kappa_P * 2.0 * m.U_disk_ms**3
+    raw = farm.kappa_P * 2.0 * m.U_disk_mps**3
     assert raw[0] > 5e6  # the free-stream rotor is above rated: the cap is active
     np.testing.assert_allclose(m.power_W, np.minimum(raw, 5e6), rtol=1e-12)
     avail = farm.available_power_W()
-    U_now = farm.measure().U_disk_ms
+    U_now = farm.measure().U_disk_mps
     np.testing.assert_allclose(avail, np.minimum(farm.kappa_P * 2.0 * U_now**3, 5e6), rtol=1e-12)
     # the turbine-level controller never commands more than rated
     ct = farm.ct_command_from_power(np.array([9e6, 9e6]))
@@ -123,11 +123,11 @@ def test_power_setpoint_through_the_lag_matches_the_qp_model(make_plant):
     before = farm.measure()
     target = 0.5 * farm.available_power_W()
     c = farm.ct_command_from_power(target)
-    np.testing.assert_allclose(farm.kappa_P * c * before.U_disk_ms**3, target, rtol=1e-12)
+    np.testing.assert_allclose(farm.kappa_P * c * before.U_disk_mps**3, target, rtol=1e-12)
     m = farm.step_power(target)
     a = math.exp(-farm.config.time.h / farm.config.turbines.tau_s)
     np.testing.assert_allclose(m.ct_applied, a * before.ct_applied + (1 - a) * c, rtol=1e-13)
-    np.testing.assert_allclose(m.power_W, farm.kappa_P * m.ct_applied * before.U_disk_ms**3,
+    np.testing.assert_allclose(m.power_W, farm.kappa_P * m.ct_applied * before.U_disk_mps**3,
                                rtol=1e-12)
 
 
@@ -142,7 +142,7 @@ def test_snapshot_restore_continues_identically(make_plant):
     other.restore(snap)
     again = [other.step_ct(np.array([1.2, 1.9])) for _ in range(5)]
     for a, b in zip(ahead, again, strict=True):
-        assert a.time_s == b.time_s and a.u_inflow_ms == b.u_inflow_ms
+        assert a.time_s == b.time_s and a.u_inflow_mps == b.u_inflow_mps
         np.testing.assert_array_equal(a.power_W, b.power_W)
         np.testing.assert_array_equal(a.ct_applied, b.ct_applied)
 

@@ -36,7 +36,7 @@ def random_instance(rng: np.random.Generator, n: int, m: int, *, cap: bool, s: f
     params = QPParameters(horizon=m, p_rated_W=p_rated, s=s, w=w)
     ramp = 1.0 + rng.uniform(-0.2, 0.2) * np.arange(1, m + 1) / m
     p_ref_W = rng.uniform(0.8, 1.2) * power_now_W.sum() * ramp
-    return params, QPStepData(U_ms=U, ct_filtered=ct_filtered, ct_prev=ct_prev, p_ref_W=p_ref_W)
+    return params, QPStepData(U_mps=U, ct_filtered=ct_filtered, ct_prev=ct_prev, p_ref_W=p_ref_W)
 
 
 def instance_grid(seed: int = 1) -> list[tuple[str, QPParameters, QPStepData]]:
@@ -60,8 +60,8 @@ def reference_solve(params: QPParameters, data: QPStepData) -> np.ndarray:
     n, m = data.turbines, params.horizon
     a = math.exp(-params.h_s / params.tau_s) if params.tau_s > 0 else 0.0
     area = math.pi * params.diameter_m**2 / 4
-    kp = params.powerscale * 0.5 * params.rho * area * data.U_ms**3 / 1e6  # MW per C'_T
-    kf = 0.5 * params.rho * area * data.U_ms**2 / 1e6  # MN per C'_T
+    kp = params.powerscale * 0.5 * params.rho_air_kgm3 * area * data.U_mps**3 / 1e6  # MW per C'_T
+    kf = 0.5 * params.rho_air_kgm3 * area * data.U_mps**2 / 1e6  # MN per C'_T
     c = cp.Variable((n, m))
     x = cp.Variable((n, m + 1))  # ĉ(k), k = 0..M
     cons = [x[:, 0] == data.ct_filtered]

@@ -18,7 +18,7 @@ def test_sequence_feeds_back_first_command_and_filtered_ct() -> None:
         # c(0) applied at t becomes c(−1) at t+1, and ĉ(1) becomes ĉ(0)
         np.testing.assert_allclose(nxt.ct_filtered, a * now.ct_filtered + (1 - a) * nxt.ct_prev)
         assert np.all(np.abs(nxt.ct_prev - now.ct_prev) <= params.dct_max + 1e-7)
-    U = np.stack([s.U_ms for s in steps])
+    U = np.stack([s.U_mps for s in steps])
     assert 5.5 < U.min() and U.max() < 10.0  # waked rotor speeds, as the bench documents
 
 

@@ -22,7 +22,7 @@ from wfdmpc.qp.prediction import constraint_violations, objective_SI
 
 def _instance() -> dict:
     params = QPParameters(horizon=4, p_rated_W=5e6, w=1e3, s=0.5)
-    data = QPStepData(U_ms=np.array([8.0, 6.5, 6.2]), ct_filtered=np.array([1.2, 1.6, 1.8]),
+    data = QPStepData(U_mps=np.array([8.0, 6.5, 6.2]), ct_filtered=np.array([1.2, 1.6, 1.8]),
                       ct_prev=np.array([1.25, 1.55, 1.8]), p_ref_W=np.full(4, 9.5e6))
     return instance_to_dict(params, data)
 

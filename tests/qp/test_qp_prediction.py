@@ -18,7 +18,7 @@ from wfdmpc.qp.prediction import (
 
 
 def _data(rng: np.random.Generator, n: int, m: int) -> QPStepData:
-    return QPStepData(U_ms=rng.uniform(5, 10, n), ct_filtered=rng.uniform(0.5, 2, n),
+    return QPStepData(U_mps=rng.uniform(5, 10, n), ct_filtered=rng.uniform(0.5, 2, n),
                       ct_prev=rng.uniform(0.5, 2, n), p_ref_W=rng.uniform(1e6, 3e7, m))
 
 
@@ -27,15 +27,15 @@ def _loop_cost(p: QPParameters, d: QPStepData, c: np.ndarray) -> float:
     n, m = c.shape
     a = math.exp(-p.h_s / p.tau_s) if p.tau_s > 0 else 0.0
     area = math.pi * p.diameter_m**2 / 4
-    kp, kf = p.powerscale * 0.5 * p.rho * area, 0.5 * p.rho * area
+    kp, kf = p.powerscale * 0.5 * p.rho_air_kgm3 * area, 0.5 * p.rho_air_kgm3 * area
     chat = [list(d.ct_filtered)]
     for k in range(m):
         chat.append([a * chat[k][i] + (1 - a) * c[i, k] for i in range(n)])
     J = 0.0
     for k in range(1, m + 1):
-        P = [kp * d.U_ms[i] ** 3 * chat[k][i] for i in range(n)]
-        F = [kf * d.U_ms[i] ** 2 * chat[k][i] for i in range(n)]
-        F_prev = [kf * d.U_ms[i] ** 2 * chat[k - 1][i] for i in range(n)]
+        P = [kp * d.U_mps[i] ** 3 * chat[k][i] for i in range(n)]
+        F = [kf * d.U_mps[i] ** 2 * chat[k][i] for i in range(n)]
+        F_prev = [kf * d.U_mps[i] ** 2 * chat[k - 1][i] for i in range(n)]
         F_mean = sum(F) / n
         J += p.q * (d.p_ref_W[k - 1] - sum(P)) ** 2
         J += p.w * (p.s * sum((F[i] - F_prev[i]) ** 2 for i in range(n))
@@ -79,7 +79,7 @@ def test_prediction_outputs_are_power_and_thrust_of_the_filtered_ct() -> None:
     assert pred.ct_filtered.shape == (3, 5)
     np.testing.assert_allclose(pred.ct_filtered[:, 0], d.ct_filtered)
     np.testing.assert_allclose(pred.power_W / pred.thrust_N,
-                               np.repeat((p.powerscale * d.U_ms)[:, None], 5, axis=1))
+                               np.repeat((p.powerscale * d.U_mps)[:, None], 5, axis=1))
     # a steady command held at ĉ(0) keeps everything constant: only the rate term from c(−1)
     steady = np.repeat(d.ct_filtered[:, None], 4, axis=1)
     terms = objective_terms_SI(p, d, steady)
@@ -89,7 +89,7 @@ def test_prediction_outputs_are_power_and_thrust_of_the_filtered_ct() -> None:
 
 def test_constraint_violations_name_each_kind() -> None:
     p = QPParameters(horizon=3, p_rated_W=5e6, dct_max=0.2)
-    d = QPStepData(U_ms=np.array([8.0, 8.0]), ct_filtered=np.array([1.0, 1.0]),
+    d = QPStepData(U_mps=np.array([8.0, 8.0]), ct_filtered=np.array([1.0, 1.0]),
                    ct_prev=np.array([1.0, 1.0]), p_ref_W=np.full(3, 1e7))
     ok = np.array([[1.0, 1.0, 1.0], [0.9, 0.8, 0.7]])
     kp8 = p.kappa_P * 512

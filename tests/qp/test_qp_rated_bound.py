@@ -13,19 +13,19 @@ from wfdmpc.qp.registry import make_solver
 def _gust():
     # turbine 0: U jumped to 12 m/s at C'_T 2 (~13 MW): the cap cannot be met for a few steps;
     # turbines 1, 2: well below rated, the cap is the plain P_rated/(κ_P U³) or inactive.
-    return QPStepData(U_ms=np.array([12.0, 7.0, 6.0]), ct_filtered=np.array([2.0, 1.5, 1.5]),
+    return QPStepData(U_mps=np.array([12.0, 7.0, 6.0]), ct_filtered=np.array([2.0, 1.5, 1.5]),
                       ct_prev=np.array([2.0, 1.5, 1.5]), p_ref_W=np.full(10, 1.2e7))
 
 
 def test_bound_is_the_cap_where_reachable_and_the_fastest_fall_elsewhere():
     p = QPParameters(p_rated_W=5e6)
     d = _gust()
-    gain = p.kappa_P * d.U_ms**3
+    gain = p.kappa_P * d.U_mps**3
     bound = rated_ct_bound(p, gain, d.ct_filtered, d.ct_prev)
     cap = p.p_rated_W / gain
     np.testing.assert_allclose(bound[1:], np.broadcast_to(cap[1:, None], (2, 10)))
     fastest = np.clip(2.0 - 0.2 * np.arange(1, 11), p.ct_min, p.ct_max)
-    lowest = predict(p, QPStepData(d.U_ms[:1], d.ct_filtered[:1], d.ct_prev[:1], d.p_ref_W),
+    lowest = predict(p, QPStepData(d.U_mps[:1], d.ct_filtered[:1], d.ct_prev[:1], d.p_ref_W),
                      fastest[None, :]).ct_filtered[0, 1:]
     np.testing.assert_allclose(bound[0], np.maximum(cap[0], lowest), rtol=1e-8)
     assert bound[0, 0] > cap[0] and np.all(np.diff(bound[0]) < 0)  # falls as fast as allowed

@@ -85,10 +85,10 @@ def _quadratic_minimiser(params: QPParameters, data: QPStepData) -> np.ndarray:
 def test_interior_optimum_equals_the_stationary_point(method: str) -> None:
     """No solver in the loop: where no constraint binds, the QP optimum solves ∇J = 0."""
     params = QPParameters(horizon=4, w=1e3, s=0.5, dct_max=0.5)
-    data = QPStepData(U_ms=np.array([8.5, 7.0, 6.5]), ct_filtered=np.array([1.2, 1.5, 1.6]),
+    data = QPStepData(U_mps=np.array([8.5, 7.0, 6.5]), ct_filtered=np.array([1.2, 1.5, 1.6]),
                       ct_prev=np.array([1.25, 1.45, 1.6]),
                       p_ref_W=np.full(4, 1.03 * predict(params, QPStepData(
-                          U_ms=np.array([8.5, 7.0, 6.5]), ct_filtered=np.array([1.2, 1.5, 1.6]),
+                          U_mps=np.array([8.5, 7.0, 6.5]), ct_filtered=np.array([1.2, 1.5, 1.6]),
                           ct_prev=np.zeros(3), p_ref_W=np.zeros(4)), np.zeros((3, 4)))
                           .farm_power_W[0]))
     c_star = _quadratic_minimiser(params, data)
@@ -103,7 +103,7 @@ def _far_above(n: int, m: int, **kw: float) -> tuple[QPParameters, QPStepData]:
     params = QPParameters(horizon=m, **kw)
     U = np.linspace(6.0, 9.0, n)
     greedy_W = np.sum(params.kappa_P * U**3 * params.ct_max)
-    data = QPStepData(U_ms=U, ct_filtered=np.linspace(0.8, 1.2, n),
+    data = QPStepData(U_mps=U, ct_filtered=np.linspace(0.8, 1.2, n),
                       ct_prev=np.linspace(0.85, 1.25, n), p_ref_W=np.full(m, 10 * greedy_W))
     return params, data
 
@@ -128,7 +128,7 @@ def test_small_dct_max_makes_the_rate_constraint_bind(method: str) -> None:
     U = np.array([7.0, 8.0, 9.0])
     ct = np.array([1.0, 1.2, 1.4])
     now_W = np.sum(params.kappa_P * U**3 * ct)
-    data = QPStepData(U_ms=U, ct_filtered=ct, ct_prev=ct, p_ref_W=np.full(5, 1.2 * now_W))
+    data = QPStepData(U_mps=U, ct_filtered=ct, ct_prev=ct, p_ref_W=np.full(5, 1.2 * now_W))
     sol = SOLVERS[method](params, 3).solve(data)
     dct = np.diff(np.concatenate([data.ct_prev[:, None], sol.ct], axis=1), axis=1)
     np.testing.assert_allclose(dct[:, 0], params.dct_max, atol=FEAS_TOL)
@@ -139,7 +139,7 @@ def test_small_dct_max_makes_the_rate_constraint_bind(method: str) -> None:
 def test_rated_cap_binds_and_holds(method: str) -> None:
     base, data = _far_above(4, 10)
     # the strongest turbine may reach only ĉ = 1.6 before hitting the cap
-    p_rated = float(base.kappa_P * data.U_ms.max() ** 3 * 1.6)
+    p_rated = float(base.kappa_P * data.U_mps.max() ** 3 * 1.6)
     params = QPParameters(horizon=10, p_rated_W=p_rated)
     sol = SOLVERS[method](params, 4).solve(data)
     power_W = predict(params, data, sol.ct).power_W[:, 1:]
@@ -156,7 +156,7 @@ def test_w0_tracking_is_met_and_r_breaks_the_tie(method: str) -> None:
     params = QPParameters(horizon=10, w=0.0)
     now_W = np.sum(params.kappa_P * U**3 * ct)
     step = 0.02  # small enough that no rate or box constraint binds
-    data = QPStepData(U_ms=U, ct_filtered=ct, ct_prev=ct, p_ref_W=np.full(10, (1 + step) * now_W))
+    data = QPStepData(U_mps=U, ct_filtered=ct, ct_prev=ct, p_ref_W=np.full(10, (1 + step) * now_W))
     sol = SOLVERS[method](params, 4).solve(data)
     farm_W = predict(params, data, sol.ct).farm_power_W
     # the lag delays it; by the end of the horizon ≥ 90 % of the step is delivered
@@ -188,7 +188,7 @@ def test_load_weights_act_on_their_terms(method: str) -> None:
 def test_infeasible_instance_reports_infeasible(method: str) -> None:
     params = QPParameters(horizon=3)
     # c(−1) = 2.5 with dC'_T = 0.2 cannot reach C'_T,max = 2 at k = 0
-    data = QPStepData(U_ms=np.array([8.0, 8.0]), ct_filtered=np.ones(2),
+    data = QPStepData(U_mps=np.array([8.0, 8.0]), ct_filtered=np.ones(2),
                       ct_prev=np.array([1.0, 2.5]), p_ref_W=np.full(3, 5e6))
     sol = SOLVERS[method](params, 2).solve(data)
     assert sol.status is SolveStatus.INFEASIBLE and not sol.status.usable
@@ -198,9 +198,9 @@ def test_infeasible_instance_reports_infeasible(method: str) -> None:
 @pytest.mark.parametrize("method", list(SOLVERS))
 def test_data_not_matching_the_solver_is_refused(method: str) -> None:
     solver = SOLVERS[method](QPParameters(horizon=3), 2)
-    good = dict(U_ms=np.ones(2) * 8, ct_filtered=np.ones(2), ct_prev=np.ones(2))
+    good = dict(U_mps=np.ones(2) * 8, ct_filtered=np.ones(2), ct_prev=np.ones(2))
     with pytest.raises(ValueError, match="built for 2"):
-        solver.solve(QPStepData(U_ms=np.ones(3) * 8, ct_filtered=np.ones(3), ct_prev=np.ones(3),
+        solver.solve(QPStepData(U_mps=np.ones(3) * 8, ct_filtered=np.ones(3), ct_prev=np.ones(3),
                                 p_ref_W=np.ones(3)))
     with pytest.raises(ValueError, match="p_ref_W has 4 entries"):
         solver.solve(QPStepData(**good, p_ref_W=np.ones(4)))
@@ -215,7 +215,7 @@ def test_repeated_solves_update_in_place_and_match_rebuilds() -> None:
         _, params, data = GRID[index]
         rng = np.random.default_rng(index)
         for _ in range(3):
-            step = QPStepData(U_ms=data.U_ms * rng.uniform(0.95, 1.05, 64),
+            step = QPStepData(U_mps=data.U_mps * rng.uniform(0.95, 1.05, 64),
                               ct_filtered=data.ct_filtered, ct_prev=data.ct_prev,
                               p_ref_W=data.p_ref_W * rng.uniform(0.9, 1.1))
             a = updated.solve(step)
@@ -230,6 +230,6 @@ def test_cvxpy_problem_is_dpp_and_compiled_once() -> None:
     assert solver.problem.is_dpp()
     solver.solve(data)
     cache = solver.problem._cache.param_prog
-    solver.solve(QPStepData(U_ms=data.U_ms * 1.02, ct_filtered=data.ct_filtered,
+    solver.solve(QPStepData(U_mps=data.U_mps * 1.02, ct_filtered=data.ct_filtered,
                             ct_prev=data.ct_prev, p_ref_W=data.p_ref_W))
     assert solver.problem._cache.param_prog is cache  # parameters updated, not recompiled

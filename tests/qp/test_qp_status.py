@@ -34,10 +34,10 @@ def test_every_cvxpy_status_is_mapped() -> None:
 @pytest.mark.parametrize("tau", [5.0, 0.0])
 def test_setpoint_is_power_at_the_first_filtered_ct(tau: float) -> None:
     params = QPParameters(horizon=3, tau_s=tau)
-    data = QPStepData(U_ms=np.array([7.0, 9.0]), ct_filtered=np.array([1.0, 1.5]),
+    data = QPStepData(U_mps=np.array([7.0, 9.0]), ct_filtered=np.array([1.0, 1.5]),
                       ct_prev=np.ones(2), p_ref_W=np.ones(3))
     ct = np.array([[1.2, 1.3, 1.4], [1.4, 1.3, 1.2]])
     a = params.lag_a
-    expected = params.kappa_P * data.U_ms**3 * (a * data.ct_filtered + (1 - a) * ct[:, 0])
+    expected = params.kappa_P * data.U_mps**3 * (a * data.ct_filtered + (1 - a) * ct[:, 0])
     np.testing.assert_allclose(setpoints_W(params, data, ct), expected, rtol=1e-14)
     np.testing.assert_allclose(predict(params, data, ct).power_W[:, 1], expected)

@@ -35,50 +35,51 @@ class AdmmAgent:
         self.step = -1
         self._state: np.ndarray | None = None  # final state of the last step, for warm starts
         self._last_y: np.ndarray | None = None
-        self._rho_prev: float | None = None
+        self._admm_rho_prev: float | None = None
         # iteration -> (commands c, state T(s), aggregator point z) of this step
         self._history: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
         self._commands: np.ndarray | None = None
 
     # -- step start -----------------------------------------------------------------------
-    def begin_step(self, step: int, U_ms: float, ct_filtered: float, ct_prev: float,
+    def begin_step(self, step: int, U_mps: float, ct_filtered: float, ct_prev: float,
                    warm: bool = True) -> LocalIterate:
         """Set the local QP up for this step and announce the initial state (``evaluated`` False).
 
         The agent picks its own power penalty ρ_i (ĉ units) from its own curvature
-        (``curvature_rho``) times ``rho_factor``, or ``rho0`` when > 0; ρ_m = rho_m_factor · 2 w_e
-        is common to all agents. The aggregator learns α_i²/ρ_i from the iterate.
+        (``curvature_rho``) times ``admm_rho_factor``, or ``admm_rho0`` when > 0;
+        ρ_m = admm_rho_m_factor · 2 w_e is common to all agents. The aggregator learns α_i²/ρ_i
+        from the iterate.
         """
         p = self.params
-        for name, value in (("U_ms", U_ms), ("ct_filtered", ct_filtered), ("ct_prev", ct_prev)):
+        for name, value in (("U_mps", U_mps), ("ct_filtered", ct_filtered), ("ct_prev", ct_prev)):
             if not np.isfinite(value):
                 raise ValueError(f"{name} = {value!r} must be finite")
-        if U_ms < 0:
-            raise ValueError(f"U_ms = {U_ms!r} is out of range (allowed: ≥ 0 m/s)")
+        if U_mps < 0:
+            raise ValueError(f"U_mps = {U_mps!r} is out of range (allowed: ≥ 0 m/s)")
         self.step = int(step)
-        self.alpha = p.kappa_P * U_ms**3 / UNIT_W
-        self.beta = p.kappa_F * U_ms**2 / UNIT_N
+        self.alpha = p.kappa_P * U_mps**3 / UNIT_W
+        self.beta = p.kappa_F * U_mps**2 / UNIT_N
         s_set = self.settings
-        self.rho = (s_set.rho0 if s_set.rho0 > 0
-                    else s_set.rho_factor * curvature_rho(self.qp, np.array([self.beta])))
-        self.rho_m = mean_force_penalty(p, s_set)
-        self.qp.setup(self.alpha, self.beta, ct_filtered, ct_prev, self.rho, self.rho_m)
+        self.admm_rho = (s_set.admm_rho0 if s_set.admm_rho0 > 0
+                    else s_set.admm_rho_factor * curvature_rho(self.qp, np.array([self.beta])))
+        self.admm_rho_m = mean_force_penalty(p, s_set)
+        self.qp.setup(self.alpha, self.beta, ct_filtered, ct_prev, self.admm_rho, self.admm_rho_m)
         M = self.M
         if warm and self._state is not None and self.settings.warm_start:
             sP, sm = self._state[:M].copy(), self._state[M:].copy()
-            if self._rho_prev is not None and self._last_y is not None \
-                    and self._rho_prev != self.rho:
+            if self._admm_rho_prev is not None and self._last_y is not None \
+                    and self._admm_rho_prev != self.admm_rho:
                 # s = z + u with u scaled by 1/ρ: keep the unscaled dual ρu across a change of ρ
                 y = self._last_y
-                sP = y[:M] + (sP - y[:M]) * self._rho_prev / self.rho
-                sm = y[M:] + (sm - y[M:]) * self._rho_prev / self.rho
+                sP = y[:M] + (sP - y[:M]) * self._admm_rho_prev / self.admm_rho
+                sm = y[M:] + (sm - y[M:]) * self._admm_rho_prev / self.admm_rho
             sP, sm = _shift(sP), _shift(sm)
         else:
             # cold: the filter's response to holding the last command, own thrust as the mean
             c_hold = float(np.clip(ct_prev, p.ct_min, p.ct_max))
             sP = self.qp.g + self.qp.G @ np.full(M, c_hold)
             sm = self.beta * sP
-        weight = np.concatenate([np.full(M, self.rho), np.full(M, self.rho_m)])
+        weight = np.concatenate([np.full(M, self.admm_rho), np.full(M, self.admm_rho_m)])
         memory = s_set.anderson_memory if s_set.acceleration == "anderson" else 0
         self.secants = LocalSecants(memory, weight)
         state = np.concatenate([sP, sm])
@@ -89,7 +90,7 @@ class AdmmAgent:
             step=self.step, iteration=-1, turbine=self.turbine, evaluated=False,
             power_W=np.full(M, np.nan), mean_force_N=np.full(M, np.nan),
             state_power_W=self.alpha * sP * UNIT_W, state_force_N=sm * UNIT_N,
-            gain_power_W=self.alpha * UNIT_W, price_gain=self.alpha**2 / self.rho)
+            gain_power_W=self.alpha * UNIT_W, price_gain=self.alpha**2 / self.admm_rho)
 
     # -- one iteration ----------------------------------------------------------------------
     def iterate(self, broadcast: Broadcast) -> LocalIterate:
@@ -107,7 +108,7 @@ class AdmmAgent:
         price = np.asarray(b.price, dtype=float)
         m = np.asarray(b.mean_force_N, dtype=float) / UNIT_N
         # aggregator's prox at s, evaluated locally from the broadcast (sharing closed form)
-        y = sP + self.alpha * price / self.rho
+        y = sP + self.alpha * price / self.admm_rho
         c, x, m_i = self.qp.solve(2.0 * y - sP, 2.0 * m - sm)
         r = np.concatenate([x - y, m_i - m])  # primal residual A x + B z
         f = s_set.over_relaxation * r
@@ -115,19 +116,19 @@ class AdmmAgent:
         row, rhs = self.secants.push(T, f)
         self._history[b.iteration] = (c, T, np.concatenate([y, m]))
         u_P, u_m = sP - y, sm - m  # scaled duals
-        rho, rho_m = self.rho, self.rho_m
+        admm_rho, admm_rho_m = self.admm_rho, self.admm_rho_m
         GtrP = self.qp.G.T @ r[:M]
         Gtu = self.qp.G.T @ u_P
         return LocalIterate(
             step=self.step, iteration=b.iteration, turbine=self.turbine, evaluated=True,
             power_W=self.alpha * x * UNIT_W, mean_force_N=m_i * UNIT_N,
             state_power_W=self.alpha * T[:M] * UNIT_W, state_force_N=T[M:] * UNIT_N,
-            gain_power_W=self.alpha * UNIT_W, price_gain=self.alpha**2 / self.rho,
+            gain_power_W=self.alpha * UNIT_W, price_gain=self.alpha**2 / self.admm_rho,
             gram_row=row, gram_rhs=rhs,
             residual_sq=float(r @ r),
-            dual_sq=float(rho**2 * (GtrP @ GtrP) + rho_m**2 * (r[M:] @ r[M:])),
+            dual_sq=float(admm_rho**2 * (GtrP @ GtrP) + admm_rho_m**2 * (r[M:] @ r[M:])),
             x_sq=float(x @ x + m_i @ m_i), z_sq=float(y @ y + m @ m),
-            dual_var_sq=float(rho**2 * (Gtu @ Gtu) + rho_m**2 * (u_m @ u_m)),
+            dual_var_sq=float(admm_rho**2 * (Gtu @ Gtu) + admm_rho_m**2 * (u_m @ u_m)),
             fixed_point_sq=float(f @ (self.secants.weight * f)))
 
     def _finish(self, b: Broadcast) -> None:
@@ -135,7 +136,7 @@ class AdmmAgent:
             raise ValueError(f"no local iterate {b.select_iteration} in step {self.step}")
         c, T, y = self._history[b.select_iteration]
         self._commands, self._state, self._last_y = c, T, y
-        self._rho_prev = self.rho
+        self._admm_rho_prev = self.admm_rho
 
     def finish(self, broadcast: Broadcast) -> np.ndarray:
         """Accept the final broadcast: keep the selected iterate as commands and warm state."""

@@ -62,7 +62,7 @@ class InProcessADMM:
         coord.begin_step(step, data.p_ref_W, live_set)
         ct = np.full((self.n_turbines, self.params.horizon), np.nan)
         try:
-            iterates = {i: self.agents[i].begin_step(step, float(data.U_ms[i]),
+            iterates = {i: self.agents[i].begin_step(step, float(data.U_mps[i]),
                                                      float(data.ct_filtered[i]),
                                                      float(data.ct_prev[i]), warm=self._warm)
                         for i in sorted(live_set)}
@@ -83,7 +83,7 @@ class InProcessADMM:
             objective = objective_SI(self.params, data, ct)
         else:
             idx = sorted(live_set)
-            sub = QPStepData(U_ms=data.U_ms[idx], ct_filtered=data.ct_filtered[idx],
+            sub = QPStepData(U_mps=data.U_mps[idx], ct_filtered=data.ct_filtered[idx],
                              ct_prev=data.ct_prev[idx], p_ref_W=data.p_ref_W)
             objective = objective_SI(self.params, sub, ct[idx])
         return QPSolution(

@@ -95,11 +95,11 @@ class LocalQP:
         return Ginv.T @ H_c @ Ginv + 2.0 * w.w_equalise * beta_MN**2 * np.eye(self.G.shape[0])
 
     def setup(self, power_gain_MW: float, thrust_gain_MN: float, ct_filtered: float,
-              ct_prev: float, rho: float, rho_m: float) -> None:
+              ct_prev: float, admm_rho: float, admm_rho_m: float) -> None:
         """Build the step's Hessian and constraint bounds (solver units, see module doc)."""
         p, w = self.params, self.weights
         alpha, beta = float(power_gain_MW), float(thrust_gain_MN)
-        self.alpha, self.beta, self.rho, self.rho_m = alpha, beta, rho, rho_m
+        self.alpha, self.beta, self.admm_rho, self.admm_rho_m = alpha, beta, admm_rho, admm_rho_m
         m = p.horizon
         g = self.a_pow * ct_filtered
         self.g = g
@@ -107,14 +107,14 @@ class LocalQP:
         e1[0] = 1.0
         we = w.w_equalise
         # min_m w_e‖y − m‖² + ρ_m/2‖m − t‖² = κ_m‖y − t‖², minimiser (2 w_e y + ρ_m t)/(2 w_e + ρ_m)
-        self.kappa_m = we * rho_m / (2.0 * we + rho_m) if we > 0 else 0.0
+        self.kappa_m = we * admm_rho_m / (2.0 * we + admm_rho_m) if we > 0 else 0.0
         GtG = self.G.T @ self.G
         H = 2.0 * (w.w_dynamic * beta**2 * self.EG.T @ self.EG + w.r * self.E.T @ self.E
-                   + self.kappa_m * beta**2 * GtG) + rho * GtG
+                   + self.kappa_m * beta**2 * GtG) + admm_rho * GtG
         dyn_off = self.E @ g - e1 * ct_filtered
         self.h0 = (2.0 * w.w_dynamic * beta**2 * self.EG.T @ dyn_off
                    - 2.0 * w.r * self.E.T @ (e1 * ct_prev)
-                   + 2.0 * self.kappa_m * beta**2 * self.G.T @ g + rho * self.G.T @ g)
+                   + 2.0 * self.kappa_m * beta**2 * self.G.T @ g + admm_rho * self.G.T @ g)
         rate = np.full(m, p.dct_max)
         b = [np.full(m, p.ct_max), np.full(m, -p.ct_min), rate + e1 * ct_prev,
              rate - e1 * ct_prev]
@@ -151,7 +151,7 @@ class LocalQP:
         """
         if self.solver is None and self.daqp is None:
             raise RuntimeError("LocalQP.solve called before setup")
-        lin = self.h0 - self.G.T @ (self.rho * target_x
+        lin = self.h0 - self.G.T @ (self.admm_rho * target_x
                                     + 2.0 * self.kappa_m * self.beta * target_m_MN)
         if self.daqp is not None:
             self.daqp.update(f=lin)
@@ -169,7 +169,8 @@ class LocalQP:
         x = self.g + self.G @ c
         we = self.weights.w_equalise
         if we > 0:
-            m_i = (2.0 * we * self.beta * x + self.rho_m * target_m_MN) / (2.0 * we + self.rho_m)
+            m_i = ((2.0 * we * self.beta * x + self.admm_rho_m * target_m_MN)
+                   / (2.0 * we + self.admm_rho_m))
         else:
             m_i = np.array(target_m_MN, dtype=float)
         return c, x, m_i
@@ -187,6 +188,7 @@ def curvature_rho(qp: LocalQP, thrust_gains_MN: np.ndarray) -> float:
 
 
 def mean_force_penalty(params: QPParameters, settings: AdmmSettings) -> float:
-    """ρ_m (MN⁻²) = rho_m_factor · 2 w_e; 1 when w_e = 0 (the consensus then carries no cost)."""
+    """ρ_m (MN⁻²) = admm_rho_m_factor · 2 w_e; 1 when w_e = 0 (the consensus then carries no
+    cost)."""
     we = ScaledWeights.of(params).w_equalise
-    return settings.rho_m_factor * 2.0 * we if we > 0 else 1.0
+    return settings.admm_rho_m_factor * 2.0 * we if we > 0 else 1.0

@@ -18,17 +18,17 @@ from wfdmpc.qp.instance import QPParameters, QPStepData
 class ClosedLoopSequence:
     """Generator of ``QPStepData`` for ``n_turbines`` turbines, one step of h per ``advance``.
 
-    U_inf_ms: free-stream speed (m/s, > 0); reference_fraction: P_ref / P_avail in (0, 1];
+    U_inf_mps: free-stream speed (m/s, > 0); reference_fraction: P_ref / P_avail in (0, 1];
     U_swing, ref_swing: relative amplitudes of the slow variations (≥ 0); seed: RNG seed.
     """
 
-    def __init__(self, params: QPParameters, n_turbines: int, *, U_inf_ms: float = 9.0,
+    def __init__(self, params: QPParameters, n_turbines: int, *, U_inf_mps: float = 9.0,
                  reference_fraction: float = 0.8, U_swing: float = 0.01,
                  ref_swing: float = 0.05, seed: int = 0) -> None:
         if n_turbines < 1:
             raise ValueError(f"n_turbines = {n_turbines} is out of range (allowed: ≥ 1)")
-        if not U_inf_ms > 0:
-            raise ValueError(f"U_inf_ms = {U_inf_ms} is out of range (allowed: > 0 m/s)")
+        if not U_inf_mps > 0:
+            raise ValueError(f"U_inf_mps = {U_inf_mps} is out of range (allowed: > 0 m/s)")
         if not 0 < reference_fraction <= 1:
             raise ValueError(f"reference_fraction = {reference_fraction} is out of range "
                              "(allowed: (0, 1])")
@@ -40,7 +40,7 @@ class ClosedLoopSequence:
         per_row = max(1, math.ceil(math.sqrt(n_turbines)))
         row = np.arange(n_turbines) % per_row  # position along the flow
         deficit = np.where(row == 0, 0.0, 0.22 + 0.03 * np.log1p(row))
-        self.U0_ms = U_inf_ms * (1.0 - deficit) * (1.0 + 0.03 * rng.standard_normal(n_turbines))
+        self.U0_mps = U_inf_mps * (1.0 - deficit) * (1.0 + 0.03 * rng.standard_normal(n_turbines))
         self.phase = rng.uniform(0, 2 * math.pi, n_turbines)
         self.t = 0
         U = self.U_at(0)
@@ -53,7 +53,7 @@ class ClosedLoopSequence:
 
     def U_at(self, t: float) -> np.ndarray:
         """Rotor-disk speeds (m/s), shape (N,), at time t (steps)."""
-        return self.U0_ms * (1.0 + self.U_swing * np.sin(2 * math.pi * t / 120.0 + self.phase))
+        return self.U0_mps * (1.0 + self.U_swing * np.sin(2 * math.pi * t / 120.0 + self.phase))
 
     def available_W(self, t: float) -> float:
         """Greedy farm power at C'_T,max, each turbine capped at rated power (W)."""
@@ -72,7 +72,7 @@ class ClosedLoopSequence:
         """This step's QP data (U held over the horizon, P_ref(k) for k = 1..M)."""
         M = self.params.horizon
         p_ref = np.array([self.p_ref_at(self.t + k) for k in range(1, M + 1)])
-        return QPStepData(U_ms=self.U_at(self.t), ct_filtered=self.ct_filtered.copy(),
+        return QPStepData(U_mps=self.U_at(self.t), ct_filtered=self.ct_filtered.copy(),
                           ct_prev=self.ct_prev.copy(), p_ref_W=p_ref)
 
     def advance(self, ct: np.ndarray) -> QPStepData:

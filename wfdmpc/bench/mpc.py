@@ -45,7 +45,7 @@ def closed_loop_steps(params: QPParameters, n_turbines: int, steps: int, seed: i
         greedy_W = float(np.sum(params.kappa_P * U**3 * params.ct_max))
         k = t + 1 + np.arange(m)
         p_ref_W = greedy_W * (0.8 + 0.05 * np.sin(2 * np.pi * k / 40.0))
-        data = QPStepData(U_ms=U, ct_filtered=ct_filtered, ct_prev=ct_prev, p_ref_W=p_ref_W)
+        data = QPStepData(U_mps=U, ct_filtered=ct_filtered, ct_prev=ct_prev, p_ref_W=p_ref_W)
         out.append(data)
         sol = solver.solve(data)
         if not sol.status.usable:

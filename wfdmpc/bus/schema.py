@@ -74,7 +74,7 @@ class Measurement:
     thrust_N: float
     ct_applied: float
     ct_command: float
-    U_disk_ms: float
+    U_disk_mps: float
 
 
 @dataclass(frozen=True, eq=False)
@@ -110,7 +110,7 @@ class StepData:
     step: int
     time_s: float
     turbine: int
-    U_ms: float
+    U_mps: float
     ct_filtered: float
     ct_prev: float
 
@@ -247,7 +247,7 @@ SPECS: dict[Kind, KindSpec] = {
         ScalarSpec("thrust_N", 0.0, THRUST_MAX_N, "N"),
         ScalarSpec("ct_applied", *_CT),
         ScalarSpec("ct_command", *_CT),
-        ScalarSpec("U_disk_ms", 0.0, WIND_MAX_MS, "m/s"),
+        ScalarSpec("U_disk_mps", 0.0, WIND_MAX_MS, "m/s"),
     )),
     Kind.SETPOINT: KindSpec(Setpoint, "required", False, (
         ScalarSpec("power_setpoint_W", 0.0, POWER_MAX_W, "W"),
@@ -261,7 +261,7 @@ SPECS: dict[Kind, KindSpec] = {
         ScalarSpec("dfdt_Hz_per_s", -100.0, 100.0, "Hz/s"),
     ), arrays=(ArraySpec("p_ref_W", -FARM_POWER_MAX_W, FARM_POWER_MAX_W, "W"),)),
     Kind.STEP_DATA: KindSpec(StepData, "required", False, (
-        ScalarSpec("U_ms", 0.0, WIND_MAX_MS, "m/s"),
+        ScalarSpec("U_mps", 0.0, WIND_MAX_MS, "m/s"),
         ScalarSpec("ct_filtered", *_CT),
         ScalarSpec("ct_prev", *_CT),
     )),

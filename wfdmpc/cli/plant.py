@@ -69,7 +69,7 @@ def run_simulate(args: argparse.Namespace) -> int:
     print(f"{scenario.name}: {result['steps']} steps to t = {result['time_s']:g} s, "
           f"{result['unknowns']} unknowns, {1e3 * result['wall_s_per_step']:.2f} ms/step")
     for i, (p, f, u, c) in enumerate(zip(result["power_W"], result["thrust_N"],
-                                         result["U_disk_ms"], result["ct"], strict=True)):
+                                         result["U_disk_mps"], result["ct"], strict=True)):
         print(f"  WT{i + 1:<3d} C'_T {c:5.3f}  U_disk {u:6.3f} m/s  P {p / 1e6:7.3f} MW  "
               f"F {f / 1e3:8.1f} kN")
     print(f"  farm power {result['farm_power_W'] / 1e6:.3f} MW")

@@ -69,7 +69,7 @@ def run_closed_loop(scenario: Scenario, out_dir: Path, *, mode: str | None = Non
         with recorder:
             for t in range(steps):
                 t0_s = t * h
-                readings = sensors.read(meas.power_W, meas.thrust_N, meas.U_disk_ms,
+                readings = sensors.read(meas.power_W, meas.thrust_N, meas.U_disk_mps,
                                         meas.ct_applied, meas.ct_command)
                 obs = observer.observe(t0_s, readings, ct_prev)
                 action = controller.compute(obs, reference.horizon(t0_s, params.horizon, h))
@@ -81,10 +81,10 @@ def run_closed_loop(scenario: Scenario, out_dir: Path, *, mode: str | None = Non
                 recorder.record(t0_s + h, {
                     "power_W": meas.power_W, "thrust_N": meas.thrust_N,
                     "ct_applied": meas.ct_applied, "ct_command": action.ct_command,
-                    "power_setpoint_W": action.power_setpoint_W, "U_disk_ms": meas.U_disk_ms,
-                    "U_est_ms": obs.U_ms, "farm_power_W": float(np.sum(meas.power_W)),
+                    "power_setpoint_W": action.power_setpoint_W, "U_disk_mps": meas.U_disk_mps,
+                    "U_est_mps": obs.U_mps, "farm_power_W": float(np.sum(meas.power_W)),
                     "p_ref_W": ref.p_ref_W, "p_cmd_W": ref.p_cmd_W, "f_Hz": ref.f_meas_Hz,
-                    "u_inflow_ms": meas.u_inflow_ms, "solve_s": action.solve_s,
+                    "u_inflow_mps": meas.u_inflow_mps, "solve_s": action.solve_s,
                     "plant_step_s": plant_s,
                 })
                 bar.update(1)

@@ -4,7 +4,7 @@ This section is the one definition (and the one validator) of the ADMM settings:
 :class:`wfdmpc.admm.settings.AdmmSettings` is this model. All penalties are in solver units
 (ĉ, MN). ρ_i follows each turbine's curvature, which moves with U: it changes only at a step
 boundary, where the agent rescales its scaled duals, so the map that Anderson accelerates stays
-fixed within a step. A sweep at N = 64 showed rho_factor in [0.3, 1] within ±15 % of the best
+fixed within a step. A sweep at N = 64 showed admm_rho_factor in [0.3, 1] within ±15 % of the best
 iteration count at w = 1e3 and w = 0; there is no within-step residual balancing.
 """
 
@@ -28,12 +28,12 @@ class AdmmConfig(Section):
     max_iterations: int = field(300, doc="iteration cap per control step", ge=1, le=100000)
     max_wall_s: float = field(0.8, doc="wall-time cap per control step (inside the period, so "
                               "the loop never misses it)", unit="s", gt=0.0, le=3600.0)
-    rho0: float = field(
+    admm_rho0: float = field(
         0.0, doc="power-coupling penalty ρ in (ĉ units)⁻²; 0: from each turbine's local "
-        "curvature (wfdmpc.admm.local_qp.curvature_rho) times rho_factor", ge=0.0, le=1e12)
-    rho_factor: float = field(1.0, doc="multiplier on the curvature-based ρ when rho0 "
+        "curvature (wfdmpc.admm.local_qp.curvature_rho) times admm_rho_factor", ge=0.0, le=1e12)
+    admm_rho_factor: float = field(1.0, doc="multiplier on the curvature-based ρ when admm_rho0 "
                                    "is 0", gt=0.0, le=1e6)
-    rho_m_factor: float = field(1.0, doc="mean-force penalty ρ_m as a multiple of 2 w_e "
+    admm_rho_m_factor: float = field(1.0, doc="mean-force penalty ρ_m as a multiple of 2 w_e "
                                      "(unused at w_e = 0)", gt=0.0, le=1e6)
     over_relaxation: float = field(1.0, doc="relaxation α of the Douglas–Rachford/ADMM step",
                                    gt=0.0, lt=2.0)

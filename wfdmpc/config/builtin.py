@@ -15,7 +15,7 @@ _WFSIM_9TURB: dict[str, Any] = {
     "description": "WFSim's 'sowfa 9 turbine' case: steady inflow, no rated cap",
     "plant": {
         "mesh": {"Lx": 2518.8, "Ly": 1558.4, "Nx": 100, "Ny": 42},
-        "site": {"u_inf": 12.0214, "v_inf": 0.0, "rho": 1.2, "lm_slope": 0.05,
+        "site": {"u_inf": 12.0214, "v_inf": 0.0, "rho_air_kgm3": 1.2, "lm_slope": 0.05,
                  "d_lower": 140.0, "d_upper": 1000.0, "turbulence_intensity": 0.0},
         "turbines": {
             "x": [404.8, 402.4, 400.0, 1036.8, 1034.4, 1032.0, 1668.8, 1666.3, 1663.9],
@@ -49,7 +49,7 @@ def _paper(u_inf: float) -> dict[str, Any]:
                        "turbulence intensity 0.1, 5 MW rated cap",
         "plant": {
             "mesh": {"Lx": 5678.8, "Ly": 3454.4, "Nx": 225, "Ny": 92},
-            "site": {"u_inf": u_inf, "v_inf": 0.0, "rho": 1.2, "lm_slope": 0.05,
+            "site": {"u_inf": u_inf, "v_inf": 0.0, "rho_air_kgm3": 1.2, "lm_slope": 0.05,
                      "d_lower": 140.0, "d_upper": 1000.0, "turbulence_intensity": 0.1},
             "turbines": {"x": xs, "y": ys, "diameter": 126.4, "powerscale": 0.99,
                          "forcescale": 1.9, "rated_power_W": 5e6},

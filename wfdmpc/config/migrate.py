@@ -15,6 +15,8 @@ from wfdmpc.config.distributed import MOVED_TO_ADMM
 # old dotted key -> new dotted key
 RENAMED_KEYS: dict[str, str] = {
     **{f"distributed.{k}": f"distributed.admm.{k}" for k in MOVED_TO_ADMM},
+    "plant.site.rho": "plant.site.rho_air_kgm3",  # air density; rho alone was also ADMM's ρ
+    "sensors.speed_noise_ms": "sensors.speed_noise_mps",  # m/s; _ms means milliseconds
 }
 
 

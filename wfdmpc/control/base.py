@@ -19,7 +19,7 @@ class FarmObservation:
     """What a controller sees at t0 (shapes (N,)): estimates, not raw plant state."""
 
     time_s: float
-    U_ms: np.ndarray  # rotor-disk wind speed estimate
+    U_mps: np.ndarray  # rotor-disk wind speed estimate
     ct_filtered: np.ndarray  # ĉ(0): applied (lagged) C'_T estimate
     ct_prev: np.ndarray  # c(-1): the last C'_T command sent
 

@@ -26,7 +26,7 @@ class MpcController:
     def step_data(self, observation: FarmObservation, p_ref_W: np.ndarray) -> QPStepData:
         """The QP data of this step, clipped into what the model can represent."""
         ct_filtered = np.clip(observation.ct_filtered, self.params.ct_min, self.params.ct_max)
-        return QPStepData(U_ms=np.maximum(observation.U_ms, 0.0), ct_filtered=ct_filtered,
+        return QPStepData(U_mps=np.maximum(observation.U_mps, 0.0), ct_filtered=ct_filtered,
                           ct_prev=observation.ct_prev, p_ref_W=np.asarray(p_ref_W, float))
 
     def compute(self, observation: FarmObservation, p_ref_W: np.ndarray) -> ControlAction:
@@ -38,13 +38,13 @@ class MpcController:
             # Never send garbage: hold the last command (feasible: within bounds, zero change).
             ct0 = np.clip(data.ct_prev, self.params.ct_min, self.params.ct_max)
             return ControlAction(
-                power_setpoint_W=power_setpoint_W(self.params, data.U_ms, data.ct_filtered, ct0,
+                power_setpoint_W=power_setpoint_W(self.params, data.U_mps, data.ct_filtered, ct0,
                                                   self.setpoint_form),
                 ct_command=ct0, solve_s=wall, status=sol.status, info={"held": True})
         self._last = sol
         ct0 = sol.ct[:, 0]
         return ControlAction(
-            power_setpoint_W=power_setpoint_W(self.params, data.U_ms, data.ct_filtered, ct0,
+            power_setpoint_W=power_setpoint_W(self.params, data.U_mps, data.ct_filtered, ct0,
                                                   self.setpoint_form),
             ct_command=ct0, solve_s=wall, status=sol.status, objective=sol.objective,
             plan_ct=sol.ct, info={"iterations": sol.iterations, **sol.info})

@@ -33,20 +33,20 @@ def estimator_settings(scenario: Scenario) -> EstimatorSettings:
     # the free stream (the filter only needs the right order of magnitude).
     area = np.pi * t.diameter**2 / 4
     u = scenario.plant.site.u_inf
-    p_typ = t.powerscale * 0.5 * scenario.plant.site.rho * area * u**3
-    f_typ = 0.5 * scenario.plant.site.rho * area * u**2
+    p_typ = t.powerscale * 0.5 * scenario.plant.site.rho_air_kgm3 * area * u**3
+    f_typ = 0.5 * scenario.plant.site.rho_air_kgm3 * area * u**2
     return EstimatorSettings(
         measurements=tuple(scenario.control.estimator_measurements),
         power_noise_W=max(s.power_noise_rel * p_typ, 1e3),
         thrust_noise_N=max(s.thrust_noise_rel * f_typ, 1e2),
-        ct_noise=max(s.ct_noise, 0.005), U_noise_ms=max(s.speed_noise_ms, 0.05))
+        ct_noise=max(s.ct_noise, 0.005), U_noise_mps=max(s.speed_noise_mps, 0.05))
 
 
 def readings_for(settings: EstimatorSettings, power_W: float, thrust_N: float,
-                 ct_applied: float, U_disk_ms: float) -> dict[str, float]:
+                 ct_applied: float, U_disk_mps: float) -> dict[str, float]:
     """The keyword arguments of ``TurbineEstimator.step`` for the configured measurement set."""
     all_ = {"power": ("power_W", power_W), "thrust": ("thrust_N", thrust_N),
-            "ct_applied": ("ct_applied", ct_applied), "U_disk": ("U_disk_ms", U_disk_ms)}
+            "ct_applied": ("ct_applied", ct_applied), "U_disk": ("U_disk_mps", U_disk_mps)}
     return {all_[m][0]: float(all_[m][1]) for m in settings.measurements}
 
 
@@ -64,17 +64,17 @@ class KalmanObserver:
         if self.estimators is None:
             self.estimators = [
                 TurbineEstimator(self.params, self.settings,
-                                 U0=max(float(readings.U_disk_ms[i]), 0.5),
+                                 U0=max(float(readings.U_disk_mps[i]), 0.5),
                                  ct0=float(readings.ct_applied[i])) for i in range(n)]
         U = np.empty(n)
         ct = np.empty(n)
         for i, est in enumerate(self.estimators):
             e = est.step(float(readings.ct_command[i]),
                          **readings_for(self.settings, readings.power_W[i], readings.thrust_N[i],
-                                        readings.ct_applied[i], readings.U_disk_ms[i]))
-            U[i], ct[i] = e.U_ms, e.ct_filtered
+                                        readings.ct_applied[i], readings.U_disk_mps[i]))
+            U[i], ct[i] = e.U_mps, e.ct_filtered
             self.rejected += int(e.rejected)
-        return FarmObservation(time_s=time_s, U_ms=U, ct_filtered=ct, ct_prev=ct_prev.copy())
+        return FarmObservation(time_s=time_s, U_mps=U, ct_filtered=ct, ct_prev=ct_prev.copy())
 
 
 class MeasuredObserver:
@@ -82,7 +82,7 @@ class MeasuredObserver:
 
     def observe(self, time_s: float, readings: TurbineReadings,
                 ct_prev: np.ndarray) -> FarmObservation:
-        return FarmObservation(time_s=time_s, U_ms=readings.U_disk_ms.copy(),
+        return FarmObservation(time_s=time_s, U_mps=readings.U_disk_mps.copy(),
                                ct_filtered=readings.ct_applied.copy(), ct_prev=ct_prev.copy())
 
 

@@ -11,7 +11,7 @@ def qp_parameters(scenario: Scenario) -> QPParameters:
     p, c = scenario.plant, scenario.control
     rated = p.turbines.rated_power_W if (c.rated_cap and p.turbines.rated_power_W > 0) else None
     return QPParameters(
-        h_s=p.time.h, tau_s=p.turbines.tau_s, horizon=c.horizon, rho=p.site.rho,
+        h_s=p.time.h, tau_s=p.turbines.tau_s, horizon=c.horizon, rho_air_kgm3=p.site.rho_air_kgm3,
         diameter_m=p.turbines.diameter, powerscale=p.turbines.powerscale,
         ct_min=p.turbines.ct_min, ct_max=p.turbines.ct_max, dct_max=c.dct_max,
         p_rated_W=rated, q=c.q, r=c.r, w=c.w, s=c.s,

@@ -21,7 +21,7 @@ class ProportionalController:
 
     def compute(self, observation: FarmObservation, p_ref_W: np.ndarray) -> ControlAction:
         p = self.params
-        U3 = np.maximum(observation.U_ms, 0.0) ** 3
+        U3 = np.maximum(observation.U_mps, 0.0) ** 3
         available = p.kappa_P * U3 * p.ct_max
         if p.p_rated_W is not None:
             available = np.minimum(available, p.p_rated_W)
@@ -35,6 +35,6 @@ class ProportionalController:
         hi = np.minimum(p.ct_max, observation.ct_prev + p.dct_max)
         ct_cmd = np.clip(ct_cmd, lo, hi)
         return ControlAction(
-            power_setpoint_W=power_setpoint_W(p, observation.U_ms, observation.ct_filtered, ct_cmd,
+            power_setpoint_W=power_setpoint_W(p, observation.U_mps, observation.ct_filtered, ct_cmd,
                                               form="command"),
             ct_command=ct_cmd)

@@ -15,7 +15,7 @@ class TurbineReadings:
 
     power_W: np.ndarray
     thrust_N: np.ndarray
-    U_disk_ms: np.ndarray
+    U_disk_mps: np.ndarray
     ct_applied: np.ndarray
     ct_command: np.ndarray  # the C'_T command the turbine applied over the step (its own, exact)
 
@@ -27,14 +27,14 @@ class Sensors:
         self.config = config
         self._rng = np.random.default_rng(config.seed)
 
-    def read(self, power_W: np.ndarray, thrust_N: np.ndarray, U_disk_ms: np.ndarray,
+    def read(self, power_W: np.ndarray, thrust_N: np.ndarray, U_disk_mps: np.ndarray,
              ct_applied: np.ndarray, ct_command: np.ndarray) -> TurbineReadings:
         c, g = self.config, self._rng
         n = np.shape(power_W)
         return TurbineReadings(
             power_W=np.maximum(power_W * (1 + c.power_noise_rel * g.standard_normal(n)), 0.0),
             thrust_N=np.maximum(thrust_N * (1 + c.thrust_noise_rel * g.standard_normal(n)), 0.0),
-            U_disk_ms=np.maximum(U_disk_ms + c.speed_noise_ms * g.standard_normal(n), 0.0),
+            U_disk_mps=np.maximum(U_disk_mps + c.speed_noise_mps * g.standard_normal(n), 0.0),
             ct_applied=np.maximum(ct_applied + c.ct_noise * g.standard_normal(n), 0.0),
             ct_command=np.asarray(ct_command, dtype=float).copy(),
         )

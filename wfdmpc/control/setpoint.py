@@ -9,7 +9,7 @@ from wfdmpc.qp.instance import QPParameters
 SETPOINT_FORMS = ("paper-eq12", "command")
 
 
-def power_setpoint_W(params: QPParameters, U_ms: np.ndarray, ct_filtered: np.ndarray,
+def power_setpoint_W(params: QPParameters, U_mps: np.ndarray, ct_filtered: np.ndarray,
                      ct_command: np.ndarray, form: str = "paper-eq12") -> np.ndarray:
     """The setpoint P_i* in W, shapes (N,).
 
@@ -24,4 +24,4 @@ def power_setpoint_W(params: QPParameters, U_ms: np.ndarray, ct_filtered: np.nda
         ct = np.asarray(ct_command)
     else:
         raise ValueError(f"setpoint form '{form}' unknown (allowed: {', '.join(SETPOINT_FORMS)})")
-    return params.kappa_P * np.asarray(U_ms) ** 3 * ct
+    return params.kappa_P * np.asarray(U_mps) ** 3 * ct

@@ -15,8 +15,8 @@ class EstimatorSettings:
     measurements: which signals the turbine reports, a non-empty subset of
         ("power", "thrust", "ct_applied", "U_disk") (default power and thrust).
     power_noise_W (> 0, default 5e4), thrust_noise_N (> 0, default 1e4), ct_noise (> 0, default
-        0.02), U_noise_ms (> 0, default 0.5): measurement noise standard deviations.
-    U_walk_ms (> 0, default 0.05): random-walk standard deviation of U per step.
+        0.02), U_noise_mps (> 0, default 0.5): measurement noise standard deviations.
+    U_walk_mps (> 0, default 0.05): random-walk standard deviation of U per step.
     ct_process (> 0, default 0.005): process noise of the filtered C'_T per step (model error).
     U_var0 (> 0, default 1.0 (m/s)²), ct_var0 (> 0, default 0.04): initial variances.
     gate_probability: false-rejection tail of the χ² innovation gate, in (0, 0.5), or None for no
@@ -29,8 +29,8 @@ class EstimatorSettings:
     power_noise_W: float = 5e4
     thrust_noise_N: float = 1e4
     ct_noise: float = 0.02
-    U_noise_ms: float = 0.5
-    U_walk_ms: float = 0.05
+    U_noise_mps: float = 0.5
+    U_walk_mps: float = 0.05
     ct_process: float = 0.005
     U_var0: float = 1.0
     ct_var0: float = 0.04
@@ -45,7 +45,7 @@ class EstimatorSettings:
         if not meas or len(set(meas)) != len(meas) or not set(meas) <= set(MEASUREMENTS):
             raise ValueError(f"measurements = {meas!r} must be a non-empty set of distinct names "
                              f"from {MEASUREMENTS}")
-        positive = ("power_noise_W", "thrust_noise_N", "ct_noise", "U_noise_ms", "U_walk_ms",
+        positive = ("power_noise_W", "thrust_noise_N", "ct_noise", "U_noise_mps", "U_walk_mps",
                     "ct_process", "U_var0", "ct_var0")
         for name in positive:
             value = getattr(self, name)

@@ -27,7 +27,7 @@ class Estimate:
     """One step's estimate. Variances are the filter's posterior ones; ``nis`` is the
     normalised innovation squared of the sample (NaN without measurements)."""
 
-    U_ms: float
+    U_mps: float
     ct_filtered: float
     U_var: float
     ct_var: float
@@ -52,9 +52,9 @@ class TurbineEstimator:
         self.kF = params.kappa_F / _UNIT
         self.meas = s.measurements
         sd = {"power": s.power_noise_W / _UNIT, "thrust": s.thrust_noise_N / _UNIT,
-              "ct_applied": s.ct_noise, "U_disk": s.U_noise_ms}
+              "ct_applied": s.ct_noise, "U_disk": s.U_noise_mps}
         self.R = np.diag([sd[m] ** 2 for m in self.meas])
-        self.Q = np.diag([s.U_walk_ms**2, s.ct_process**2])
+        self.Q = np.diag([s.U_walk_mps**2, s.ct_process**2])
         self.gate = (None if s.gate_probability is None
                      else float(chi2.ppf(1.0 - s.gate_probability, df=len(self.meas))))
         points = MerweScaledSigmaPoints(2, alpha=s.sigma_alpha, beta=s.sigma_beta,
@@ -92,13 +92,13 @@ class TurbineEstimator:
 
     def step(self, ct_command: float, power_W: float | None = None,
              thrust_N: float | None = None, ct_applied: float | None = None,
-             U_disk_ms: float | None = None) -> Estimate:
+             U_disk_mps: float | None = None) -> Estimate:
         """Advance one step with the command applied over it, then update with the new samples.
 
         Every configured measurement must be given (finite); unconfigured ones must be None.
         """
         given = {"power": power_W, "thrust": thrust_N, "ct_applied": ct_applied,
-                 "U_disk": U_disk_ms}
+                 "U_disk": U_disk_mps}
         for name, value in given.items():
             if name in self.meas and (value is None or not np.isfinite(value)):
                 raise ValueError(f"measurement '{name}' is configured and must be a finite "
@@ -132,7 +132,7 @@ class TurbineEstimator:
         P = self.ukf.P
         # power variance by linearisation: ∂P/∂U = 3 κ_P U² ĉ, ∂P/∂ĉ = κ_P U³
         grad = np.array([3.0 * self.kP * U**2 * c, self.kP * U**3]) * _UNIT
-        return Estimate(U_ms=U, ct_filtered=c, U_var=float(P[0, 0]), ct_var=float(P[1, 1]),
+        return Estimate(U_mps=U, ct_filtered=c, U_var=float(P[0, 0]), ct_var=float(P[1, 1]),
                         power_W=self.kP * U**3 * c * _UNIT, thrust_N=self.kF * U**2 * c * _UNIT,
                         power_var_W2=float(grad @ P @ grad), nis=nis, rejected=bool(rejected),
                         n_rejected=self.n_rejected)

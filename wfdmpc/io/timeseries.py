@@ -16,6 +16,19 @@ from pathlib import Path
 import netCDF4
 import numpy as np
 
+# variables (and global attributes) renamed since older run directories were written: old -> new
+RENAMED_VARIABLES: dict[str, str] = {"U_disk_ms": "U_disk_mps", "U_est_ms": "U_est_mps",
+                                     "u_inflow_ms": "u_inflow_mps", "u_inf_ms": "u_inf_mps"}
+
+
+def read_timeseries(path: Path) -> dict[str, np.ndarray]:
+    """Every variable of a ``timeseries.nc`` as a numpy array, under its current name (old
+    names of :data:`RENAMED_VARIABLES` are translated); the file is closed again."""
+    with netCDF4.Dataset(path, "r") as ds:
+        ds.set_auto_mask(False)
+        return {RENAMED_VARIABLES.get(name, name): np.array(var[:], dtype=float)
+                for name, var in ds.variables.items()}
+
 
 @dataclass(frozen=True)
 class SeriesSpec:

@@ -31,7 +31,7 @@ class ImportedFarm:
     y_m: list[float]
     diameter_m: float | None = None
     rated_power_W: float | None = None
-    u_inf_ms: float | None = None
+    u_inf_mps: float | None = None
     turbulence_intensity: float | None = None
     rho_kg_m3: float | None = None
     wind_direction_deg: float | None = None

@@ -75,7 +75,7 @@ def read_floris(data: dict, source: str) -> ImportedFarm:
     flow = get_key(data, "flow_field", source, default={})
     if not isinstance(flow, dict):
         raise LayoutError(f"{source}: 'flow_field' must be a mapping")
-    for key, attr, positive in (("wind_speeds", "u_inf_ms", True),
+    for key, attr, positive in (("wind_speeds", "u_inf_mps", True),
                                 ("turbulence_intensities", "turbulence_intensity", False),
                                 ("wind_directions", "wind_direction_deg", False)):
         if key not in flow:

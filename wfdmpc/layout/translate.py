@@ -89,8 +89,8 @@ def farm_to_scenario(farm: ImportedFarm, base: Scenario) -> ImportResult:
     if farm.rated_power_W is not None and turbines["rated_power_W"] > 0:
         turbines["rated_power_W"] = farm.rated_power_W
     site = plant["site"]
-    for attr, key in (("u_inf_ms", "u_inf"), ("turbulence_intensity", "turbulence_intensity"),
-                      ("rho_kg_m3", "rho")):
+    for attr, key in (("u_inf_mps", "u_inf"), ("turbulence_intensity", "turbulence_intensity"),
+                      ("rho_kg_m3", "rho_air_kgm3")):
         value = getattr(farm, attr)
         if value is not None:
             site[key] = float(value)

@@ -68,7 +68,7 @@ def read_windio(data: dict, source: str) -> ImportedFarm:
     resource = get_key(data, "site.energy_resource.wind_resource", source, default=None)
     if isinstance(resource, dict):
         base = "site.energy_resource.wind_resource"
-        for name, attr in (("wind_speed", "u_inf_ms"),
+        for name, attr in (("wind_speed", "u_inf_mps"),
                            ("turbulence_intensity", "turbulence_intensity"),
                            ("wind_direction", "wind_direction_deg")):
             if name not in resource:

@@ -19,7 +19,7 @@ class QPParameters:
     h_s: float = 1.0
     tau_s: float = 5.0
     horizon: int = 10
-    rho: float = 1.2
+    rho_air_kgm3: float = 1.2
     diameter_m: float = 126.4
     powerscale: float = 0.99
     ct_min: float = 0.1
@@ -35,7 +35,8 @@ class QPParameters:
         checks = [
             ("h", self.h_s > 0, "> 0 s"), ("tau", self.tau_s >= 0, "≥ 0 s"),
             ("M", isinstance(self.horizon, int) and self.horizon >= 1, "an integer ≥ 1"),
-            ("rho", self.rho > 0, "> 0 kg/m^3"), ("diameter", self.diameter_m > 0, "> 0 m"),
+            ("rho_air_kgm3", self.rho_air_kgm3 > 0, "> 0 kg/m^3"),
+            ("diameter", self.diameter_m > 0, "> 0 m"),
             ("powerscale", self.powerscale > 0, "> 0"),
             ("ct_min", self.ct_min >= 0, "≥ 0"),
             ("ct_max", self.ct_max > self.ct_min, f"> ct_min = {self.ct_min}"),
@@ -61,12 +62,12 @@ class QPParameters:
     @property
     def kappa_P(self) -> float:
         """P = kappa_P U^3 C'_T, in W per (m/s)^3."""
-        return self.powerscale * 0.5 * self.rho * self.area_m2
+        return self.powerscale * 0.5 * self.rho_air_kgm3 * self.area_m2
 
     @property
     def kappa_F(self) -> float:
         """F = kappa_F U^2 C'_T, in N per (m/s)^2."""
-        return 0.5 * self.rho * self.area_m2
+        return 0.5 * self.rho_air_kgm3 * self.area_m2
 
     @property
     def w_dynamic(self) -> float:
@@ -86,14 +87,14 @@ _FIELD_OF_KEY = {"h": "h_s", "tau": "tau_s", "M": "horizon", "diameter": "diamet
 class QPStepData:
     """Data of one step t0: per-turbine arrays of shape (N,), the reference of shape (M,)."""
 
-    U_ms: np.ndarray  # rotor-disk wind speed, held over the horizon
+    U_mps: np.ndarray  # rotor-disk wind speed, held over the horizon
     ct_filtered: np.ndarray  # ĉ_i(0), filtered (applied) C'_T now
     ct_prev: np.ndarray  # c_i(-1), last command
     p_ref_W: np.ndarray  # P_ref(k), k = 1..M
 
     def __post_init__(self) -> None:
-        n = np.asarray(self.U_ms).shape
-        for name in ("U_ms", "ct_filtered", "ct_prev", "p_ref_W"):
+        n = np.asarray(self.U_mps).shape
+        for name in ("U_mps", "ct_filtered", "ct_prev", "p_ref_W"):
             arr = np.asarray(getattr(self, name), dtype=float)
             if arr.ndim != 1:
                 raise ValueError(f"{name} must be a 1-D list, got shape {arr.shape}")
@@ -103,12 +104,12 @@ class QPStepData:
         for name in ("ct_filtered", "ct_prev"):
             if getattr(self, name).shape != n:
                 raise ValueError(f"{name} has {getattr(self, name).size} entries, U has {n[0]}")
-        if np.any(self.U_ms < 0):
+        if np.any(self.U_mps < 0):
             raise ValueError("U must be ≥ 0 m/s")
 
     @property
     def turbines(self) -> int:
-        return int(self.U_ms.size)
+        return int(self.U_mps.size)
 
 
 class SolveStatus(enum.Enum):

@@ -2,9 +2,11 @@
 
 Instance keys (all required; ``p_rated_W`` may be null for no rated-power cap)::
 
-    h, tau, M, rho, diameter, powerscale, ct_min, ct_max, dct_max, p_rated_W, q, r, w, s,
+    h, tau, M, rho_air_kgm3, diameter, powerscale, ct_min, ct_max, dct_max, p_rated_W, q, r, w,
+    s,
     U (m/s, N values), ct_filtered (ĉ(0), N), ct_prev (c(−1), N), p_ref_W (W, M values, k = 1..M)
 
+Instances written before the rename may say ``rho`` (air density, kg/m³) for ``rho_air_kgm3``.
 Unknown or missing keys, wrong types and inconsistent lengths are refused with an
 :class:`InstanceError` naming the key. Shared by the ``mpc solve`` CLI, the closed loop and ADMM.
 """
@@ -21,15 +23,17 @@ from wfdmpc.qp.instance import QPParameters, QPSolution, QPStepData
 
 # JSON key -> QPParameters field, in the documented order.
 PARAMETER_KEYS: dict[str, str] = {
-    "h": "h_s", "tau": "tau_s", "M": "horizon", "rho": "rho", "diameter": "diameter_m",
+    "h": "h_s", "tau": "tau_s", "M": "horizon", "rho_air_kgm3": "rho_air_kgm3",
+    "diameter": "diameter_m",
     "powerscale": "powerscale", "ct_min": "ct_min", "ct_max": "ct_max", "dct_max": "dct_max",
     "p_rated_W": "p_rated_W", "q": "q", "r": "r", "w": "w", "s": "s",
 }
 # JSON key -> QPStepData field; the first three have one entry per turbine.
 STEP_KEYS: dict[str, str] = {
-    "U": "U_ms", "ct_filtered": "ct_filtered", "ct_prev": "ct_prev", "p_ref_W": "p_ref_W",
+    "U": "U_mps", "ct_filtered": "ct_filtered", "ct_prev": "ct_prev", "p_ref_W": "p_ref_W",
 }
 ALL_KEYS = (*PARAMETER_KEYS, *STEP_KEYS)
+RENAMED_KEYS = {"rho": "rho_air_kgm3"}  # old instance key -> new
 
 
 class InstanceError(ValueError):
@@ -58,6 +62,12 @@ def instance_from_dict(obj: object) -> tuple[QPParameters, QPStepData]:
     """Validate a decoded JSON object and build the QP's parameters and step data."""
     if not isinstance(obj, dict):
         raise InstanceError(f"an instance must be a JSON object, got {type(obj).__name__}")
+    for old, new in RENAMED_KEYS.items():
+        if old in obj:
+            if new in obj:
+                raise InstanceError(f"'{old}' and '{new}' both given; '{old}' is the old name of "
+                                    f"'{new}': keep only '{new}'")
+            obj = {(new if k == old else k): v for k, v in obj.items()}
     unknown = sorted(set(obj) - set(ALL_KEYS))
     missing = [k for k in ALL_KEYS if k not in obj]
     if unknown:

@@ -91,8 +91,8 @@ def predict(params: QPParameters, data: QPStepData, ct: np.ndarray) -> Predictio
     ct = _check_commands(params, data, ct)
     a_pow, L = lag_matrices(params)
     ct_hat = data.ct_filtered[:, None] * a_pow[None, :] + ct @ L.T
-    power_W = params.kappa_P * (data.U_ms**3)[:, None] * ct_hat
-    thrust_N = params.kappa_F * (data.U_ms**2)[:, None] * ct_hat
+    power_W = params.kappa_P * (data.U_mps**3)[:, None] * ct_hat
+    thrust_N = params.kappa_F * (data.U_mps**2)[:, None] * ct_hat
     return Prediction(ct_filtered=ct_hat, power_W=power_W, thrust_N=thrust_N)
 
 

@@ -54,8 +54,8 @@ class ScaledStep:
 
     @classmethod
     def of(cls, params: QPParameters, data: QPStepData) -> ScaledStep:
-        return cls(power_gain_MW=params.kappa_P * data.U_ms**3 / UNIT_W,
-                   thrust_gain_MN=params.kappa_F * data.U_ms**2 / UNIT_N,
+        return cls(power_gain_MW=params.kappa_P * data.U_mps**3 / UNIT_W,
+                   thrust_gain_MN=params.kappa_F * data.U_mps**2 / UNIT_N,
                    ct_filtered=data.ct_filtered, ct_prev=data.ct_prev,
                    p_ref_MW=data.p_ref_W / UNIT_W)
 

@@ -135,7 +135,7 @@ def _sweep_scenario(b: _Builder, name: str, runs: list[RunData]) -> None:
     stem = "".join(c if c.isalnum() or c in "-_." else "_" for c in name)
     sm = first.summary
     b.add(Heading(f"Scenario {name}"),
-          Paragraph(f"{first.n_turbines} turbines, mean inflow {_fmt(sm.get('u_inf_ms'))} m/s, "
+          Paragraph(f"{first.n_turbines} turbines, mean inflow {_fmt(sm.get('u_inf_mps'))} m/s, "
                     f"{first.time_s.size} controlled steps of {_fmt(sm.get('h_s'))} s, mode "
                     f"`{sm.get('mode')}`. dF and eF are the paper's eqs. 14–15 summed over the "
                     "turbines; normalised by the w = 0 run of this scenario."),

@@ -19,6 +19,7 @@ import numpy as np
 
 from wfdmpc.config import Scenario, ScenarioError, load_scenario
 from wfdmpc.io.run_summary import read_summary
+from wfdmpc.io.timeseries import read_timeseries
 
 COMPARE_FILE = "compare.json"
 COMPARE_MODES = ("centralized", "distributed")
@@ -58,15 +59,6 @@ class RunData:
     @property
     def time_s(self) -> np.ndarray:
         return self.series["time"]
-
-
-def read_timeseries(path: Path) -> dict[str, np.ndarray]:
-    """Every variable of a run's ``timeseries.nc`` as a numpy array (the file is closed again)."""
-    import netCDF4
-
-    with netCDF4.Dataset(path, "r") as ds:
-        ds.set_auto_mask(False)
-        return {name: np.array(var[:], dtype=float) for name, var in ds.variables.items()}
 
 
 def load_run(run_dir: Path, label: str | None = None, record: dict | None = None) -> RunData:

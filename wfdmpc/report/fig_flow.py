@@ -22,7 +22,7 @@ def flow_field_figure(scenario: Scenario, path: Path) -> Path:
     farm = spun_up_farm(scenario.plant)
     turbines = scenario.plant.turbines
     # column 0 of u is a dummy copy of the inflow column (see plant.grid); leave it out
-    x_m, y_m, u = farm.x_u[1:], farm.y_u, farm.u_ms[1:, :]
+    x_m, y_m, u = farm.x_u[1:], farm.y_u, farm.u_mps[1:, :]
     mesh = scenario.plant.mesh
     aspect = mesh.Ly / mesh.Lx
     width = 11.0

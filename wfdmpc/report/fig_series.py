@@ -16,7 +16,7 @@ def signals_figure(run: RunData, path: Path, title: str) -> Path:
     """Three panels over the controlled window: inflow speed, P_cmd and P_ref (MW), frequency."""
     t = run.time_s
     fig, axes = plt.subplots(3, 1, figsize=(11.0, 7.0), sharex=True)
-    axes[0].plot(t, run.series["u_inflow_ms"], color="tab:blue", lw=1.0)
+    axes[0].plot(t, run.series["u_inflow_mps"], color="tab:blue", lw=1.0)
     axes[0].set_ylabel("inflow u (m/s)")
     axes[0].set_title("(a) lateral mean inflow speed at the inflow boundary")
     axes[1].plot(t, run.series["p_cmd_W"] * MW, color="tab:red", lw=1.2,

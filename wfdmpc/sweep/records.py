@@ -20,7 +20,7 @@ class FinishedRun:
     """What a record is made of: the run's place in the sweep and its ``summary.json``."""
 
     scenario: str
-    u_inf_ms: float
+    u_inf_mps: float
     w: float
     s: float
     mode: str
@@ -50,7 +50,7 @@ def sweep_records(runs: Iterable[FinishedRun]) -> list[dict[str, Any]]:
         ref = base.get((run.scenario, run.mode), {})
         sm = run.summary
         records.append({
-            "scenario": run.scenario, "u_inf": run.u_inf_ms, "w": run.w, "s": run.s,
+            "scenario": run.scenario, "u_inf": run.u_inf_mps, "w": run.w, "s": run.s,
             "mode": run.mode,
             "rms_tracking_error_W": sm.get("rms_tracking_error_W"),
             "dF_N": sm.get("dF_N"), "eF_N": sm.get("eF_N"),

@@ -148,7 +148,7 @@ def collect_records(runs: list[SweepRun], out_dir: Path) -> list[dict]:
         summary = read_summary(run.run_dir)
         if summary and summary.get("status") == "complete" and is_finished(run):
             finished.append(FinishedRun(
-                scenario=run.scenario.name, u_inf_ms=run.scenario.plant.site.u_inf,
+                scenario=run.scenario.name, u_inf_mps=run.scenario.plant.site.u_inf,
                 w=run.point.w, s=run.point.s, mode=run.mode, run_dir=run.rel_dir,
                 summary=summary))
     records = sweep_records(finished)
