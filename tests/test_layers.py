@@ -104,7 +104,8 @@ def test_the_checker_sees_an_upward_import(tmp_path: Path) -> None:
     finally:
         fake.unlink()
     assert (2, "wfdmpc.closedloop.loop") in found and (3, "plant.farm") in found
-    assert layer_of("wfdmpc.closedloop.loop") > layer_of("plant._layer_probe")
+    upper, lower = layer_of("wfdmpc.closedloop.loop"), layer_of("plant._layer_probe")
+    assert upper is not None and lower is not None and upper > lower
 
 
 def test_architecture_doc_quotes_the_layer_table() -> None:

@@ -48,9 +48,11 @@ def test_a_complete_run_records_provenance_and_metrics(scenario, tmp_path) -> No
     assert on_disk.status == "complete" and on_disk.steps == STEPS
     assert on_disk.wfdmpc_version == __version__ and on_disk.pid == os.getpid()
     assert on_disk.host == socket.gethostname() and on_disk.command_line
+    assert on_disk.started_utc is not None and on_disk.ended_utc is not None
     assert on_disk.started_utc <= on_disk.ended_utc == on_disk.heartbeat_utc
     assert on_disk.u_inf_mps == scenario.plant.site.u_inf
-    assert on_disk.ct_bound_violations == 0 and on_disk.rms_tracking_error_W > 0
+    assert on_disk.ct_bound_violations == 0
+    assert on_disk.rms_tracking_error_W is not None and on_disk.rms_tracking_error_W > 0
     (partial,) = seen
     assert partial["status"] == "running" and partial["steps"] == SUMMARY_EVERY_STEPS
     assert partial["heartbeat_utc"] < on_disk.heartbeat_utc and "ended_utc" not in partial

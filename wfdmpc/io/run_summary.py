@@ -54,11 +54,12 @@ class RunSummary(BaseModel):
 
     model_config = ConfigDict(extra="forbid", validate_assignment=True)
 
-    schema_version: int = Field(SCHEMA_VERSION, description="version of this model")
+    schema_version: int = Field(default=SCHEMA_VERSION, description="version of this model")
     # --- the run
     scenario: str | None = _f("scenario name")
     mode: str | None = _f("centralized, proportional or distributed")
-    status: Status = Field("running", description="running, complete, interrupted or failed")
+    status: Status = Field(default="running",
+                           description="running, complete, interrupted or failed")
     turbines: int | None = _f("number of turbines N")
     steps_planned: int | None = _f("control steps of the controlled window")
     steps: int | None = _f("control steps recorded so far")
