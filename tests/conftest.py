@@ -11,7 +11,8 @@ which catches what module-scoped fixtures leave) fail when, after the test or th
 Processes are read from ``/proc`` (the project runs on Linux). Zombies count as exited (the
 process is gone, only its exit status waits to be collected), and so does the interpreter's own
 ``multiprocessing`` resource tracker, which lives as long as the interpreter once a ``spawn``
-context has made a lock.
+context has made a lock. Libraries that change the environment when first imported (netCDF4 sets
+``HDF5_PLUGIN_PATH``) are imported here, before any snapshot.
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ import time
 from collections.abc import Iterator
 from pathlib import Path
 
+import netCDF4  # noqa: F401  (imported once here: it sets HDF5_PLUGIN_PATH in os.environ)
 import pytest
 
 os.environ.setdefault("MPLBACKEND", "Agg")

@@ -24,7 +24,7 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from plant import spun_up_farm
+from plant import spun_up_farm, spun_up_with_available_power
 from wfdmpc.closedloop import run_closed_loop
 from wfdmpc.config import Scenario, load_scenario, scenario_to_toml, with_overrides
 from wfdmpc.signals import GridReference
@@ -59,7 +59,7 @@ def read_summary(run_dir: Path) -> dict:
 def exact_run(cache: Path, tmp_path_factory: pytest.TempPathFactory):
     """Noise-free sensors and the raw-reading observer: every step can be traced by hand."""
     sc = scenario(12, "control.observer=measured", "sensors.power_noise_rel=0.0",
-                  "sensors.thrust_noise_rel=0.0", "sensors.speed_noise_ms=0.0")
+                  "sensors.thrust_noise_rel=0.0", "sensors.speed_noise_mps=0.0")
     out = tmp_path_factory.mktemp("exact")
     summary = run_closed_loop(sc, out, progress=False)
     return sc, summary, open_series(out), out
@@ -71,7 +71,7 @@ def test_records_are_stamped_at_the_end_of_their_step(exact_run) -> None:
     assert summary["status"] == "complete" and summary["steps"] == 12
     np.testing.assert_allclose(ts["time"], h * np.arange(1, 13))
     # the reference each record is judged against is P_ref at that record's time, t0 + h
-    available_W = float(np.sum(spun_up_farm(sc.plant).available_power_W()))
+    _, available_W = spun_up_with_available_power(sc.plant)
     assert summary["available_power_W"] == pytest.approx(available_W, rel=1e-12)
     reference = GridReference.for_scenario(sc, available_W)
     at_end = [reference.at(t).p_ref_W for t in ts["time"]]
@@ -92,16 +92,16 @@ def test_setpoints_act_in_the_step_that_produces_the_next_record(exact_run) -> N
         np.testing.assert_array_equal(ts["power_W"][t], m.power_W)
         np.testing.assert_array_equal(ts["thrust_N"][t], m.thrust_N)
         np.testing.assert_array_equal(ts["ct_applied"][t], m.ct_applied)
-        np.testing.assert_array_equal(ts["U_disk_ms"][t], m.U_disk_ms)
-        assert ts["u_inflow_ms"][t] == m.u_inflow_ms
+        np.testing.assert_array_equal(ts["U_disk_mps"][t], m.U_disk_mps)
+        assert ts["u_inflow_mps"][t] == m.u_inflow_mps
         plant_command.append(m.ct_command)
     # the observer (raw readings, no noise) passes the last record's rotor speed to the controller
-    np.testing.assert_array_equal(ts["U_est_ms"][0], first.U_disk_ms)
-    np.testing.assert_array_equal(ts["U_est_ms"][1:], ts["U_disk_ms"][:-1])
+    np.testing.assert_array_equal(ts["U_est_mps"][0], first.U_disk_mps)
+    np.testing.assert_array_equal(ts["U_est_mps"][1:], ts["U_disk_mps"][:-1])
     # setpoint P* = κ_P U_est³ c(0); the turbine turns it back into C'_T with the rotor speed it
     # sees during the step: c(0) (U_est / U_disk)³, clipped to its C'_T range (no rated cap here)
     t = sc.plant.turbines
-    unclipped = ts["ct_command"] * (ts["U_est_ms"] / ts["U_disk_ms"]) ** 3
+    unclipped = ts["ct_command"] * (ts["U_est_mps"] / ts["U_disk_mps"]) ** 3
     np.testing.assert_allclose(plant_command, np.clip(unclipped, t.ct_min, t.ct_max), rtol=1e-9)
     inside = (unclipped > t.ct_min) & (unclipped < t.ct_max)
     assert inside.mean() > 0.5  # mostly not at a bound: the check has teeth
@@ -143,7 +143,7 @@ def test_partial_summary_during_the_run(cache: Path, tmp_path: Path) -> None:
     final = run_closed_loop(sc, tmp_path, progress=False, on_step=peek)
     assert [t for t, _, _ in seen] == list(range(steps))
     assert all(rows == t + 1 for t, _, rows in seen)  # every record is readable at once
-    assert all(s["status"] == "incomplete" and s["steps"] <= t + 1 for t, s, _ in seen)
+    assert all(s["status"] == "running" and s["steps"] <= t + 1 for t, s, _ in seen)
     partial = [(t, s) for t, s, _ in seen if s["steps"] >= 2]
     assert partial, "no partial summary with metrics before the end"
     _, s = partial[0]
@@ -173,7 +173,7 @@ def test_a_failing_run_says_so_and_keeps_its_records(cache: Path, tmp_path: Path
 
 def test_a_killed_run_leaves_readable_files(cache: Path, tmp_path: Path) -> None:
     """SIGKILL in the middle of a run: the time series reads up to the last step, the partial
-    summary says incomplete and agrees with the records, the scenario file loads."""
+    summary says running and agrees with the records, the scenario file loads."""
     steps = 400
     sc = scenario(steps)
     run_closed_loop(scenario(2), tmp_path / "warm", progress=False)  # spin-up cached here
@@ -205,7 +205,7 @@ def test_a_killed_run_leaves_readable_files(cache: Path, tmp_path: Path) -> None
             proc.kill()
             proc.wait(timeout=30)
     s = read_summary(run)
-    assert s["status"] == "incomplete" and 2 <= s["steps"] < steps
+    assert s["status"] == "running" and 2 <= s["steps"] < steps
     ts = open_series(run)
     rows = ts["time"].size
     assert s["steps"] <= rows < steps

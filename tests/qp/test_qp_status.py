@@ -36,16 +36,16 @@ def test_every_cvxpy_status_is_mapped() -> None:
 @pytest.mark.parametrize("tau", [5.0, 0.0])
 def test_setpoint_is_power_at_the_first_filtered_ct(tau: float) -> None:
     params = QPParameters(horizon=3, tau_s=tau)
-    data = QPStepData(U_ms=np.array([7.0, 9.0]), ct_filtered=np.array([1.0, 1.5]),
+    data = QPStepData(U_mps=np.array([7.0, 9.0]), ct_filtered=np.array([1.0, 1.5]),
                       ct_prev=np.ones(2), p_ref_W=np.ones(3))
     ct = np.array([[1.2, 1.3, 1.4], [1.4, 1.3, 1.2]])
     a = params.lag_a
-    expected = params.kappa_P * data.U_ms**3 * (a * data.ct_filtered + (1 - a) * ct[:, 0])
+    expected = params.kappa_P * data.U_mps**3 * (a * data.ct_filtered + (1 - a) * ct[:, 0])
     np.testing.assert_allclose(setpoints_W(params, data, ct), expected, rtol=1e-14)
     # Independently of the QP's own properties: ĉ(1) and κ_P = powerscale·½ρ·πD²/4 by hand, and
     # only c(0) may reach ĉ(1) — the later commands act after the setpoint's step.
     a_hand = math.exp(-params.h_s / tau) if tau > 0 else 0.0
-    kappa_hand = params.powerscale * 0.5 * params.rho * math.pi * params.diameter_m**2 / 4
+    kappa_hand = params.powerscale * 0.5 * params.rho_air_kgm3 * math.pi * params.diameter_m**2 / 4
     by_hand = kappa_hand * np.array([7.0, 9.0])**3 * (a_hand * np.array([1.0, 1.5])
                                                       + (1 - a_hand) * np.array([1.2, 1.4]))
     np.testing.assert_allclose(setpoints_W(params, data, ct), by_hand, rtol=1e-12)
