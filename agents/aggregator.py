@@ -10,6 +10,13 @@ lease) or that stays silent past ``iteration_timeout_s`` is dropped at once; a s
 ends with the best iterate so far. A dropped turbine keeps its last setpoint in the plant, and its
 measured power is taken off the reference the live agents share. An agent whose token (re)appears
 joins at the next step it opens.
+
+Nothing an agent sends is taken on trust: an iterate whose claimed power the turbine's own
+measurement cannot produce is dropped and counted, and an agent that keeps lying is excluded
+like a dropped one, for good (:mod:`agents.plausibility`); malformed extras are dropped and
+counted; control messages pass :mod:`wfdmpc.bus.control_guard`. A verified step whose
+distributed answer is farther than ``VERIFY_GAP_CT`` from the centralized one is counted
+(``verify_gap_steps``) and reported with the agent whose commands were farthest off.
 """
 
 from __future__ import annotations
@@ -17,15 +24,18 @@ from __future__ import annotations
 import argparse
 import json
 import time
+from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from agents.plausibility import LiarBook, PowerEnvelope
 from agents.verifier import Verifier, VerifyResult, VerifyTask
 from wfdmpc.admm.coordinator import AdmmCoordinator
 from wfdmpc.admm.messages import Broadcast, LocalIterate
 from wfdmpc.admm.wire import RESTART_STEP, broadcast_to_bus, iterate_from_bus
+from wfdmpc.bus.control_guard import ControlGuard
 from wfdmpc.bus.endpoint import Liveness, Received
 from wfdmpc.bus.schema import (
     STATUS_CODES,
@@ -33,7 +43,6 @@ from wfdmpc.bus.schema import (
     AdmmIterate,
     Command,
     Control,
-    Kind,
     Measurement,
     Reference,
     StepData,
@@ -52,6 +61,7 @@ from wfdmpc.launch.role import (
 from wfdmpc.qp.instance import SolveStatus
 
 POLL_S = 0.02
+VERIFY_GAP_CT = 1e-2  # a verified step farther than this (C'_T) from the centralized answer
 
 
 @dataclass
@@ -94,6 +104,12 @@ class Aggregator:
         self.rejoined: list[dict] = []
         self.skipped_steps: list[int] = []  # steps whose reference never arrived
         self.kill_seen_s: dict[int, float] = {}
+        p = self.params
+        self.envelope = PowerEnvelope(p.kappa_P, p.ct_min, p.ct_max)
+        self.liars = LiarBook()
+        self.last_meas: dict[int, Measurement] = {}  # each turbine's last measurement
+        self.messages_dropped: Counter[str] = Counter()  # reason -> count
+        self.verify_gap_steps: list[dict] = []
 
     # -- arrivals -----------------------------------------------------------------------
     def _state(self, step: int) -> StepState | None:
@@ -109,12 +125,15 @@ class Aggregator:
             if (st := self._state(msg.step)) is not None:
                 st.step_data[msg.turbine] = msg
         elif isinstance(msg, Measurement):
+            self.last_meas[msg.turbine] = msg
             if (st := self._state(msg.step)) is not None:
                 st.measured_power_W[msg.turbine] = msg.power_W
         elif isinstance(msg, AdmmIterate):
             if (st := self._state(msg.step)) is None:
                 return
             it, ct = iterate_from_bus(msg)
+            if not self._credible(msg, it.evaluated):
+                return
             if it.turbine in st.stale:
                 if it.evaluated:
                     return
@@ -124,6 +143,22 @@ class Aggregator:
                     return
                 self._rejoin(it.turbine, msg.step)
             st.iterates.setdefault(it.iteration, {})[it.turbine] = (it, ct)
+
+    def _credible(self, msg: AdmmIterate, evaluated: bool) -> bool:
+        """Drop (and count) an iterate of an excluded agent or with implausible powers (a
+        start-of-step iterate carries no powers yet: zeros, not data)."""
+        i = msg.turbine
+        if i in self.liars.excluded:
+            self.messages_dropped["iterate of an excluded agent"] += 1
+            return False
+        m = self.last_meas.get(i)
+        if not evaluated or m is None or self.envelope.plausible(msg.power_W, m.U_disk_ms, m.power_W,
+                                                m.ct_applied):
+            return True
+        self.messages_dropped["implausible iterate power"] += 1
+        if self.liars.lied(i):
+            self._drop(i, "implausible iterates", time.monotonic())
+        return False
 
     def on_liveness(self, ev: Liveness, now: float) -> None:
         if ev.role != "agent":
@@ -139,6 +174,8 @@ class Aggregator:
         self._drop(i, "liveliness token deleted", now)
 
     def _rejoin(self, i: int, step: int) -> None:
+        if i in self.liars.excluded:
+            return
         self.expected.add(i)
         self.rejoined.append({"turbine": i, "step": step})
 
@@ -280,6 +317,9 @@ class Aggregator:
                "objective_cent": r.objective_cent, "central_wall_s": r.central_wall_s,
                "central_status": r.status}
         self.records.append(rec)
+        if np.isfinite(r.max_ct_gap) and r.max_ct_gap > VERIFY_GAP_CT:
+            self.verify_gap_steps.append({"step": r.step, "max_ct_gap": r.max_ct_gap,
+                                          "farthest_turbine": r.farthest_turbine})
         return Verification(
             step=r.step, iteration=int(rec["iterations"]), time_s=0.0,
             converged=rec["status"] == SolveStatus.OPTIMAL.value,
@@ -308,11 +348,8 @@ def run_aggregator(ctx: RoleContext) -> int:
                 for r in results:
                     msg = agg.on_verified(r)
                     bus.publish(keys.verification(), msg)
-            for sel, kind in ((keys.reference(), Kind.REFERENCE),
-                              (keys.step_data_all(), Kind.STEP_DATA),
-                              (keys.admm_iterates(), Kind.ADMM_ITERATE),
-                              (keys.measurements(), Kind.MEASUREMENT),
-                              (keys.control(), Kind.CONTROL)):
+            guard = ControlGuard(keys, ctx.scenario.controlled_steps, ctx.scenario.plant.time.h)
+            for sel, kind in keys.subscriptions("aggregator"):
                 bus.subscribe(sel, kind)
             bus.announce()
             written = 0
@@ -326,12 +363,14 @@ def run_aggregator(ctx: RoleContext) -> int:
                         agg.on_liveness(ev, now)
                     elif isinstance(ev, Received):
                         m = ev.message
-                        if isinstance(m, Control) and m.command is Command.STOP:
-                            stop.set()  # the run is over: agents leaving now are not faults
+                        if isinstance(m, Control):
+                            if guard.admit(ev.key, m) and m.command is Command.STOP:
+                                stop.set()  # the run is over: agents leaving now are not faults
                         else:
                             try:
                                 agg.on_message(m)
                             except ValueError as exc:  # malformed ADMM extras: count and drop
+                                agg.messages_dropped[f"{type(m).__name__}: malformed"] += 1
                                 print(f"aggregator: dropped {type(m).__name__}: {exc}",
                                       flush=True)
                 agg.tick(time.monotonic())
@@ -344,7 +383,11 @@ def run_aggregator(ctx: RoleContext) -> int:
             _append(log, agg.records, written)
             write_role_report(ctx, "aggregator", bus.counters(), dropped=agg.dropped,
                               rejoined=agg.rejoined, steps=len(agg.records),
-                              skipped_steps=agg.skipped_steps)
+                              skipped_steps=agg.skipped_steps,
+                              messages_dropped=sum(agg.messages_dropped.values()),
+                              messages_dropped_by_reason=dict(agg.messages_dropped),
+                              excluded_liars=sorted(agg.liars.excluded),
+                              verify_gap_steps=agg.verify_gap_steps, **guard.report())
     finally:
         if verifier is not None:
             verifier.close(drain_s=0.0)

@@ -1,8 +1,10 @@
 """The reference role: the frequency block (paper eq. 5) on the bus.
 
-On every step announcement of the plant it publishes P_ref(k), k = 1..M, with the dispatch
-command and the measured frequency. The farm's available power comes from the same spun-up
-plant state the plant uses (the spin-up cache), so every role sees the same signal.
+On every step announcement of the plant (``plant/step``, checked by
+:mod:`wfdmpc.bus.control_guard`: a step out of order or out of the run is dropped and counted)
+it publishes P_ref(k), k = 1..M, with the dispatch command and the measured frequency. The
+farm's available power comes from the same spun-up plant state the plant uses (the spin-up
+cache), so every role sees the same signal.
 """
 
 from __future__ import annotations
@@ -11,8 +13,9 @@ import argparse
 
 import numpy as np
 
+from wfdmpc.bus.control_guard import ControlGuard
 from wfdmpc.bus.endpoint import Received
-from wfdmpc.bus.schema import Command, Control, Kind, Reference
+from wfdmpc.bus.schema import Command, Control, Reference
 from wfdmpc.launch.role import (
     RoleContext,
     StopFlag,
@@ -33,8 +36,10 @@ def run_reference(ctx: RoleContext) -> int:
     reference = GridReference.for_scenario(sc, available_W)
     stop = StopFlag()
     published = 0
+    guard = ControlGuard(ctx.keys, sc.controlled_steps, h)
     with ctx.endpoint("reference", 0) as bus:
-        bus.subscribe(ctx.keys.control(), Kind.CONTROL)
+        for sel, kind in ctx.keys.subscriptions("reference"):
+            bus.subscribe(sel, kind)
         bus.announce()
         while not stop:
             event = bus.recv(timeout_s=0.5)
@@ -43,6 +48,8 @@ def run_reference(ctx: RoleContext) -> int:
             if not isinstance(event, Received) or not isinstance(event.message, Control):
                 continue
             msg = event.message
+            if not guard.admit(event.key, msg):
+                continue
             if msg.command is Command.STOP:
                 break
             if msg.command is not Command.STEP:
@@ -53,7 +60,8 @@ def run_reference(ctx: RoleContext) -> int:
                 step=msg.step, time_s=t_s, p_ref_W=reference.horizon(t_s, M, h),
                 p_cmd_W=now.p_cmd_W, f_Hz=now.f_meas_Hz, dfdt_Hz_per_s=now.dfdt_Hz_per_s))
             published += 1
-        write_role_report(ctx, "reference", bus.counters(), published=published)
+        write_role_report(ctx, "reference", bus.counters(), published=published,
+                          **guard.report())
     return 0
 
 

@@ -16,8 +16,9 @@ import numpy as np
 
 from wfdmpc.admm.agent import AdmmAgent
 from wfdmpc.admm.wire import RESTART_STEP, broadcast_from_bus, iterate_to_bus
+from wfdmpc.bus.control_guard import ControlGuard
 from wfdmpc.bus.endpoint import Received
-from wfdmpc.bus.schema import AdmmBroadcast, Command, Control, Kind, Measurement, Setpoint, StepData
+from wfdmpc.bus.schema import AdmmBroadcast, Command, Control, Measurement, Setpoint, StepData
 from wfdmpc.control.observer import estimator_settings, readings_for
 from wfdmpc.control.params import qp_parameters
 from wfdmpc.control.setpoint import power_setpoint_W
@@ -108,10 +109,10 @@ def run_agent(ctx: RoleContext, turbine: int) -> int:
     agent = TurbineAgent(ctx, turbine)
     stop = StopFlag()
     keys = ctx.keys
+    guard = ControlGuard(keys, ctx.scenario.controlled_steps, ctx.scenario.plant.time.h)
     with ctx.endpoint("agent", turbine) as bus:
-        bus.subscribe(keys.measurement(turbine), Kind.MEASUREMENT)
-        bus.subscribe(keys.admm_broadcast(), Kind.ADMM_BROADCAST)
-        bus.subscribe(keys.control(), Kind.CONTROL)
+        for sel, kind in keys.subscriptions("agent", (turbine,)):
+            bus.subscribe(sel, kind)
         bus.announce()
         errors = 0
         while not stop:
@@ -123,10 +124,13 @@ def run_agent(ctx: RoleContext, turbine: int) -> int:
             if not isinstance(event, Received):
                 continue
             msg = event.message
-            if isinstance(msg, Control) and msg.command is Command.STOP:
-                break
+            if isinstance(msg, Control):
+                if guard.admit(event.key, msg) and msg.command is Command.STOP:
+                    break  # the run is over (plant/end) or aborted (control)
+                continue
             try:
                 if isinstance(msg, Measurement) and msg.turbine == turbine:
+                    guard.seen(msg.step)
                     out = agent.on_measurement(msg)
                 elif isinstance(msg, AdmmBroadcast):
                     out = agent.on_broadcast(msg)
@@ -141,6 +145,7 @@ def run_agent(ctx: RoleContext, turbine: int) -> int:
         write_role_report(ctx, f"agent-{turbine}", bus.counters(), turbine=turbine,
                           steps=agent.steps_done, admm_local_solves=agent.iterations,
                           estimates_rejected=agent.estimates_rejected, state_errors=errors,
+                          **guard.report(),
                           wall_clock_end=time.time())
     return 0
 

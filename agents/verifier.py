@@ -38,6 +38,7 @@ class VerifyResult:
     central_wall_s: float
     status: str
     info: dict
+    farthest_turbine: int = -1  # the live turbine whose commands were farthest off (−1: none)
 
 
 def verify(params: QPParameters, solvers: dict, task: VerifyTask) -> VerifyResult:
@@ -58,8 +59,10 @@ def verify(params: QPParameters, solvers: dict, task: VerifyTask) -> VerifyResul
                             wall, sol.status.value, task.info)
     j_dist = objective_SI(params, data, task.ct_dist)
     j_cent = sol.objective
+    gap = np.abs(task.ct_dist - sol.ct)
     return VerifyResult(
-        step=task.step, max_ct_gap=float(np.max(np.abs(task.ct_dist - sol.ct))),
+        step=task.step, max_ct_gap=float(np.max(gap)),
+        farthest_turbine=int(task.live[int(np.argmax(np.max(gap, axis=1)))]),
         rel_objective_gap=float((j_dist - j_cent) / max(abs(j_cent), 1e-300)),
         objective_dist=float(j_dist), objective_cent=float(j_cent), central_wall_s=wall,
         status=sol.status.value, info=task.info)

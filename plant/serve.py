@@ -1,10 +1,13 @@
 """The plant as a bus process: the wake model is the clock of a distributed run (DESIGN §6).
 
-Per step t: announce the step (Control STEP), publish every turbine's (noisy) measurement, wait
-for the setpoints of step t until ``step_timeout_s`` (a turbine with no fresh setpoint holds its
-last one: counted in ``steps_missed`` when its agent is alive), advance the flow by h, and append
-the step to ``timeseries.nc``; ``summary.json`` is refreshed as the run goes, so a killed run
-leaves readable results up to its last completed step.
+Per step t: announce the step (Control STEP on ``plant/step``), publish every turbine's (noisy)
+measurement, wait for the setpoints of step t until ``step_timeout_s`` (a turbine with no fresh
+setpoint holds its last one: counted in ``steps_missed`` when its agent is alive), advance the
+flow by h, and append the step to ``timeseries.nc``; ``summary.json`` is refreshed as the run
+goes, so a killed run leaves readable results up to its last completed step. Every setpoint
+passes the plant's guard (:mod:`agents.setpoint_guard`) before it is applied; a STOP on
+``control`` (launcher or operator, :mod:`wfdmpc.bus.control_guard`) aborts the run, which its
+summary says (``status = "aborted"``); the end of the run is announced on ``plant/end``.
 """
 
 from __future__ import annotations
@@ -15,8 +18,10 @@ from pathlib import Path
 
 import numpy as np
 
+from agents.setpoint_guard import SetpointGuard
+from wfdmpc.bus.control_guard import ControlGuard
 from wfdmpc.bus.endpoint import Endpoint, Liveness, Received
-from wfdmpc.bus.schema import AdmmDone, Command, Control, Kind, Measurement, Setpoint
+from wfdmpc.bus.schema import AdmmDone, Command, Control, Measurement, Setpoint
 from wfdmpc.closedloop.loop import SUMMARY_EVERY_STEPS, History
 from wfdmpc.closedloop.series import RUN_SERIES
 from wfdmpc.closedloop.summary import run_summary
@@ -61,6 +66,14 @@ class PlantServer:
         self.agents_alive: set[int] = set(range(self.n))
         self.steps_missed = 0
         self.setpoints_clamped = 0
+        self.setpoint_bound_violations = 0  # setpoints whose P* implied C'_T out of bounds
+        self.setpoint_rate_violations = 0  # ... or a C'_T step beyond the rate limit
+        self.applied_ct_step_max = 0.0  # largest |Δ C'_T| the plant commanded (guarded)
+        self.guard = SetpointGuard(self.params.ct_min, self.params.ct_max, self.params.dct_max,
+                                   self.params.kappa_P, sc.plant.turbines.rated_power_W)
+        self.control = ControlGuard(ctx.keys, sc.controlled_steps, self.h)
+        self.aborted = ""  # why the run was aborted ("" = it was not)
+        self.started = False
         self.fresh: dict[int, Setpoint] = {}
         self.decided: set[int] | None = None  # the ADMM live set of this step, once announced
 
@@ -79,8 +92,12 @@ class PlantServer:
                 self.fresh[m.turbine] = m
             elif isinstance(m, AdmmDone) and m.step == step:
                 self.decided = {int(i) for i in m.live if 0 <= int(i) < self.n}
-            elif isinstance(m, Control) and m.command is Command.STOP:
-                self.stop.set()
+            elif isinstance(m, Control) and self.control.admit(event.key, m):
+                if m.command is Command.STOP:
+                    self.aborted = f"STOP on control at step {max(step, 0)}"
+                    self.stop.set()
+                elif m.command is Command.START:
+                    self.started = True
 
     def _admit(self, sp: Setpoint) -> tuple[float, float]:
         """The plant's own guard: a command outside the C'_T bounds or the rate limit (against
@@ -90,14 +107,27 @@ class PlantServer:
         lo, hi = max(p.ct_min, prev - p.dct_max), min(p.ct_max, prev + p.dct_max)
         if lo - 1e-9 <= sp.ct_command <= hi + 1e-9:
             return sp.power_setpoint_W, sp.ct_command
-        self.setpoints_clamped += 1
         c = min(max(sp.ct_command, lo), hi)
         return sp.power_setpoint_W * c / max(sp.ct_command, 1e-12), c
+
+    def _apply(self, fresh: dict[int, Setpoint]) -> None:
+        """Admit the step's setpoints (claim, then the C'_T their P* implies) into ``p_star``."""
+        ct_prev = np.asarray(self.meas.ct_command, dtype=float)
+        U = self.farm.measure().U_disk_ms  # the speeds the turbines convert P* with now
+        for i, sp in fresh.items():
+            p_W, self.ct_cmd[i] = self._admit(sp)
+            a = self.guard.admit(p_W, float(U[i]), float(ct_prev[i]))
+            clamped = a.clamped or p_W != sp.power_setpoint_W
+            self.setpoints_clamped += int(clamped)
+            self.setpoint_bound_violations += int(a.bound_violation)
+            self.setpoint_rate_violations += int(a.rate_violation)
+            self.applied_ct_step_max = max(self.applied_ct_step_max, abs(a.ct - ct_prev[i]))
+            self.p_star[i] = a.power_W
 
     def step(self, t: int) -> dict:
         keys, bus = self.ctx.keys, self.bus
         t0_s = t * self.h
-        bus.publish(keys.control(), Control(step=t, time_s=t0_s, command=Command.STEP))
+        bus.publish(keys.plant_step(), Control(step=t, time_s=t0_s, command=Command.STEP))
         m = self.meas
         r = self.sensors.read(m.power_W, m.thrust_N, m.U_disk_ms, m.ct_applied, m.ct_command)
         for i in range(self.n):
@@ -125,8 +155,7 @@ class PlantServer:
         control_s = time.monotonic() - t_pub
         owed = self.agents_alive if self.decided is None else self.decided & self.agents_alive
         self.steps_missed += len(owed - set(self.fresh))
-        for i, sp in self.fresh.items():
-            self.p_star[i], self.ct_cmd[i] = self._admit(sp)
+        self._apply(self.fresh)
         tp = time.perf_counter()
         self.meas = self.farm.step_power(self.p_star)
         plant_s = time.perf_counter() - tp
@@ -153,17 +182,13 @@ def run_plant_server(ctx: RoleContext, start_now: bool = False) -> int:
     keys, sc = ctx.keys, ctx.scenario
     wall0 = time.perf_counter()
     with ctx.endpoint("plant", 0) as bus:
-        bus.subscribe(keys.setpoints(), Kind.SETPOINT)
-        bus.subscribe(keys.admm_done(), Kind.ADMM_DONE)
-        bus.subscribe(keys.control(), Kind.CONTROL)
+        for sel, kind in keys.subscriptions("plant"):
+            bus.subscribe(sel, kind)
         bus.announce()
         server = PlantServer(ctx, bus, stop)
         # wait for the launcher's START (or start at once when run by hand with --start-now)
-        while not (start_now or stop):
+        while not (start_now or stop or server.started):
             event = bus.recv(timeout_s=0.5)
-            if isinstance(event, Received) and isinstance(event.message, Control) \
-                    and event.message.command is Command.START:
-                break
             if event is not None:
                 server._handle(event, -1)
         for i in range(server.n):  # a measurement put before its agent subscribed is lost
@@ -188,6 +213,8 @@ def run_plant_server(ctx: RoleContext, start_now: bool = False) -> int:
                     write_json_atomic(run_dir / "summary.json", _summary(
                         meta, history, server, time.perf_counter() - wall0, "incomplete"))
             status = "complete" if history.steps == sc.controlled_steps else "incomplete"
+            if server.aborted:
+                status = "aborted"
         except BaseException:
             status = "failed"
             raise
@@ -195,12 +222,13 @@ def run_plant_server(ctx: RoleContext, start_now: bool = False) -> int:
             writer.close()
             write_json_atomic(run_dir / "summary.json", _summary(
                 meta, history, server, time.perf_counter() - wall0, status))
-            bus.publish(keys.control(), Control(step=max(history.steps - 1, 0),
-                                                time_s=history.steps * server.h,
-                                                command=Command.STOP))
+            bus.publish(keys.plant_end(), Control(step=max(history.steps - 1, 0),
+                                                  time_s=max(history.steps - 1, 0) * server.h,
+                                                  command=Command.STOP))
             write_role_report(ctx, "plant", bus.counters(), steps=history.steps,
                               steps_missed=server.steps_missed,
-                              setpoints_clamped=server.setpoints_clamped)
+                              setpoints_clamped=server.setpoints_clamped,
+                              aborted=server.aborted, **server.control.report())
     return 0 if status == "complete" else 1
 
 
@@ -209,6 +237,11 @@ def _summary(meta: dict, history: History, server: PlantServer, wall_s: float,
     out = run_summary(meta, history, server.params, wall_s, status)
     out["steps_missed"] = server.steps_missed
     out["setpoints_clamped"] = server.setpoints_clamped
+    out["setpoint_bound_violations"] = server.setpoint_bound_violations
+    out["setpoint_rate_violations"] = server.setpoint_rate_violations
+    out["applied_ct_step_max"] = server.applied_ct_step_max
+    if server.aborted:
+        out["aborted"] = server.aborted
     if history.steps:
         step_s = history.array("solve_s")
         out["step_wall_s_median"] = float(np.median(step_s))

@@ -64,8 +64,9 @@ def certs(tmp_path_factory: pytest.TempPathFactory) -> Path:
 def other_ca(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """Another CA that issues a certificate with a legitimate-looking CN."""
     d = tmp_path_factory.mktemp("other-ca")
-    make_ca(d, name="not the deployment CA")
-    issue_cert(d, "agent-0")
+    key = tmp_path_factory.mktemp("other-ca-key") / "ca-key.pem"
+    make_ca(d, name="not the deployment CA", key_out=key)
+    issue_cert(d, "agent-0", ca_key=key)
     return d
 
 
@@ -77,7 +78,7 @@ def test_role_certificates_are_signed_by_the_ca_and_keys_private(certs: Path,
         cert.verify_directly_issued_by(ca)  # raises if the signature is not the CA's
         assert _cn(certs / f"{cn}.pem") == cn
         assert os.stat(certs / f"{cn}-key.pem").st_mode & 0o077 == 0, cn
-    assert os.stat(certs / "ca-key.pem").st_mode & 0o077 == 0
+    _assert_no_ca_key(certs, ca)
     san = x509.load_pem_x509_certificate((certs / "router.pem").read_bytes()).extensions \
         .get_extension_for_class(x509.SubjectAlternativeName).value
     assert {str(a) for a in san.get_values_for_type(x509.IPAddress)} == {"127.0.0.1",
@@ -86,6 +87,39 @@ def test_role_certificates_are_signed_by_the_ca_and_keys_private(certs: Path,
     foreign = x509.load_pem_x509_certificate((other_ca / "agent-0.pem").read_bytes())
     with pytest.raises(Exception):  # noqa: B017 - any signature failure type will do
         foreign.verify_directly_issued_by(ca)
+
+
+def _assert_no_ca_key(directory: Path, ca: x509.Certificate) -> None:
+    """No file under ``directory`` holds the CA's private key (every private key there is
+    loaded and its public half compared with the CA certificate's)."""
+    from cryptography.hazmat.primitives import serialization
+
+    ca_public = ca.public_key().public_bytes(serialization.Encoding.DER,
+                                             serialization.PublicFormat.SubjectPublicKeyInfo)
+    n_keys = 0
+    for path in directory.rglob("*"):
+        if not path.is_file() or b"PRIVATE KEY" not in path.read_bytes():
+            continue
+        key = serialization.load_pem_private_key(path.read_bytes(), None)
+        n_keys += 1
+        assert key.public_key().public_bytes(
+            serialization.Encoding.DER,
+            serialization.PublicFormat.SubjectPublicKeyInfo) != ca_public, path
+    assert n_keys >= 2  # the router's and the roles' keys were looked at
+
+
+def test_the_ca_key_is_discarded_or_kept_outside_only(tmp_path: Path) -> None:
+    d = gen_certs(tmp_path / "certs", FARM, 2, ca_key_out=tmp_path / "offline" / "ca-key.pem")
+    assert not (d / "ca-key.pem").exists()
+    kept = tmp_path / "offline" / "ca-key.pem"
+    assert os.stat(kept).st_mode & 0o077 == 0
+    issue_cert(d, "agent-1", ca_key=kept)  # the kept key can still issue (a replacement)
+    ca = x509.load_pem_x509_certificate((d / "ca.pem").read_bytes())
+    x509.load_pem_x509_certificate((d / "agent-1.pem").read_bytes()).verify_directly_issued_by(ca)
+    with pytest.raises(ValueError, match="ca_key_out"):
+        gen_certs(tmp_path / "again", FARM, 2, ca_key_out=tmp_path / "again" / "ca-key.pem")
+    with pytest.raises(ValueError, match="ca_key"):
+        issue_cert(d, "agent-0")
 
 
 def test_role_configs_written_by_gen_certs_load(certs: Path) -> None:
@@ -132,15 +166,25 @@ def test_acl_put_rights_match_the_role_table() -> None:
         ("agent-1", f"{p}/admm/iterate/2"): False,
         ("agent-1", f"{p}/admm/broadcast"): False,
         ("agent-1", f"{p}/plant/meas/1"): False,
-        ("agent-1", f"{p}/control"): True,
+        ("agent-1", f"{p}/control"): False,  # only the launcher or an operator may abort
+        ("agent-1", f"{p}/plant/step"): False,
+        ("agent-1", f"{p}/plant/end"): False,
         ("aggregator", f"{p}/admm/broadcast"): True,
-        ("aggregator", f"{p}/plant/setpoint/2"): True,
+        ("aggregator", f"{p}/plant/setpoint/2"): False,  # no central controller role
         ("aggregator", f"{p}/admm/iterate/0"): False,
         ("aggregator", f"{p}/verify"): True,
         ("plant", f"{p}/plant/meas/2"): True,
         ("plant", f"{p}/plant/setpoint/0"): False,
         ("plant", f"{p}/admm/iterate/0"): False,
         ("plant", f"{p}/admm/broadcast"): False,
+        ("plant", f"{p}/plant/step"): True,
+        ("plant", f"{p}/plant/end"): True,
+        ("plant", f"{p}/control"): False,
+        ("reference", f"{p}/control"): False,
+        ("operator", f"{p}/control"): True,
+        ("monitor", f"{p}/control"): False,
+        ("monitor", f"{p}/log/monitor/x"): False,  # the monitor publishes nothing
+        ("launcher", f"{p}/launcher/fault"): True,
         ("reference", f"{p}/reference"): True,
         ("reference", f"{p}/plant/setpoint/0"): False,
         ("recorder", f"{p}/log/recorder/main"): True,
@@ -153,9 +197,34 @@ def test_acl_put_rights_match_the_role_table() -> None:
     }
     for (cn, key), allowed in expected.items():
         assert _acl_allows(acl, cn, "put", "ingress", key) is allowed, (cn, key)
-    for cn in role_cns(N_AGENTS):
-        assert _acl_allows(acl, cn, "put", "egress", f"{p}/plant/setpoint/0")  # delivered
-        assert _acl_allows(acl, cn, "declare_subscriber", "ingress", f"{p}/plant/meas/*")
+    # subscribe rights: (cn, selector) -> may declare and be delivered; by hand from the table
+    subscribe = {
+        ("plant", f"{p}/plant/setpoint/*"): True,
+        ("plant", f"{p}/admm/done"): True,
+        ("plant", f"{p}/control"): True,
+        ("plant", f"{p}/admm/iterate/*"): False,
+        ("aggregator", f"{p}/admm/iterate/*"): True,
+        ("aggregator", f"{p}/plant/meas/*"): True,
+        ("aggregator", f"{p}/plant/end"): True,
+        ("aggregator", f"{p}/plant/setpoint/*"): False,
+        ("agent-1", f"{p}/plant/meas/1"): True,
+        ("agent-1", f"{p}/plant/meas/0"): False,  # another turbine's measurement
+        ("agent-1", f"{p}/plant/meas/*"): False,
+        ("agent-1", f"{p}/admm/broadcast"): True,
+        ("agent-1", f"{p}/admm/iterate/0"): False,  # nor can it read the others' iterates
+        ("agent-1", f"{p}/verify"): False,
+        ("reference", f"{p}/plant/step"): True,
+        ("reference", f"{p}/plant/setpoint/*"): False,
+        ("monitor", f"{p}/verify"): True,
+        ("monitor", f"{p}/launcher/fault"): True,
+        ("monitor", f"{p}/admm/iterate/*"): False,
+        ("launcher", f"{p}/plant/step"): True,
+        ("rogue", f"{p}/plant/setpoint/0"): False,
+        ("rogue", f"{p}/**"): False,
+    }
+    for (cn, sel), allowed in subscribe.items():
+        assert _acl_allows(acl, cn, "declare_subscriber", "ingress", sel) is allowed, (cn, sel)
+        assert _acl_allows(acl, cn, "put", "egress", sel) is allowed, (cn, sel)
     assert not _acl_allows(acl, "rogue", "put", "egress", f"{p}/plant/setpoint/0")
     assert not _acl_allows(acl, "rogue", "declare_subscriber", "ingress", f"{p}/**")
     assert _acl_allows(acl, "agent-2", "liveliness_token", "ingress", f"{p}/alive/agent/2")
@@ -273,8 +342,11 @@ def test_only_entitled_roles_reach_setpoints_and_admm(router: tuple[str, bool],
         assert agent0.wait_subscribers(KEYS.setpoint(0), WAIT_S)
         assert agent0.wait_subscribers(KEYS.admm_iterate(0), WAIT_S)
         assert aggregator.wait_subscribers(KEYS.admm_broadcast(), WAIT_S)
-        for bus in (agent1, plant_cert):  # members see the subscriptions: their puts do go out
-            assert bus.wait_subscribers(KEYS.setpoint(0), WAIT_S)
+        # a publisher of setpoints sees the plant's subscription (its puts do go out) ...
+        assert agent1.wait_subscribers(KEYS.setpoint(0), WAIT_S)
+        # ... a role that publishes none does not even learn, with the ACL, that someone listens
+        assert plant_cert.wait_subscribers(KEYS.setpoint(0), GRACE_S if acl_on else WAIT_S) \
+            is not acl_on
         # The attacks first: steps 1000+ mark forbidden messages.
         for k in range(N_EACH):
             for turbine in (0, 1, 2):

@@ -4,18 +4,16 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import wfdmpc.bus.keys as keys
 from wfdmpc.bus.schema import schema_table
+from wfdmpc.bus.topics import key_table
 
 DOCS = Path(__file__).resolve().parents[2] / "docs"
 
 
 def test_architecture_quotes_the_key_table_and_the_schemas() -> None:
     text = (DOCS / "architecture.md").read_text()
-    lines = keys.__doc__.strip("\n").split("\n")
-    rules = [i for i, line in enumerate(lines) if line.startswith("====")]
-    table = "\n".join(lines[rules[0]:rules[-1] + 1])
-    assert table in text, "docs/architecture.md: key table differs from wfdmpc/bus/keys.py"
+    assert key_table() in text, (
+        "docs/architecture.md: key table differs from wfdmpc.bus.topics.key_table()")
     assert schema_table().rstrip() in text, (
         "docs/architecture.md: message schemas differ from 'python -m wfdmpc.bus.schema'")
 

@@ -4,28 +4,9 @@ One prefix per farm, ``wfdmpc/<farm>``, so several deployments can share a Zenoh
 Turbine ids ``<i>`` are zero-based array indices (turbine ``i`` is the paper's WT(i+1)).
 ``<role>`` and ``<id>`` are chunks of ``[A-Za-z0-9_-]``; an agent's id is its turbine index.
 
-================================  ==============  ========================  ===========
-key                               payload (kind)  publisher → subscribers   per turbine
-================================  ==============  ========================  ===========
-wfdmpc/<farm>/plant/meas/<i>      MEASUREMENT     plant → agent i           yes
-wfdmpc/<farm>/plant/setpoint/<i>  SETPOINT        agent i / controller →    yes
-                                                  plant
-wfdmpc/<farm>/reference           REFERENCE       reference → aggregator,   no
-                                                  agents
-wfdmpc/<farm>/agent/stepdata/<i>  STEP_DATA       agent i → aggregator      yes
-                                                  (data it used; verified)
-wfdmpc/<farm>/admm/iterate/<i>    ADMM_ITERATE    agent i → aggregator      yes
-wfdmpc/<farm>/admm/broadcast      ADMM_BROADCAST  aggregator → agents       no
-wfdmpc/<farm>/admm/done           ADMM_DONE       aggregator → plant        no
-                                                  (step decided; live set)
-wfdmpc/<farm>/verify              VERIFICATION    aggregator → recorder     no
-wfdmpc/<farm>/control             CONTROL         launcher / plant → all    no
-                                                  (start / step / stop)
-wfdmpc/<farm>/log/<role>/<id>     UTF-8 text      any process → recorder    no
-wfdmpc/<farm>/result/<role>/<id>  UTF-8 (JSON)    any process → launcher    no
-wfdmpc/<farm>/alive/<role>/<id>   liveliness      every live process        no
-wfdmpc/<farm>/probe/<name>        free bytes      diagnostics (bench)       no
-================================  ==============  ========================  ===========
+The keys, who publishes and who subscribes to each, are rows of THE topic table
+:data:`wfdmpc.bus.topics.TOPICS` (printed by :func:`wfdmpc.bus.topics.key_table`, quoted in
+docs/architecture.md); this module only turns its paths into keys and selectors.
 
 Selectors (for subscribers): ``*`` matches one chunk, ``**`` any number of chunks; e.g.
 :meth:`FarmKeys.measurements` is ``wfdmpc/<farm>/plant/meas/*`` and :meth:`FarmKeys.alive_all`
@@ -35,30 +16,22 @@ is ``wfdmpc/<farm>/alive/**``. A dead process is seen as the DELETE of its ``ali
 from __future__ import annotations
 
 import re
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Final
 
-ROOT: Final = "wfdmpc"
+from wfdmpc.bus.schema import Kind
+from wfdmpc.bus.topics import ROLES, TURBINE_ROLES, subscribed_by
+from wfdmpc.bus.topics import TOPICS as TOPIC_ROWS
+from wfdmpc.bus.topics import topic as topic_row
 
-# Roles that declare a liveliness token. The launcher/recorder are processes too; "tool" is any
-# diagnostic process (benchmarks, monitors).
-ROLES: Final = ("plant", "agent", "aggregator", "reference", "launcher", "recorder", "tool")
+ROOT: Final = "wfdmpc"
 
 _CHUNK = re.compile(r"[A-Za-z0-9_-]+")
 _INDEX = re.compile(r"0|[1-9][0-9]*")
 
-# topic name -> path below the farm prefix; "{i}" marks a per-turbine key.
-TOPICS: Final[dict[str, str]] = {
-    "measurement": "plant/meas/{i}",
-    "setpoint": "plant/setpoint/{i}",
-    "reference": "reference",
-    "step_data": "agent/stepdata/{i}",
-    "admm_iterate": "admm/iterate/{i}",
-    "admm_broadcast": "admm/broadcast",
-    "admm_done": "admm/done",
-    "verification": "verify",
-    "control": "control",
-}
+# topic name -> path below the farm prefix ("{i}" marks a per-turbine key), from the table.
+TOPICS: Final[dict[str, str]] = {t.name: t.path for t in TOPIC_ROWS}
 PER_TURBINE_TOPICS: Final = frozenset(t for t, p in TOPICS.items() if "{i}" in p)
 
 
@@ -139,7 +112,19 @@ class FarmKeys:
         return self.topic_key("verification")
 
     def control(self) -> str:
+        """Run control from the launcher or an operator (START, STOP = abort)."""
         return self.topic_key("control")
+
+    def plant_step(self) -> str:
+        """The plant's step announcements (STEP)."""
+        return self.topic_key("plant_step")
+
+    def plant_end(self) -> str:
+        """The plant's end of the run (STOP)."""
+        return self.topic_key("plant_end")
+
+    def fault_event(self) -> str:
+        return self.topic_key("fault_event")
 
     def log(self, role: str, ident: str | int) -> str:
         return f"{self.prefix}/log/{check_chunk(role, 'role')}/{check_chunk(str(ident), 'id')}"
@@ -192,6 +177,25 @@ class FarmKeys:
 
     def everything(self) -> str:
         return f"{self.prefix}/**"
+
+    # ---- derived from the topic table ----------------------------------------------------
+    def topic_selectors(self, topic: str, turbines: Sequence[int] | None = None) -> list[str]:
+        """Keys/selectors of ``topic`` for an identity owning ``turbines`` (None: all turbines;
+        farm-wide topics ignore it)."""
+        if not topic_row(topic).per_turbine or turbines is None:
+            return [self.topic_all(topic)]
+        return [self.topic_key(topic, i) for i in turbines]
+
+    def subscriptions(self, role: str, turbines: Sequence[int] | None = None
+                      ) -> list[tuple[str, Kind]]:
+        """(selector, kind) of every schema topic ``role`` subscribes to, per the topic table.
+
+        A turbine role (``agent``) must name its ``turbines``: it gets their keys only.
+        """
+        if role in TURBINE_ROLES and turbines is None:
+            raise ValueError(f"role {role!r} subscribes per turbine: give its turbines")
+        return [(sel, t.kind) for t in subscribed_by(role) if t.kind is not None
+                for sel in self.topic_selectors(t.name, turbines)]
 
     # ---- parsing -------------------------------------------------------------------------
     def parse(self, key: str) -> KeyInfo:

@@ -50,15 +50,16 @@ class Kind(enum.IntEnum):
     VERIFICATION = 7
     CONTROL = 8
     ADMM_DONE = 9
+    FAULT_EVENT = 10
 
 
 class Command(enum.IntEnum):
     """Lifecycle commands carried by :class:`Control`."""
 
-    START = 1  # deployment configured: roles may initialise
-    STEP = 2  # barrier: everyone proceeds with step ``step``
-    STOP = 3  # orderly shutdown
-    READY = 4  # a role reports it is ready for step ``step`` (turbine id or −1)
+    START = 1  # launcher/operator on ``control``: deployment configured, the plant may start
+    STEP = 2  # plant on ``plant/step``: step ``step`` begins
+    STOP = 3  # on ``control``: abort the run (launcher/operator); on ``plant/end``: it is over
+    # 4 was READY (a role ready for a step): nothing needed it; never reuse the code
 
 
 # ---- message types (immutable; arrays are read-only float64 views after decoding) -------------
@@ -171,7 +172,9 @@ class Verification:
 
 @dataclass(frozen=True, eq=False)
 class Control:
-    """Launcher/plant → all (or a role → launcher for READY): lifecycle and step barrier."""
+    """Lifecycle: START/abort from the launcher or an operator, STEP and the end of the run
+    from the plant (which command may travel on which key:
+    :data:`wfdmpc.bus.topics.CONTROL_COMMANDS`)."""
 
     KIND: ClassVar[Kind] = Kind.CONTROL
     step: int
@@ -194,13 +197,29 @@ class AdmmDone:
     live: np.ndarray
 
 
+@dataclass(frozen=True, eq=False)
+class FaultEvent:
+    """Launcher → monitor: a fault injected into turbine ``turbine``'s agent at step ``step``;
+    ``fault`` is an index of :data:`FAULT_CODES`, ``duration_s`` the freeze length (else 0)."""
+
+    KIND: ClassVar[Kind] = Kind.FAULT_EVENT
+    step: int
+    time_s: float
+    turbine: int
+    fault: int
+    duration_s: float
+
+
+# Fault kinds in the order of their codes on the wire (FaultEvent.fault).
+FAULT_CODES: tuple[str, ...] = ("kill", "freeze", "restart")
+
 # SolveStatus values in the order of their codes on the wire (AdmmDone.status).
 STATUS_CODES: tuple[str, ...] = ("optimal", "optimal_inaccurate", "max_iterations", "time_limit",
                                  "infeasible", "error")
 MAX_TURBINES = 100_000
 
 Message = (Measurement | Setpoint | Reference | StepData | AdmmIterate | AdmmBroadcast
-           | Verification | Control | AdmmDone)
+           | Verification | Control | AdmmDone | FaultEvent)
 
 
 # ---- the table -------------------------------------------------------------------------------
@@ -296,6 +315,10 @@ SPECS: dict[Kind, KindSpec] = {
     ), arrays=(ArraySpec("live", 0.0, MAX_TURBINES - 1, "", (0, MAX_TURBINES)),)),
     Kind.CONTROL: KindSpec(Control, "optional", False, (
         ScalarSpec("command", min(Command), max(Command), "", "command"),
+    )),
+    Kind.FAULT_EVENT: KindSpec(FaultEvent, "required", False, (
+        ScalarSpec("fault", 0, len(FAULT_CODES) - 1, "", "int"),
+        ScalarSpec("duration_s", 0.0, TIME_BOUND_S, "s"),
     )),
 }
 KIND_OF_CLASS: dict[type, Kind] = {spec.cls: kind for kind, spec in SPECS.items()}

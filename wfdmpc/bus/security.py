@@ -48,11 +48,21 @@ from pathlib import Path
 from typing import Any
 
 from wfdmpc.bus.keys import FarmKeys, check_chunk
+from wfdmpc.bus.topics import (
+    TEXT_SUBSCRIBERS,
+    TEXT_TOPICS,
+    TOKEN_ROLES,
+    published_by,
+    subscribed_by,
+)
 from wfdmpc.bus.zconfig import LOOPBACK, BusSettings
 
 CA_CN = "wfdmpc deployment CA"
 ROUTER_CN = "router"
-FIXED_ROLE_CNS = ("plant", "aggregator", "reference", "launcher", "recorder")
+# Every role of the topic table but the turbine roles (agent-<i>) and "tool" (diagnostics run
+# on plain buses only) has one certificate of its own.
+FIXED_ROLE_CNS = ("plant", "aggregator", "reference", "launcher", "operator", "recorder",
+                  "monitor")
 MAX_AGENTS = 4096
 DEFAULT_DAYS = 365
 LEASE_MS = 1000  # DESIGN §6: a frozen process is declared dead after about a second
@@ -83,6 +93,7 @@ def _check_agents(n_agents: int) -> int:
 
 def _write_private(path: Path, data: bytes) -> None:
     """Write a private key readable by its owner only (created 0600, never world-readable)."""
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
     fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
     with os.fdopen(fd, "wb") as f:
         f.write(data)
@@ -100,15 +111,13 @@ def _san(hosts: Sequence[str]) -> list[Any]:
     return names
 
 
-def make_ca(directory: str | Path, name: str = CA_CN, days: int = DEFAULT_DAYS) -> Path:
-    """Create a self-signed CA: ``ca.pem`` and ``ca-key.pem`` in ``directory``; returns ca.pem."""
+def _new_ca(name: str, days: int) -> tuple[Any, Any]:
+    """A self-signed CA certificate and its private key, in memory only."""
     from cryptography import x509
-    from cryptography.hazmat.primitives import hashes, serialization
+    from cryptography.hazmat.primitives import hashes
     from cryptography.hazmat.primitives.asymmetric import ec
     from cryptography.x509.oid import NameOID
 
-    out = Path(directory)
-    out.mkdir(parents=True, exist_ok=True)
     key = ec.generate_private_key(ec.SECP256R1())
     subject = x509.Name([x509.NameAttribute(NameOID.COMMON_NAME, name)])
     now = dt.datetime.now(dt.UTC)
@@ -124,16 +133,58 @@ def make_ca(directory: str | Path, name: str = CA_CN, days: int = DEFAULT_DAYS) 
             .add_extension(x509.SubjectKeyIdentifier.from_public_key(key.public_key()),
                            critical=False)
             .sign(key, hashes.SHA256()))
-    _write_private(out / "ca-key.pem", key.private_bytes(
-        serialization.Encoding.PEM, serialization.PrivateFormat.PKCS8,
-        serialization.NoEncryption()))
+    return cert, key
+
+
+def _pkcs8(key: Any) -> bytes:
+    from cryptography.hazmat.primitives import serialization
+
+    return key.private_bytes(serialization.Encoding.PEM, serialization.PrivateFormat.PKCS8,
+                             serialization.NoEncryption())
+
+
+def _check_key_outside(key_path: Path, directory: Path) -> Path:
+    """The CA key may not go into (or under) the directory the roles read their files from."""
+    key_path, directory = Path(key_path).resolve(), Path(directory).resolve()
+    if key_path.is_relative_to(directory):
+        raise ValueError(f"ca_key_out = {str(key_path)!r} is inside {str(directory)!r}, where "
+                         "every role reads its files (allowed: a path outside it)")
+    return key_path
+
+
+def make_ca(directory: str | Path, name: str = CA_CN, days: int = DEFAULT_DAYS,
+            key_out: str | Path | None = None) -> Path:
+    """Create a self-signed CA: ``ca.pem`` in ``directory``; returns its path.
+
+    The private key is written to ``key_out`` only (0600; it must lie outside ``directory``)
+    and is otherwise discarded: whoever can read the key can mint any role's certificate.
+    """
+    from cryptography.hazmat.primitives import serialization
+
+    out = Path(directory)
+    out.mkdir(parents=True, exist_ok=True)
+    cert, key = _new_ca(name, days)
+    if key_out is not None:
+        _write_private(_check_key_outside(Path(key_out), out), _pkcs8(key))
     (out / "ca.pem").write_bytes(cert.public_bytes(serialization.Encoding.PEM))
     return out / "ca.pem"
 
 
+def _load_ca_key(ca_key: Any) -> Any:
+    from cryptography.hazmat.primitives import serialization
+
+    if ca_key is None:
+        raise ValueError("ca_key: the CA's private key is required to issue a certificate "
+                         "(gen-certs discards it unless --ca-key-out PATH is given)")
+    if isinstance(ca_key, str | Path):
+        return serialization.load_pem_private_key(Path(ca_key).read_bytes(), None)
+    return ca_key
+
+
 def issue_cert(directory: str | Path, cn: str, hosts: Sequence[str] = (),
-               days: int = DEFAULT_DAYS) -> tuple[Path, Path]:
-    """Sign ``<cn>.pem`` / ``<cn>-key.pem`` with the CA in ``directory``; returns (cert, key).
+               days: int = DEFAULT_DAYS, ca_key: Any = None) -> tuple[Path, Path]:
+    """Sign ``<cn>.pem`` / ``<cn>-key.pem`` with the CA (``directory/ca.pem`` and ``ca_key``:
+    its private key, an object or a PEM file path); returns (cert, key).
 
     The certificate is good for both TLS sides (server and client auth); ``hosts`` (IP
     addresses or DNS names) become its subject alternative names, which a connecting client
@@ -148,7 +199,7 @@ def issue_cert(directory: str | Path, cn: str, hosts: Sequence[str] = (),
     out = Path(directory)
     check_chunk(cn, "certificate common name")
     ca_cert = x509.load_pem_x509_certificate((out / "ca.pem").read_bytes())
-    ca_key = serialization.load_pem_private_key((out / "ca-key.pem").read_bytes(), None)
+    signer = _load_ca_key(ca_key)
     key = ec.generate_private_key(ec.SECP256R1())
     now = dt.datetime.now(dt.UTC)
     cert = (x509.CertificateBuilder()
@@ -169,38 +220,48 @@ def issue_cert(directory: str | Path, cn: str, hosts: Sequence[str] = (),
             .add_extension(x509.SubjectAlternativeName(_san([cn, *hosts])), critical=False)
             .add_extension(x509.AuthorityKeyIdentifier.from_issuer_public_key(
                 ca_cert.public_key()), critical=False)  # type: ignore[arg-type]
-            .sign(ca_key, hashes.SHA256()))  # type: ignore[arg-type]
+            .sign(signer, hashes.SHA256()))
     cert_path, key_path = out / f"{cn}.pem", out / f"{cn}-key.pem"
-    _write_private(key_path, key.private_bytes(
-        serialization.Encoding.PEM, serialization.PrivateFormat.PKCS8,
-        serialization.NoEncryption()))
+    _write_private(key_path, _pkcs8(key))
     cert_path.write_bytes(cert.public_bytes(serialization.Encoding.PEM))
     return cert_path, key_path
 
 
 def gen_certs(directory: str | Path, farm: str, n_agents: int,
               hosts: Sequence[str] = (LOOPBACK,), days: int = DEFAULT_DAYS,
-              extra_cns: Sequence[str] = ()) -> Path:
+              extra_cns: Sequence[str] = (), ca_key_out: str | Path | None = None) -> Path:
     """A new CA, the router's certificate (SANs ``hosts``) and every role's, plus configs.
 
-    Writes into ``directory``: ``ca.pem``, ``ca-key.pem``, ``<cn>.pem``/``<cn>-key.pem`` for
-    ``router`` and every CN of :func:`role_cns` (and ``extra_cns``, e.g. a test's ``rogue``),
-    ``acl.json`` (the router's ``access_control`` block for ``farm``) and
-    ``<cn>.bus.json`` (a :meth:`BusSettings.from_dict` mapping for each role, connecting to
-    ``tls/<hosts[0]>:7447``) and ``router.json5`` (the router's whole Zenoh config, listening
-    there; also usable by ``zenohd -c``). Returns ``directory``.
+    Writes into ``directory``: ``ca.pem``, ``<cn>.pem``/``<cn>-key.pem`` for ``router`` and
+    every CN of :func:`role_cns` (and ``extra_cns``, e.g. a test's ``rogue``), ``acl.json``
+    (the router's ``access_control`` block for ``farm``), ``<cn>.bus.json`` (a
+    :meth:`BusSettings.from_dict` mapping for each role, connecting to ``tls/<hosts[0]>:7447``)
+    and ``router.json5`` (the router's whole Zenoh config, listening there; also usable by
+    ``zenohd -c``). The CA's private key lives in memory while the certificates are signed and
+    is then discarded — or written to ``ca_key_out``, which must lie outside ``directory``
+    (a role that could read it could mint any other role's certificate). Returns ``directory``.
     """
     FarmKeys(farm)
     if not hosts:
         raise ValueError("hosts: at least one address or name of the router is required")
     out = Path(directory)
-    make_ca(out, days=days)
-    issue_cert(out, ROUTER_CN, hosts, days)
+    out.mkdir(parents=True, exist_ok=True)
+    if ca_key_out is not None:
+        _check_key_outside(Path(ca_key_out), out)
+    from cryptography.hazmat.primitives import serialization
+
+    ca_cert, ca_key = _new_ca(CA_CN, days)
+    (out / "ca.pem").write_bytes(ca_cert.public_bytes(serialization.Encoding.PEM))
+    (out / "ca-key.pem").unlink(missing_ok=True)  # a key left by an older gen-certs
+    issue_cert(out, ROUTER_CN, hosts, days, ca_key)
     connect = f"tls/{_endpoint_host(hosts[0])}:7447"
     for cn in (*role_cns(n_agents), *extra_cns):
-        issue_cert(out, cn, (), days)
+        issue_cert(out, cn, (), days, ca_key)
         settings = role_bus_dict(out, cn, (connect,))
         (out / f"{cn}.bus.json").write_text(json.dumps(settings, indent=2) + "\n")
+    if ca_key_out is not None:
+        _write_private(Path(ca_key_out), _pkcs8(ca_key))
+    del ca_key  # nothing else holds it: the key is gone with this frame
     (out / "acl.json").write_text(json.dumps(build_acl(farm, n_agents), indent=2) + "\n")
     router = router_settings(out, (connect,), out / "acl.json")
     (out / "router.json5").write_text(json.dumps(router.zenoh_dict(), indent=2) + "\n")
@@ -215,59 +276,84 @@ def _endpoint_host(host: str) -> str:
 
 
 # ---- access control --------------------------------------------------------------------------
-def _put_keys(keys: FarmKeys, cn: str, n_agents: int) -> tuple[list[str], list[str]]:
-    """(keys ``cn`` may put, liveliness tokens it may declare) — the table of the module doc."""
-    p = keys.prefix
+def cn_identity(cn: str, n_agents: int) -> tuple[str, tuple[int, ...] | None]:
+    """(role of the topic table, turbines it owns or None) of certificate common name ``cn``."""
     if cn.startswith("agent-"):
-        i = int(cn.removeprefix("agent-"))
-        if not 0 <= i < n_agents:
-            raise ValueError(f"{cn}: turbine {i} is out of range (allowed: 0..{n_agents - 1})")
-        own = [keys.setpoint(i), keys.step_data(i), keys.admm_iterate(i), keys.control(),
-               keys.log("agent", i), keys.result("agent", i)]
-        return own, [keys.alive("agent", i)]
-    role_puts = {
-        "plant": [keys.measurements(), keys.control()],
-        "aggregator": [keys.admm_broadcast(), keys.verification(), keys.setpoints()],
-        "reference": [keys.reference(), keys.control()],
-        "launcher": [keys.control()],
-        "recorder": [],
-    }
-    if cn not in role_puts:
+        tail = cn.removeprefix("agent-")
+        if not tail.isdigit() or str(int(tail)) != tail or not 0 <= int(tail) < n_agents:
+            raise ValueError(f"CN {cn!r}: turbine {tail!r} is out of range "
+                             f"(allowed: agent-0..agent-{n_agents - 1})")
+        return "agent", (int(tail),)
+    if cn not in FIXED_ROLE_CNS:
         raise ValueError(f"CN {cn!r} is not a role (allowed: {', '.join(FIXED_ROLE_CNS)}, "
                          "agent-<i>)")
-    return ([*role_puts[cn], f"{p}/log/{cn}/*", f"{p}/result/{cn}/*"],
-            [keys.alive_all(cn)])
+    return cn, None
+
+
+def acl_rights(keys: FarmKeys, cn: str, n_agents: int) -> dict[str, list[str]]:
+    """What ``cn`` may do, from the topic table: key expressions per right.
+
+    ``put``: the topics its role publishes (a turbine role: its own turbines' keys only), plus
+    its own role's log/result keys; ``match``: the whole of the topics it publishes, on which it
+    may see others' subscriber declarations (a subscriber declares ``plant/setpoint/*``, which
+    Zenoh only passes to a publisher entitled to that whole expression: without it the
+    publisher would never see a match); ``token``: its own liveliness token; ``subscribe``: the
+    topics its role subscribes to (declared and delivered), plus every log/result for the roles
+    that read them. Every member may watch liveliness (``alive/**``).
+    """
+    role, turbines = cn_identity(cn, n_agents)
+    p = keys.prefix
+    puts = [sel for t in published_by(role) for sel in keys.topic_selectors(t.name, turbines)]
+    match = [keys.topic_all(t.name) for t in published_by(role)]
+    subs = [sel for t in subscribed_by(role) for sel in keys.topic_selectors(t.name, turbines)]
+    own = "*" if turbines is None else None
+    if role != "monitor":  # the monitor publishes nothing, not even logs
+        ids = [own] if own else [str(i) for i in turbines or ()]
+        puts += [f"{p}/{name}/{role}/{i}" for name in TEXT_TOPICS for i in ids]
+        match += [f"{p}/{name}/{role}/*" for name in TEXT_TOPICS]
+    if role in TEXT_SUBSCRIBERS:
+        subs += [f"{p}/{name}/**" for name in TEXT_TOPICS]
+    tokens = [] if role not in TOKEN_ROLES else (
+        [keys.alive_all(role)] if turbines is None else [keys.alive(role, i) for i in turbines])
+    return {"put": puts, "match": match, "token": tokens, "subscribe": subs}
 
 
 def build_acl(farm: str, n_agents: int) -> dict[str, Any]:
     """The router's ``access_control`` block: default deny, one subject and policy per CN.
 
-    Rules: ``member-*`` lets every role declare (liveliness) subscribers and be delivered any
-    put or token of the farm (egress); ``put-<cn>`` lets ``cn`` put its own keys and declare its
-    own liveliness token (ingress). Zenoh matches subjects on the TLS peer's certificate CN.
+    Per CN (Zenoh matches subjects on the TLS peer's certificate CN): ``put-<cn>`` (ingress
+    puts on what it publishes), ``pubmatch-<cn>`` (egress subscriber declarations on those keys,
+    so its publishers see that someone listens), ``token-<cn>`` (its own liveliness token),
+    ``sub-<cn>`` (ingress subscriber declarations and egress puts on what it subscribes to:
+    nothing else is delivered to it) and the shared ``liveliness`` rule (watch alive/**).
     """
     keys = FarmKeys(farm)
-    everything = [keys.everything()]
+    alive = [keys.alive_all()]
     rules: list[dict[str, Any]] = [
-        {"id": "member-declare", "permission": "allow", "flows": ["ingress", "egress"],
-         "messages": ["declare_subscriber", "declare_liveliness_subscriber",
-                      "liveliness_query"], "key_exprs": everything},
-        {"id": "member-receive", "permission": "allow", "flows": ["egress"],
-         "messages": ["put", "liveliness_token", "reply"], "key_exprs": everything},
+        {"id": "liveliness", "permission": "allow", "flows": ["ingress"],
+         "messages": ["declare_liveliness_subscriber", "liveliness_query"], "key_exprs": alive},
+        {"id": "liveliness-receive", "permission": "allow", "flows": ["egress"],
+         "messages": ["liveliness_token", "reply"], "key_exprs": alive},
     ]
     subjects: list[dict[str, Any]] = []
     policies: list[dict[str, Any]] = []
     for cn in role_cns(n_agents):
-        puts, tokens = _put_keys(keys, cn, n_agents)
-        own = [f"put-{cn}"]
-        rules.append({"id": f"put-{cn}", "permission": "allow", "flows": ["ingress"],
-                      "messages": ["put"], "key_exprs": puts})
-        rules.append({"id": f"token-{cn}", "permission": "allow", "flows": ["ingress"],
-                      "messages": ["liveliness_token"], "key_exprs": tokens})
-        own.append(f"token-{cn}")
+        rights = acl_rights(keys, cn, n_agents)
+        own: list[str] = ["liveliness", "liveliness-receive"]
+        candidates = [
+            (f"put-{cn}", ["ingress"], ["put"], rights["put"]),
+            (f"pubmatch-{cn}", ["egress"], ["declare_subscriber"], rights["match"]),
+            (f"token-{cn}", ["ingress"], ["liveliness_token"], rights["token"]),
+            (f"sub-{cn}", ["ingress"], ["declare_subscriber"], rights["subscribe"]),
+            (f"deliver-{cn}", ["egress"], ["put"], rights["subscribe"]),
+        ]
+        for rule_id, flows, messages, key_exprs in candidates:
+            if key_exprs:  # Zenoh refuses a rule without key expressions
+                rules.append({"id": rule_id, "permission": "allow", "flows": flows,
+                              "messages": messages, "key_exprs": key_exprs})
+                own.append(rule_id)
         subjects.append({"id": f"cn-{cn}", "cert_common_names": [cn]})
-        policies.append({"id": f"policy-{cn}", "subjects": [f"cn-{cn}"],
-                         "rules": ["member-declare", "member-receive", *own]})
+        policies.append({"id": f"policy-{cn}", "subjects": [f"cn-{cn}"], "rules": own})
     return {"enabled": True, "default_permission": "deny", "rules": rules,
             "subjects": subjects, "policies": policies}
 
@@ -336,6 +422,9 @@ def _parser() -> argparse.ArgumentParser:
     gen.add_argument("--days", type=int, default=DEFAULT_DAYS)
     gen.add_argument("--extra-cn", action="append", default=[],
                      help="issue an extra certificate with this CN (it gets no rights)")
+    gen.add_argument("--ca-key-out", type=Path, default=None,
+                     help="keep the CA's private key in this file (outside DIR); default: "
+                          "the key is discarded once the certificates are signed")
     run = sub.add_parser("router", help="serve a TLS router with DIR/acl.json")
     run.add_argument("dir", help="directory written by gen-certs")
     run.add_argument("--listen", action="append", required=True, help="tls/<host>:<port>")
@@ -351,9 +440,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         if args.command == "gen-certs":
             out = gen_certs(args.dir, args.farm, args.agents, tuple(args.host or (LOOPBACK,)),
-                            args.days, tuple(args.extra_cn))
+                            args.days, tuple(args.extra_cn), args.ca_key_out)
+            kept = f"; CA key in {args.ca_key_out}" if args.ca_key_out else \
+                "; CA key discarded"
             print(f"wrote CA, router and {len(role_cns(args.agents))} role certificates, "
-                  f"acl.json, router.json5 and <cn>.bus.json to {out}")
+                  f"acl.json, router.json5 and <cn>.bus.json to {out}{kept}")
         elif args.command == "acl":
             print(json.dumps(build_acl(args.farm, args.agents), indent=2))
         else:

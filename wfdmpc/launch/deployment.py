@@ -30,6 +30,7 @@ if TYPE_CHECKING:
     from wfdmpc.bus.endpoint import Endpoint
 
 ROUTER_WAIT_S = 20.0
+ACL_DENIAL_LOG = "acl-denials.jsonl"  # under DIR/logs/: what the secure router refused
 SHUTDOWN_WAIT_S = 30.0
 
 
@@ -52,6 +53,7 @@ class DeploymentBus:
     connect: str
     launcher: BusSettings
     role_args: Callable[[str], list[str]] = field(default=lambda name: [])
+    acl: bool = False  # the router enforces an ACL: it logs denials to DIR/logs/
 
     @classmethod
     def loopback(cls) -> DeploymentBus:
@@ -107,7 +109,8 @@ def run_distributed(scenario: Scenario, out_dir: Path, *, progress: bool = True,
     wall0 = time.perf_counter()
     status = "failed"
     with ProcessGroup(out_dir / "logs") as group:
-        group.start("router", list(plan.router_args))
+        deny_log = ["--deny-log", str(out_dir / "logs" / ACL_DENIAL_LOG)] if plan.acl else []
+        group.start("router", [*plan.router_args, *deny_log])
         _wait_port(plan.port, ROUTER_WAIT_S, group)
         bus = _launcher_endpoint(scenario, plan.launcher, farm)
         try:
@@ -130,12 +133,12 @@ def _launcher_endpoint(scenario: Scenario, settings: BusSettings, farm: str):
     from wfdmpc.bus.codec import Limits
     from wfdmpc.bus.endpoint import Endpoint
     from wfdmpc.bus.keys import FarmKeys
-    from wfdmpc.bus.schema import Kind
 
     keys = FarmKeys(farm)
     bus = Endpoint(settings, keys, "launcher",
                    LAUNCHER_ID, Limits(scenario.plant.turbines.count, scenario.control.horizon))
-    bus.subscribe(keys.control(), Kind.CONTROL)
+    for sel, kind in keys.subscriptions("launcher"):
+        bus.subscribe(sel, kind)
     return bus
 
 
@@ -160,10 +163,12 @@ def _drive(bus, group: ProcessGroup, scenario: Scenario, faults: list[Fault],
     """Start the run, follow the plant's steps, inject faults; returns the run status."""
     from tqdm import tqdm
 
+    from wfdmpc.bus.control_guard import ControlGuard
     from wfdmpc.bus.endpoint import Received
     from wfdmpc.bus.schema import Command, Control
 
     keys = bus.keys
+    guard = ControlGuard(keys, scenario.controlled_steps, scenario.plant.time.h)
     bus.publish(keys.control(), Control(step=0, time_s=0.0, command=Command.START))
     if on_start is not None:
         on_start(bus)
@@ -186,10 +191,13 @@ def _drive(bus, group: ProcessGroup, scenario: Scenario, faults: list[Fault],
             if not (isinstance(event, Received) and isinstance(event.message, Control)):
                 continue
             msg = event.message
-            if msg.command is Command.STOP:
+            if not guard.admit(event.key, msg):
+                continue  # counted; an implausible step must not trigger a planned fault
+            topic = keys.parse(event.key).topic
+            if topic == "plant_end" and msg.command is Command.STOP:
                 group.wait(["plant"], SHUTDOWN_WAIT_S)
                 return "complete" if msg.step + 1 >= steps else "incomplete"
-            if msg.command is not Command.STEP:
+            if topic != "plant_step" or msg.command is not Command.STEP:
                 continue
             bar.update(msg.step + 1 - done_steps)
             done_steps = msg.step + 1
@@ -201,8 +209,23 @@ def _drive(bus, group: ProcessGroup, scenario: Scenario, faults: list[Fault],
                 f = pending.pop(0)
                 _inject(f, group, args_of, restarts, thaw, h)
                 _log_fault(group.log_dir, f, msg.step)
+                _announce_fault(bus, f, msg.step, t_s)
+    except BaseException:
+        # a crashed role or Ctrl-C: abort the run so that the others end in order
+        bus.publish(keys.control(), Control(step=done_steps, time_s=done_steps * h,
+                                            command=Command.STOP))
+        raise
     finally:
         bar.close()
+
+
+def _announce_fault(bus, f: Fault, step: int, t_s: float) -> None:
+    """Publish an injected fault on ``launcher/fault`` (a monitor subscribes to it)."""
+    from wfdmpc.bus.schema import FAULT_CODES, FaultEvent
+
+    bus.publish(bus.keys.fault_event(), FaultEvent(
+        step=step, time_s=t_s, turbine=f.turbine, fault=FAULT_CODES.index(f.kind),
+        duration_s=f.duration_s))
 
 
 def _agent_role(group: ProcessGroup, turbine: int, restarts: dict[int, int]) -> str:
@@ -250,6 +273,15 @@ def _drop_detection_s_max(out_dir: Path, dropped: list[dict]) -> float | None:
     return max(delays) if delays else None
 
 
+def _acl_denials(out_dir: Path) -> int | None:
+    """Denials the secure router logged (``logs/acl-denials.jsonl``); None: no ACL log."""
+    path = Path(out_dir) / "logs" / ACL_DENIAL_LOG
+    if not path.exists():
+        return None
+    return sum(int(json.loads(line).get("count", 1)) for line in path.read_text().splitlines()
+               if line.strip())
+
+
 def merge_results(out_dir: Path, n_turbines: int, wall_s: float, status: str) -> dict:
     """The plant's summary plus the distributed-only numbers from the other roles' files."""
     out_dir = Path(out_dir)
@@ -275,9 +307,10 @@ def merge_results(out_dir: Path, n_turbines: int, wall_s: float, status: str) ->
     planned = summary.get("steps_planned", summary.get("steps", 0))
     # agents that leave once the run is over are not faults
     dropped = [d for d in agg.get("dropped", []) if d.get("step", 0) < planned]
+    kept = summary.get("status") in ("failed", "aborted")  # the plant's word wins for these
     summary.update({
         "mode": "distributed",
-        "status": status if summary.get("status") != "failed" else "failed",
+        "status": summary["status"] if kept else status,
         "wall_s": wall_s,
         "agent_processes": len({r["pid"] for r in agents}),
         "admm_iterations_mean": float(its.mean()) if its.size else None,
@@ -292,6 +325,14 @@ def merge_results(out_dir: Path, n_turbines: int, wall_s: float, status: str) ->
         "messages_total": int(sum(r.get("messages_sent", 0) for r in roles.values())),
         "bad_messages_dropped": int(sum(r.get("bad_messages_dropped", 0)
                                         for r in roles.values())),
+        # control messages a role refused (wrong key for the command, implausible step)
+        "control_messages_dropped": int(sum(r.get("control_dropped", 0)
+                                            for r in roles.values())),
+        # iterates the aggregator refused (implausible power, excluded agent, bad extras)
+        "aggregator_messages_dropped": int(agg.get("messages_dropped", 0)),
+        "agents_excluded_for_lying": agg.get("excluded_liars", []),
+        "verify_gap_steps": len(agg.get("verify_gap_steps", [])),
+        "acl_denials": _acl_denials(out_dir),
         "rss_MB_per_agent": float(np.median([r["peak_rss_MB"] for r in agents]))
         if agents else None,
         "pss_MB_per_agent": float(np.median([r["pss_MB"] for r in agents]))

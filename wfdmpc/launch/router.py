@@ -7,6 +7,10 @@ Plain::
 Secure (mutual TLS, the per-CN ACL of :mod:`wfdmpc.bus.security`; DIR from ``gen-certs``)::
 
     wfdmpc router --listen tls/127.0.0.1:7447 --secure DIR [--acl FILE | --no-acl]
+                  [--deny-log FILE]
+
+``--deny-log FILE`` keeps every ACL denial (per CN, message, flow and key, with counts) in FILE
+and prints the first of each to stderr (:mod:`wfdmpc.bus.acl_log`).
 
 The router prints ``READY <zid> router listening on …`` once its session is open (deployment
 runners wait for ``READY``) and serves until SIGTERM/SIGINT.
@@ -18,6 +22,7 @@ import argparse
 import json
 from pathlib import Path
 
+from wfdmpc.bus.acl_log import DenialLog
 from wfdmpc.bus.zconfig import BusSettings
 from wfdmpc.launch.role import StopFlag
 
@@ -57,29 +62,40 @@ def router_bus_settings(listen: list[str], bus_config: Path | None = None,
     return BusSettings.from_dict(data)
 
 
-def serve(settings: BusSettings) -> int:
-    """Open the router session, print READY, serve until SIGTERM/SIGINT."""
+def serve(settings: BusSettings, deny_log: Path | None = None) -> int:
+    """Open the router session, print READY, serve until SIGTERM/SIGINT; with ``deny_log``,
+    every ACL denial is kept there."""
     import zenoh
 
     stop = StopFlag()
-    session = zenoh.open(settings.to_zenoh())
+    denials = DenialLog(deny_log) if deny_log is not None else None
+    if denials is not None:
+        denials.start()
     try:
-        print(f"READY {session.info.zid()} router listening on {', '.join(settings.listen)}",
-              flush=True)
-        while not stop:
-            stop.wait(0.5)
+        session = zenoh.open(settings.to_zenoh())
+        try:
+            print(f"READY {session.info.zid()} router listening on "
+                  f"{', '.join(settings.listen)}", flush=True)
+            while not stop:
+                stop.wait(0.5)
+        finally:
+            session.close()
     finally:
-        session.close()
+        if denials is not None:
+            denials.close()
     return 0
 
 
 def run_router(listen: list[str], bus_config: Path | None, secure_dir: Path | None = None,
-               acl_file: Path | None = None, no_acl: bool = False) -> int:
+               acl_file: Path | None = None, no_acl: bool = False,
+               deny_log: Path | None = None) -> int:
     try:
         settings = router_bus_settings(listen, bus_config, secure_dir, acl_file, no_acl)
+        if deny_log is not None and settings.access_control_file is None:
+            raise ValueError("router: --deny-log needs an ACL (--secure DIR or --acl FILE)")
     except ValueError as err:
         raise SystemExit(str(err)) from None
-    return serve(settings)
+    return serve(settings, deny_log)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -93,5 +109,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="access_control block (JSON) to enforce (default with --secure: "
                         "DIR/acl.json)")
     p.add_argument("--no-acl", action="store_true", help="with --secure: TLS only, no ACL")
+    p.add_argument("--deny-log", type=Path, metavar="FILE",
+                   help="keep every ACL denial in FILE (JSON lines: cn, action, flow, key, count)")
     p.set_defaults(func=lambda args: run_router(args.listen, args.bus_config, args.secure,
-                                                args.acl, args.no_acl))
+                                                args.acl, args.no_acl, args.deny_log))

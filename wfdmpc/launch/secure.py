@@ -9,7 +9,9 @@ Fresh certificates are made for the run (a new CA, the router's, one per role: `
 ``reference``, ``aggregator``, ``launcher``, ``recorder``, ``agent-<i>``), the router is
 ``wfdmpc router --secure DIR`` (TLS only, mTLS, ACL), every role connects as a TLS client with
 its own certificate (``--bus-config DIR/<cn>.bus.json``) and the launcher uses ``launcher``'s.
-The ACL names the farm: pass the same ``farm`` to :func:`run_distributed`.
+The ACL names the farm: pass the same ``farm`` to :func:`run_distributed`. The CA's private
+key is discarded once the certificates are signed (nothing in ``cert_dir`` can mint a
+certificate), and the router keeps every ACL denial in ``<run dir>/logs/acl-denials.jsonl``.
 """
 
 from __future__ import annotations
@@ -65,4 +67,4 @@ def secure_bus_plan(cert_dir: str | Path, farm: str, n_agents: int, port: int | 
     return DeploymentBus(
         router_args=("router", "--listen", endpoint, "--secure", str(d)), port=port,
         connect=endpoint, launcher=role_settings(d, LAUNCHER_CN, (endpoint,)),
-        role_args=role_args)
+        role_args=role_args, acl=True)
