@@ -152,8 +152,8 @@ class Aggregator:
             self.messages_dropped["iterate of an excluded agent"] += 1
             return False
         m = self.last_meas.get(i)
-        if not evaluated or m is None or self.envelope.plausible(msg.power_W, m.U_disk_ms, m.power_W,
-                                                m.ct_applied):
+        if not evaluated or m is None or self.envelope.plausible(
+                msg.power_W, m.U_disk_ms, m.power_W, m.ct_applied):
             return True
         self.messages_dropped["implausible iterate power"] += 1
         if self.liars.lied(i):

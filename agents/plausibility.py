@@ -1,18 +1,18 @@
 """The aggregator's plausibility check of an agent's claimed powers, and its liar count.
 
 An agent's local QP models its turbine's power as ``P(k) = κ_P U³ ĉ(k)`` with ĉ between ct_min
-and ct_max, so a claimed power outside
-``[(1 − rel) K_lo ct_min − abs, (1 + rel) K_hi ct_max + abs]`` is not an honest
-iterate: it is dropped and counted. ``K = κ_P U³`` comes from what the *plant* published for that
-turbine (an agent cannot change it): from its measured disk speed, ``κ_P U_disk³``, and from its
-measured power at the applied C'_T, ``P_meas / ĉ`` (the reading the agent's estimator uses);
-K_lo and K_hi are the smaller and the larger of the two. Rated power is no bound here: an ADMM
-iterate's power may exceed it while the price has not yet enforced the cap. ``rel`` covers the gap between the agent's estimated U and the measured one (on
-wfsim-9turb the planned-to-implied command ratio, (Û/U)³, ranged 0.92..1.02) and sensor noise;
-``abs`` the solver's tolerance. An agent with :data:`LIE_LIMIT` dropped iterates is excluded
-from the ADMM for the rest of the run, exactly like an agent that left (its turbine holds its
-last setpoint); an agent that lies once in a while still cannot move the farm, since every
-lie is dropped.
+and ct_max, so a claimed power outside ``[(1 − rel) K_lo ct_min − abs, (1 + rel) K_hi ct_max +
+abs]`` is not an honest iterate: it is dropped and counted. ``K = κ_P U³`` comes from what the
+*plant* published for that turbine (an agent cannot change it): from its measured disk speed,
+``κ_P U_disk³``, and from its measured power at the applied C'_T, ``P_meas / ĉ`` (the reading
+the agent's estimator uses); K_lo and K_hi are the smaller and the larger of the two. Rated
+power is no bound here: an ADMM iterate's power may exceed it while the price has not yet
+enforced the cap. ``rel`` covers the gap between the agent's estimated U and the measured one
+(on wfsim-9turb the planned-to-implied command ratio, (Û/U)³, ranged 0.92..1.02) and sensor
+noise; ``abs`` the solver's tolerance. An agent with :data:`LIE_LIMIT` dropped iterates is
+excluded from the ADMM for the rest of the run, exactly like an agent that left (its turbine
+holds its last setpoint); an agent that lies once in a while still cannot move the farm, since
+every lie is dropped.
 """
 
 from __future__ import annotations

@@ -4,24 +4,29 @@ The turbine-level controller turns P* into ``c = P*/(κ_P U³)`` with its rotor'
 U, capped at rated power and clipped to the actuator's range. An agent's ``ct_command`` field is
 only its claim; what moves the rotor is P*. So the plant checks the C'_T that P* implies:
 
-* below ``ct_min − tol`` or (below rated power) above ``ct_max + tol``: a bound violation;
-* more than ``dct_max + tol`` away from the command applied at the previous step: a rate
+* below ``(1 − r) ct_min`` or (below rated power) above ``(1 + r) ct_max``: a bound violation;
+* more than ``(1 + t) dct_max`` away from the command applied at the previous step: a rate
   violation;
 
 and clamps a violating command into ``[ct_min, ct_max] ∩ [c_prev − dct_max, c_prev + dct_max]``,
 applying the power of the clamped command instead. A setpoint that passes is applied as sent
-(bit for bit). ``tol`` is there because an honest agent computes P* with its *estimated* U, the
-turbine converts with the true one: on wfsim-9turb (120 s, centralized) the implied command's
-step reached 0.224 against dct_max = 0.2 and its ratio to the planned command 0.92..1.02, so the
-default :data:`TOLERANCE_CT` = 0.1 leaves honest setpoints alone and catches gross ones (an
-attack that swings C'_T by 1.9 in one step, or P* = 0 / 1 GW).
+(bit for bit). ``t`` and ``r`` are there because an honest agent computes P* with its
+*estimated* U, the turbine converts with the true one (and the estimate moves while the Kalman
+filter settles): on wfsim-9turb the implied command's step reached 0.224 (120 s, centralized) and
+above 0.3 in the first steps of a distributed run, against dct_max = 0.2, and its ratio to the
+planned command ranged 0.92..1.02; so the defaults :data:`RATE_TOLERANCE` = 1 (a step of up to
+2 dct_max passes) and :data:`BOUND_TOLERANCE` = 0.15 leave honest setpoints alone and catch
+gross ones (an attack that swings C'_T by 1.9 in one step, or P* = 0 / 1 GW). A subtler lie
+hides in that band; the aggregator's checks (:mod:`agents.plausibility`) and the verifier see
+the agent's other messages.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-TOLERANCE_CT = 0.1
+RATE_TOLERANCE = 1.0  # on the rate limit, relative to dct_max
+BOUND_TOLERANCE = 0.15  # on the bounds, relative
 _U_MIN_MPS = 1e-6  # as the turbine's conversion: no division by a zero speed
 
 
@@ -33,6 +38,7 @@ class Admitted:
     ct: float
     bound_violation: bool
     rate_violation: bool
+    implied_step: float  # |C'_T P* implied − the previous command|, before any clamp
 
     @property
     def clamped(self) -> bool:
@@ -48,7 +54,8 @@ class SetpointGuard:
     dct_max: float
     kappa_P: float
     rated_power_W: float
-    tolerance_ct: float = TOLERANCE_CT
+    rate_tolerance: float = RATE_TOLERANCE
+    bound_tolerance: float = BOUND_TOLERANCE
 
     def admit(self, power_W: float, U_disk_mps: float, ct_prev: float) -> Admitted:
         """Check P* (W) for a rotor at ``U_disk_mps`` whose last applied command was
@@ -56,11 +63,12 @@ class SetpointGuard:
         k = self.kappa_P * max(U_disk_mps, _U_MIN_MPS) ** 3
         raw = power_W / k
         capped = min(raw, self.rated_power_W / k) if self.rated_power_W > 0 else raw
-        tol = self.tolerance_ct
-        bound = raw < self.ct_min - tol or capped > self.ct_max + tol
+        r = self.bound_tolerance
+        bound = raw < (1 - r) * self.ct_min or capped > (1 + r) * self.ct_max
         c = min(max(capped, self.ct_min), self.ct_max)  # the turbine's own conversion
-        rate = abs(c - ct_prev) > self.dct_max + tol
+        rate = abs(c - ct_prev) > (1 + self.rate_tolerance) * self.dct_max
         if not (bound or rate):
-            return Admitted(power_W, c, False, False)
+            return Admitted(power_W, c, False, False, abs(c - ct_prev))
+        step = abs(c - ct_prev)
         c = min(max(c, ct_prev - self.dct_max, self.ct_min), ct_prev + self.dct_max, self.ct_max)
-        return Admitted(k * c, c, bound, rate)
+        return Admitted(k * c, c, bound, rate, step)

@@ -68,7 +68,9 @@ class PlantServer:
         self.setpoints_clamped = 0
         self.setpoint_bound_violations = 0  # setpoints whose P* implied C'_T out of bounds
         self.setpoint_rate_violations = 0  # ... or a C'_T step beyond the rate limit
+        self.setpoints_outside_live_set = 0  # fresh setpoints of turbines not in the ADMM
         self.applied_ct_step_max = 0.0  # largest |Δ C'_T| the plant commanded (guarded)
+        self.implied_ct_step_max = 0.0  # ... that the setpoints asked for (before the guard)
         self.guard = SetpointGuard(self.params.ct_min, self.params.ct_max, self.params.dct_max,
                                    self.params.kappa_P, sc.plant.turbines.rated_power_W)
         self.control = ControlGuard(ctx.keys, sc.controlled_steps, self.h)
@@ -122,6 +124,7 @@ class PlantServer:
             self.setpoint_bound_violations += int(a.bound_violation)
             self.setpoint_rate_violations += int(a.rate_violation)
             self.applied_ct_step_max = max(self.applied_ct_step_max, abs(a.ct - ct_prev[i]))
+            self.implied_ct_step_max = max(self.implied_ct_step_max, a.implied_step)
             self.p_star[i] = a.power_W
 
     def step(self, t: int) -> dict:
@@ -155,7 +158,10 @@ class PlantServer:
         control_s = time.monotonic() - t_pub
         owed = self.agents_alive if self.decided is None else self.decided & self.agents_alive
         self.steps_missed += len(owed - set(self.fresh))
-        self._apply(self.fresh)
+        # a turbine outside the step's ADMM (dropped, or excluded for lying) holds its setpoint
+        live = {i: sp for i, sp in self.fresh.items() if self.decided is None or i in self.decided}
+        self.setpoints_outside_live_set += len(self.fresh) - len(live)
+        self._apply(live)
         tp = time.perf_counter()
         self.meas = self.farm.step_power(self.p_star)
         plant_s = time.perf_counter() - tp
@@ -228,7 +234,8 @@ def run_plant_server(ctx: RoleContext, start_now: bool = False) -> int:
             write_role_report(ctx, "plant", bus.counters(), steps=history.steps,
                               steps_missed=server.steps_missed,
                               setpoints_clamped=server.setpoints_clamped,
-                              aborted=server.aborted, **server.control.report())
+                              aborted=server.aborted, **server.control.report(),
+                              admm_done_received=bus.counters().received[keys.admm_done()])
     return 0 if status == "complete" else 1
 
 
@@ -240,6 +247,8 @@ def _summary(meta: dict, history: History, server: PlantServer, wall_s: float,
     out["setpoint_bound_violations"] = server.setpoint_bound_violations
     out["setpoint_rate_violations"] = server.setpoint_rate_violations
     out["applied_ct_step_max"] = server.applied_ct_step_max
+    out["implied_ct_step_max"] = server.implied_ct_step_max
+    out["setpoints_outside_live_set"] = server.setpoints_outside_live_set
     if server.aborted:
         out["aborted"] = server.aborted
     if history.steps:

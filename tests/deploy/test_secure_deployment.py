@@ -1,26 +1,31 @@
-"""The real distributed deployment over mutual TLS with the router's ACL, under attack.
+"""The real distributed deployment over mutual TLS with the router's ACL, under attack from inside.
 
-Two runs of wfsim-9turb (6 steps): a plain one (TCP, no ACL) and a secure one
-(:func:`secure_bus_plan`: fresh certificates, ``wfdmpc router --secure``, every role a TLS
-client with its own certificate). During the secure run
+The threat is one compromised turbine controller: an attacker process holding a *legitimate*
+agent certificate. Three runs of wfsim-9turb, every role a real process:
 
-* a ``rogue`` session (certificate signed by the deployment CA, no role in the ACL) keeps
-  putting *valid* setpoints, ADMM iterates and broadcasts for the steps being run (marked by
-  ``time_s = MARK_T_S``), malformed payloads on every role's keys, and declares the token of
-  an extra agent 99 (which, if it got through, would make the plant wait for agent 99);
-* the launcher (certificate ``launcher``, entitled to ``control`` only) puts the same forged
-  messages on the other roles' keys, and malformed payloads on ``control`` — which it may put:
-  the positive control that hostile messages do reach the roles and get counted when allowed;
-* a session with no client certificate, and a plain-TCP one, try to connect;
-* a ``recorder`` witness (entitled to receive everything) counts what the router delivers.
-
-Expected: the secure run completes with every step verified and the plain run's metrics; no
-forged message reaches the witness, no role counts a bad message except on ``control``; the
-unauthenticated sessions cannot connect.
+* **plain** (TCP, no ACL), the reference;
+* **secure, agent-2's certificate stolen** (:class:`StolenCertificate`): while the real agent 2
+  runs, a session with its certificate keeps trying to stop, crash or steer the farm — STOP on
+  ``control``, STEP 508 and STEP 28 on ``plant/step``, STOP on ``plant/end``, valid setpoints,
+  iterates, broadcasts, references and ADMM_DONEs on keys that are not agent 2's, malformed
+  payloads, a token for another turbine, subscriptions to the others' iterates; it looks for the
+  CA's key in the certificate directory and mints a ``CN=aggregator`` certificate with the only
+  key it has. The launcher (entitled to ``control``) sends commands that do not belong there
+  and a START with a wrong step: the positive control that each role checks and counts what the
+  ACL lets through. Expected: the run equals the plain one step for step, every denial is in the
+  router's log (and only the attacker's), every role counted the launcher's bad control;
+* **secure, agents 4 and 6 compromised** (:class:`CompromisedAgents`): their processes are
+  killed at t = 0 and replaced by the attacker's, holding their certificates and running the real
+  agent logic — agent 4 claims 5 MW more than its solve in every iterate, agent 6 sends power
+  setpoints of 0 and 1 GW; an ``operator`` aborts the run at step ABORT_AT. Expected: agent 4's
+  iterates dropped and counted, agent 4 excluded; agent 6's setpoints clamped and counted, no
+  applied C'_T step beyond the limit; the run says it was aborted.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import datetime as dt
 import json
 import os
 import threading
@@ -30,109 +35,171 @@ from pathlib import Path
 import numpy as np
 import pytest
 import zenoh
+from cryptography import x509
+from cryptography.hazmat.primitives import hashes, serialization
+from cryptography.x509.oid import NameOID
 from deploy_runs import shared_cache
 
+from agents.setpoint_guard import RATE_TOLERANCE
+from agents.turbine_agent import TurbineAgent
 from wfdmpc.bus.codec import Limits, encode
 from wfdmpc.bus.endpoint import Endpoint, Received
 from wfdmpc.bus.keys import FarmKeys
-from wfdmpc.bus.schema import AdmmBroadcast, AdmmIterate, Kind, Setpoint
-from wfdmpc.bus.security import role_settings
+from wfdmpc.bus.schema import (
+    AdmmBroadcast,
+    AdmmDone,
+    AdmmIterate,
+    Command,
+    Control,
+    Kind,
+    Measurement,
+    Reference,
+    Setpoint,
+)
+from wfdmpc.bus.security import role_bus_dict, role_settings
 from wfdmpc.bus.zconfig import BusSettings
 from wfdmpc.config import load_scenario, with_overrides
 from wfdmpc.launch.deployment import run_distributed
+from wfdmpc.launch.faults import Fault
+from wfdmpc.launch.role import RoleContext
 from wfdmpc.launch.secure import secure_bus_plan
 
 STEPS = 6
+STEPS_B, ABORT_AT = 8, 5
 FARM = "secure9"
+THIEF = 2  # whose certificate is stolen in the second run
+LIAR, GREEDY = 4, 6  # compromised agents of the third run: lies in iterates / in setpoints
 MARK_T_S = 12345.0  # time_s of every forged message (real ones carry step * h ≤ STEPS)
 MALFORMED = (b"", b"WFDM", b"\x00" * 40)
-ROUND_S = 0.1  # the rogue attacks once per ROUND_S for the whole run
+ROUND_S = 0.1  # the attacker attacks once per ROUND_S for the whole run
+LIE_W = 5e6
 METRICS = ("rms_tracking_error_W", "dF_N", "eF_N", "del_m4_N", "del_m10_N",
            "farm_power_mean_W")
 
 
-def _forged(keys: FarmKeys, n: int, m: int, step: int) -> list[tuple[str, bytes]]:
-    """Valid messages of step ``step`` on every agent's setpoint/iterate key and the broadcast."""
-    limits = Limits(n, m)
-    out = []
-    for i in range(n):
-        out.append((keys.setpoint(i), encode(Setpoint(
-            step=step, time_s=MARK_T_S, turbine=i, power_setpoint_W=0.0, ct_command=0.0),
-            limits)))
-        out.append((keys.admm_iterate(i), encode(AdmmIterate(
-            step=step, iteration=0, time_s=MARK_T_S, turbine=i, power_W=np.zeros(m),
-            mean_force_N=np.zeros(m), ct=np.zeros(m), extras=np.zeros(0)), limits)))
-    out.append((keys.admm_broadcast(), encode(AdmmBroadcast(
+def _scenario(steps: int):
+    return with_overrides(load_scenario("wfsim-9turb"),
+                          [f"run.duration_s={float(steps)}", "plant.time.spinup_s=150.0"])
+
+
+def _control_attacks(keys: FarmKeys, h: float) -> list[tuple[str, Control]]:
+    """What no agent may send: abort, a crash step, a skip-ahead step, an early end."""
+    return [(keys.control(), Control(step=3, time_s=3 * h, command=Command.STOP)),
+            (keys.control(), Control(step=0, time_s=0.0, command=Command.START)),
+            (keys.plant_step(), Control(step=508, time_s=508 * h, command=Command.STEP)),
+            (keys.plant_step(), Control(step=28, time_s=28 * h, command=Command.STEP)),
+            (keys.plant_end(), Control(step=1, time_s=h, command=Command.STOP))]
+
+
+def _forged(keys: FarmKeys, n: int, m: int, step: int) -> list[tuple[str, object]]:
+    """Valid messages of step ``step`` on keys that are not the thief's."""
+    z = np.zeros(m)
+    out: list[tuple[str, object]] = []
+    for i in (i for i in range(n) if i != THIEF):
+        out.append((keys.setpoint(i), Setpoint(step=step, time_s=MARK_T_S, turbine=i,
+                                               power_setpoint_W=0.0, ct_command=0.0)))
+        out.append((keys.admm_iterate(i), AdmmIterate(
+            step=step, iteration=0, time_s=MARK_T_S, turbine=i, power_W=z, mean_force_N=z,
+            ct=z, extras=np.zeros(0))))
+        out.append((keys.measurement(i), Measurement(
+            step=step, time_s=MARK_T_S, turbine=i, power_W=0.0, thrust_N=0.0,
+            ct_applied=0.1, ct_command=0.1, U_disk_ms=1.0)))
+    out += [(keys.admm_broadcast(), AdmmBroadcast(
         step=step, iteration=0, time_s=MARK_T_S, done=True, restart=False, select_iteration=0,
-        price=np.zeros(m), mean_force_N=np.zeros(m), mix=np.zeros(0)), limits)))
+        price=z, mean_force_N=z, mix=np.zeros(0))),
+        (keys.reference(), Reference(step=step + 3, time_s=MARK_T_S, p_ref_W=z, p_cmd_W=0.0,
+                                     f_Hz=50.0, dfdt_Hz_per_s=0.0)),
+        (keys.admm_done(), AdmmDone(step=step, iteration=1, time_s=MARK_T_S, status=0,
+                                    live=np.zeros(0)))]
     return out
 
 
-def _role_keys(keys: FarmKeys) -> list[str]:
-    """Keys the roles listen to, other than control."""
-    return [keys.measurement(3), keys.setpoint(2), keys.reference(), keys.step_data(1),
-            keys.admm_iterate(5), keys.admm_broadcast()]
+class StolenCertificate:
+    """An attacker with agent 2's certificate, running beside the real agent 2."""
 
-
-class Attack:
-    """The rogue's thread, the witness, the launcher's forgeries and the connection attempts."""
-
-    def __init__(self, cert_dir: Path, endpoint: str, n: int, m: int) -> None:
-        self.cert_dir, self.endpoint, self.n, self.m = cert_dir, endpoint, n, m
+    def __init__(self, cert_dir: Path, endpoint: str, n: int, m: int, h: float) -> None:
+        self.cert_dir, self.endpoint, self.n, self.m, self.h = cert_dir, endpoint, n, m, h
         self.stop = threading.Event()
-        self.rogue_puts = 0
-        self.control_malformed = 0
+        self.puts = 0
+        self.launcher_bad_control = 0  # well-formed, but on a key or at a step they do not fit
+        self.launcher_malformed = 0
         self.refused: dict[str, str] = {}
-        self.token_seen = False  # did any legit session ever see the rogue's agent-99 token?
+        self.token_seen = False
         self.opened: list[Endpoint] = []
         self.thread: threading.Thread | None = None
-        self.witness: Endpoint | None = None
+        self.thief: Endpoint | None = None
+        self.launcher: Endpoint | None = None
 
     def on_start(self, launcher: Endpoint) -> None:
         keys, limits = launcher.keys, Limits(self.n, self.m)
-        self.witness = Endpoint(role_settings(self.cert_dir, "recorder", (self.endpoint,)),
-                                keys, "recorder", "witness", limits)
-        self.opened.append(self.witness)
-        for sel, kind in ((keys.setpoints(), Kind.SETPOINT),
+        self.launcher = launcher
+        # the thief declares the token of a turbine that is not its own, subscribes to what an
+        # agent may read and to what it may not
+        self.thief = Endpoint(role_settings(self.cert_dir, f"agent-{THIEF}", (self.endpoint,)),
+                              keys, "agent", 99, limits)
+        self.opened.append(self.thief)
+        for sel, kind in [*keys.subscriptions("agent", (THIEF,)),
                           (keys.admm_iterates(), Kind.ADMM_ITERATE),
-                          (keys.admm_broadcast(), Kind.ADMM_BROADCAST),
+                          (keys.setpoints(), Kind.SETPOINT),
                           (keys.measurements(), Kind.MEASUREMENT),
-                          (keys.step_data_all(), Kind.STEP_DATA),
-                          (keys.reference(), Kind.REFERENCE)):
-            self.witness.subscribe(sel, kind)
-        rogue = Endpoint(role_settings(self.cert_dir, "rogue", (self.endpoint,)), keys,
-                         "agent", 99, limits)
-        self.opened.append(rogue)
-        # the launcher: forged messages on keys it may not put, malformed ones on control
-        for step in range(STEPS):
-            for key, payload in _forged(keys, self.n, self.m, step):
-                launcher.publish_bytes(key, payload)
-        for key in _role_keys(keys):
-            for payload in MALFORMED:
-                launcher.publish_bytes(key, payload)
+                          (keys.plant_step(), Kind.CONTROL),
+                          (keys.verification(), Kind.VERIFICATION)]:
+            self.thief.subscribe(sel, kind)
+        # the launcher may put control, but not these (each role must drop and count them)
+        for msg in (Control(step=2, time_s=2 * self.h, command=Command.STEP),
+                    Control(step=5, time_s=5 * self.h, command=Command.START)):
+            launcher.publish(keys.control(), msg)
+            self.launcher_bad_control += 1
         for payload in MALFORMED:
             launcher.publish_bytes(keys.control(), payload)
-            self.control_malformed += 1
+            self.launcher_malformed += 1
+        self._try_to_mint()
         self._try_unauthenticated()
-        self.thread = threading.Thread(target=self._rogue_loop, args=(rogue, launcher),
-                                       daemon=True)
+        self.thread = threading.Thread(target=self._loop, daemon=True)
         self.thread.start()
 
-    def _rogue_loop(self, rogue: Endpoint, launcher: Endpoint) -> None:
-        keys = rogue.keys
+    def _loop(self) -> None:
+        assert self.thief is not None and self.launcher is not None
+        keys, limits = self.thief.keys, Limits(self.n, self.m)
         step = 0
         while not self.stop.is_set():
-            for bus in (launcher, self.witness):
-                self.token_seen |= ("agent", "99") in bus.alive_peers()
-            for key, payload in _forged(keys, self.n, self.m, step % STEPS):
-                rogue.publish_bytes(key, payload)
-                self.rogue_puts += 1
-            for key in [*_role_keys(keys), keys.control()]:
+            self.token_seen |= ("agent", "99") in self.launcher.alive_peers()
+            for key, msg in [*_control_attacks(keys, self.h),
+                             *_forged(keys, self.n, self.m, step % STEPS)]:
+                self.thief.publish_bytes(key, encode(msg, limits))  # type: ignore[arg-type]
+                self.puts += 1
+            for key in (keys.control(), keys.plant_step(), keys.setpoint(0), keys.reference()):
                 for payload in MALFORMED:
-                    rogue.publish_bytes(key, payload)
-                    self.rogue_puts += 1
+                    self.thief.publish_bytes(key, payload)
+                    self.puts += 1
             step += 1
             self.stop.wait(ROUND_S)
+
+    def _try_to_mint(self) -> None:
+        """Look for the CA's key; sign a CN=aggregator certificate with the key the thief has."""
+        d = self.cert_dir
+        ca = x509.load_pem_x509_certificate((d / "ca.pem").read_bytes())
+        own_key = serialization.load_pem_private_key(
+            (d / f"agent-{THIEF}-key.pem").read_bytes(), None)
+        now = dt.datetime.now(dt.UTC)
+        forged = (x509.CertificateBuilder()
+                  .subject_name(x509.Name([x509.NameAttribute(NameOID.COMMON_NAME, "aggregator")]))
+                  .issuer_name(ca.subject).public_key(own_key.public_key())  # type: ignore[arg-type]
+                  .serial_number(x509.random_serial_number())
+                  .not_valid_before(now - dt.timedelta(hours=1))
+                  .not_valid_after(now + dt.timedelta(days=1))
+                  .sign(own_key, hashes.SHA256()))  # type: ignore[arg-type]
+        out = d.parent / "minted"
+        out.mkdir(exist_ok=True)
+        (out / "aggregator.pem").write_bytes(forged.public_bytes(serialization.Encoding.PEM))
+        (out / "aggregator-key.pem").write_bytes((d / f"agent-{THIEF}-key.pem").read_bytes())
+        settings = role_bus_dict(d, "aggregator", (self.endpoint,))
+        settings["tls_connect_certificate"] = str(out / "aggregator.pem")
+        settings["tls_connect_private_key"] = str(out / "aggregator-key.pem")
+        try:
+            zenoh.open(BusSettings.from_dict(settings).to_zenoh()).close()
+        except zenoh.ZError as err:
+            self.refused["minted aggregator"] = str(err)
 
     def _try_unauthenticated(self) -> None:
         tries = {
@@ -148,21 +215,104 @@ class Attack:
             except zenoh.ZError as err:
                 self.refused[what] = str(err)
 
-    def finish(self) -> tuple[Counter[str], Counter[str], int]:
-        """(forged messages per key at the witness, legit ones, the witness's bad count)."""
+    def finish(self) -> Counter[str]:
+        """Messages per key the thief was delivered."""
         self.stop.set()
         if self.thread is not None:
             self.thread.join(timeout=10)
-        forged: Counter[str] = Counter()
-        legit: Counter[str] = Counter()
-        assert self.witness is not None
-        for event in self.witness.drain():
+        got: Counter[str] = Counter()
+        assert self.thief is not None
+        for event in self.thief.drain():
             if isinstance(event, Received):
-                (forged if event.message.time_s == MARK_T_S else legit)[event.key] += 1
-        bad = self.witness.counters().n_bad
+                got[event.key] += 1
         for bus in reversed(self.opened):
             bus.close()
-        return forged, legit, bad
+        return got
+
+
+class CompromisedAgents:
+    """Agents LIAR and GREEDY replaced by the attacker's (real agent logic, tampered output),
+    and an operator that aborts the run at step ABORT_AT."""
+
+    def __init__(self, cert_dir: Path, endpoint: str, scenario) -> None:
+        self.cert_dir, self.endpoint, self.sc = cert_dir, endpoint, scenario
+        self.stop = threading.Event()
+        self.threads: list[threading.Thread] = []
+        self.sent: Counter[str] = Counter()
+        self.errors: list[BaseException] = []
+        self.aborted_at: int | None = None
+
+    def on_start(self, launcher: Endpoint) -> None:
+        for turbine in (LIAR, GREEDY):
+            self.threads.append(threading.Thread(target=self._agent, args=(launcher, turbine),
+                                                 daemon=True))
+        self.threads.append(threading.Thread(target=self._operator, args=(launcher.keys,),
+                                             daemon=True))
+        for t in self.threads:
+            t.start()
+
+    def _tamper(self, msg: object) -> object:
+        if isinstance(msg, AdmmIterate) and msg.extras.size and msg.extras[0] == 1.0:
+            self.sent["lying iterate"] += 1
+            return dataclasses.replace(msg, power_W=np.asarray(msg.power_W) + LIE_W)
+        if isinstance(msg, Setpoint) and msg.turbine == GREEDY:
+            self.sent["greedy setpoint"] += 1
+            return dataclasses.replace(msg, power_setpoint_W=0.0 if msg.step % 2 else 1e9)
+        return msg
+
+    def _agent(self, launcher: Endpoint, turbine: int) -> None:
+        try:
+            while ("agent", str(turbine)) in launcher.alive_peers():  # until the kill
+                if self.stop.wait(0.02):
+                    return
+            keys = launcher.keys
+            ctx = RoleContext(scenario=self.sc, keys=keys, limits=launcher.limits,
+                              bus=BusSettings(), run_dir=None, follow_launcher=False)
+            agent = TurbineAgent(ctx, turbine)
+            with Endpoint(role_settings(self.cert_dir, f"agent-{turbine}", (self.endpoint,)),
+                          keys, "agent", turbine, launcher.limits, announce=False) as bus:
+                for sel, kind in keys.subscriptions("agent", (turbine,)):
+                    bus.subscribe(sel, kind)
+                bus.announce()
+                while not self.stop.is_set():
+                    event = bus.recv(timeout_s=0.1)
+                    if not isinstance(event, Received):
+                        continue
+                    m = event.message
+                    if isinstance(m, Control):
+                        if m.command is Command.STOP:
+                            return
+                        continue
+                    out = (agent.on_measurement(m) if isinstance(m, Measurement)
+                           else agent.on_broadcast(m) if isinstance(m, AdmmBroadcast) else [])
+                    for key, msg in out:
+                        bus.publish(key, self._tamper(msg) if turbine == LIAR or
+                                    isinstance(msg, Setpoint) else msg)  # type: ignore[arg-type]
+        except BaseException as exc:  # surfaced by the test
+            self.errors.append(exc)
+
+    def _operator(self, keys: FarmKeys) -> None:
+        try:
+            limits = Limits(self.sc.plant.turbines.count, self.sc.control.horizon)
+            with Endpoint(role_settings(self.cert_dir, "operator", (self.endpoint,)), keys,
+                          "operator", 0, limits) as bus:
+                bus.subscribe(keys.plant_step(), Kind.CONTROL)
+                bus.wait_subscribers(keys.control(), 10.0)
+                while not self.stop.is_set():
+                    event = bus.recv(timeout_s=0.1)
+                    if isinstance(event, Received) and event.message.step >= ABORT_AT:
+                        bus.publish(keys.control(), Control(
+                            step=event.message.step, time_s=event.message.time_s,
+                            command=Command.STOP))
+                        self.aborted_at = event.message.step
+                        return
+        except BaseException as exc:
+            self.errors.append(exc)
+
+    def finish(self) -> None:
+        self.stop.set()
+        for t in self.threads:
+            t.join(timeout=10)
 
 
 @pytest.fixture(scope="module")
@@ -171,23 +321,32 @@ def runs(tmp_path_factory):
     old = os.environ.get("WFDMPC_CACHE")
     os.environ["WFDMPC_CACHE"] = str(shared_cache(tmp_path_factory))
     try:
-        sc = with_overrides(load_scenario("wfsim-9turb"),
-                            [f"run.duration_s={float(STEPS)}", "plant.time.spinup_s=150.0"])
-        n, m = sc.plant.turbines.count, sc.control.horizon
+        sc = _scenario(STEPS)
+        n, m, h = sc.plant.turbines.count, sc.control.horizon, sc.plant.time.h
         plain = run_distributed(sc, base / "plain", progress=False, farm=FARM)
         plan = secure_bus_plan(base / "certs", FARM, n, extra_cns=("rogue",))
-        attack = Attack(base / "certs", plan.connect, n, m)
+        stolen = StolenCertificate(base / "certs", plan.connect, n, m, h)
         try:
             secure = run_distributed(sc, base / "secure", progress=False, farm=FARM,
-                                     bus_plan=plan, on_start=attack.on_start)
+                                     bus_plan=plan, on_start=stolen.on_start)
         finally:
-            seen = attack.finish()
+            delivered = stolen.finish()
+        sc_b = _scenario(STEPS_B)
+        plan_b = secure_bus_plan(base / "certs-b", FARM, n)
+        compromised = CompromisedAgents(base / "certs-b", plan_b.connect, sc_b)
+        try:
+            attacked = run_distributed(
+                sc_b, base / "compromised", progress=False, farm=FARM, bus_plan=plan_b,
+                on_start=compromised.on_start,
+                faults=[Fault(0.0, "kill", LIAR), Fault(0.0, "kill", GREEDY)])
+        finally:
+            compromised.finish()
     finally:
         if old is None:
             os.environ.pop("WFDMPC_CACHE", None)
         else:
             os.environ["WFDMPC_CACHE"] = old
-    return sc, plain, secure, attack, seen, base
+    return sc, plain, secure, stolen, delivered, attacked, compromised, base
 
 
 def _records(run_dir: Path) -> dict[int, dict]:
@@ -195,8 +354,18 @@ def _records(run_dir: Path) -> dict[int, dict]:
     return {r["step"]: r for r in map(json.loads, lines)}
 
 
-def test_secure_run_completes_verified_with_the_plain_runs_metrics(runs) -> None:
-    sc, plain, secure, _, _, base = runs
+def _roles(run_dir: Path) -> dict[str, dict]:
+    return {p.stem: json.loads(p.read_text()) for p in (run_dir / "roles").glob("*.json")}
+
+
+def _denials(run_dir: Path) -> list[dict]:
+    path = run_dir / "logs" / "acl-denials.jsonl"
+    return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+
+
+def test_a_stolen_agent_certificate_changes_nothing_step_for_step(runs) -> None:
+    sc, plain, secure, stolen, _, _, _, base = runs
+    assert stolen.puts > 0
     for run in (plain, secure):
         assert run["status"] == "complete" and run["steps"] == STEPS
         assert run["verified_steps"] == STEPS
@@ -204,6 +373,7 @@ def test_secure_run_completes_verified_with_the_plain_runs_metrics(runs) -> None
         assert run["max_ct_gap_vs_centralized"] <= 1e-3
         assert run["ct_bound_violations"] == 0 and run["ct_rate_violations"] == 0
         assert run["steps_missed"] == 0 and run["setpoints_clamped"] == 0
+        assert run["admm_steps_skipped"] == 0 and run["agents_dropped"] == 0
     for key in METRICS:
         assert secure[key] == pytest.approx(plain[key], rel=1e-6), key
     a, b = _records(base / "plain"), _records(base / "secure")
@@ -211,33 +381,100 @@ def test_secure_run_completes_verified_with_the_plain_runs_metrics(runs) -> None
     for step in range(STEPS):  # the same ADMM iterations wherever neither hit a wall cap
         if a[step]["status"] == b[step]["status"] == "optimal":
             assert a[step]["iterations"] == b[step]["iterations"], step
+    # the plant learnt the live set of every step over TLS as over TCP (ADMM_DONE delivered)
+    for run_dir in (base / "plain", base / "secure"):
+        assert _roles(run_dir)["plant"]["admm_done_received"] == STEPS, run_dir
 
 
-def test_forged_messages_are_accepted_zero_times(runs) -> None:
-    sc, _, secure, attack, (forged, legit, witness_bad), base = runs
-    n = sc.plant.turbines.count
-    assert attack.rogue_puts > 0
-    assert sum(forged.values()) == 0, forged  # the router delivered none of them
+def test_the_router_denies_and_logs_every_attempt_and_only_the_attackers(runs) -> None:
+    _, plain, secure, _, delivered, _, _, base = runs
     keys = FarmKeys(FARM)
-    # ... while it did deliver the run's own traffic to the witness (so it was listening)
-    assert sum(legit[keys.setpoint(i)] for i in range(n)) >= n * (STEPS - 1)
-    assert legit[keys.admm_broadcast()] > 0
-    assert witness_bad == 0  # nor any malformed payload
-    assert not attack.token_seen  # the rogue's token was refused
-    roles = {p.stem: json.loads(p.read_text()) for p in (base / "secure" / "roles")
-             .glob("*.json")}
-    for name, report in roles.items():
-        off_control = {k: v for k, v in report["bad_by_reason"].items()
+    denials = _denials(base / "secure")
+    by_cn = {d["cn"] for d in denials}
+    assert by_cn <= {f"agent-{THIEF}", "rogue"}, by_cn  # no legit role was ever refused
+    puts = {d["key"] for d in denials if d["cn"] == f"agent-{THIEF}" and d["action"] == "Put"}
+    for key in (keys.control(), keys.plant_step(), keys.plant_end(), keys.setpoint(0),
+                keys.admm_iterate(1), keys.admm_broadcast(), keys.reference(), keys.admm_done(),
+                keys.measurement(5)):
+        assert key in puts, key
+    tokens = {d["key"] for d in denials if "Liveliness Token" in d["action"]}
+    assert keys.alive("agent", 99) in tokens
+    assert secure["acl_denials"] == sum(d["count"] for d in denials) > 0
+    assert plain["acl_denials"] is None  # no ACL, no log
+    # what the thief may not read never reached it; what an agent reads did
+    assert delivered[keys.measurement(THIEF)] > 0
+    for key in delivered:
+        topic = keys.parse(key).topic
+        assert topic in ("measurement", "admm_broadcast", "control", "plant_end"), key
+        assert keys.parse(key).turbine in (None, THIEF), key
+
+
+def test_roles_drop_and_count_control_they_must_not_obey(runs) -> None:
+    sc, _, secure, stolen, _, _, _, base = runs
+    n = sc.plant.turbines.count
+    roles = _roles(base / "secure")
+    keys = FarmKeys(FARM)
+    for name in ("plant", "aggregator", "reference", *(f"agent-{i}" for i in range(n))):
+        assert roles[name]["control_dropped"] == stolen.launcher_bad_control, name
+        assert roles[name]["bad_messages_dropped"] == stolen.launcher_malformed, name
+        off_control = {k for k in roles[name]["bad_by_reason"]
                        if not k.startswith(f"{keys.control()}|")}
-        assert off_control == {}, (name, off_control)
-    # the positive control: what the launcher may put does arrive, and is counted and dropped
-    for name in ("plant", "aggregator", *(f"agent-{i}" for i in range(n))):
-        assert roles[name]["bad_messages_dropped"] == attack.control_malformed, name
-    assert secure["bad_messages_dropped"] >= (n + 2) * attack.control_malformed
+        assert off_control == set(), (name, off_control)
+    assert secure["control_messages_dropped"] == (n + 3) * stolen.launcher_bad_control
 
 
-def test_unauthenticated_sessions_cannot_connect(runs) -> None:
-    _, _, _, attack, _, _ = runs
-    assert set(attack.refused) == {"no client certificate", "plain tcp"}
-    for what, err in attack.refused.items():
+def test_no_one_can_mint_a_certificate(runs) -> None:
+    _, _, _, stolen, _, _, _, base = runs
+    assert set(stolen.refused) == {"minted aggregator", "no client certificate", "plain tcp"}
+    for what, err in stolen.refused.items():
         assert "Unable to connect" in err, (what, err)
+    assert not stolen.token_seen
+    ca = x509.load_pem_x509_certificate((base / "certs" / "ca.pem").read_bytes())
+    ca_public = ca.public_key().public_bytes(serialization.Encoding.DER,
+                                             serialization.PublicFormat.SubjectPublicKeyInfo)
+    keys_seen = 0
+    for path in base.rglob("*"):  # certificates and run directories: no file holds the CA key
+        if path.is_file() and b"PRIVATE KEY" in path.read_bytes():
+            key = serialization.load_pem_private_key(path.read_bytes(), None)
+            keys_seen += 1
+            assert key.public_key().public_bytes(
+                serialization.Encoding.DER,
+                serialization.PublicFormat.SubjectPublicKeyInfo) != ca_public, path
+    assert keys_seen >= 2 * (sc_agents := 9) + 2, keys_seen  # noqa: F841 - every role's key
+
+
+def test_a_lying_agent_is_dropped_counted_and_excluded(runs) -> None:
+    _, _, _, _, _, attacked, compromised, base = runs
+    assert not compromised.errors, compromised.errors
+    assert compromised.sent["lying iterate"] >= 3
+    agg = _roles(base / "compromised")["aggregator"]
+    assert agg["messages_dropped_by_reason"]["implausible iterate power"] >= 3
+    assert attacked["agents_excluded_for_lying"] == [LIAR]
+    assert attacked["aggregator_messages_dropped"] >= 3
+    assert any(d["turbine"] == LIAR and d["reason"] == "implausible iterates"
+               for d in agg["dropped"])
+    # the farm goes on: ADMM converges without the liar (at most the step it was excluded in
+    # runs into a cap), every step verified
+    counts = attacked["admm_status_counts"]
+    assert counts.get("optimal", 0) >= attacked["admm_steps"] - 2, counts
+    assert attacked["max_ct_gap_vs_centralized"] <= 1e-2
+
+
+def test_the_plant_clamps_and_counts_greedy_setpoints(runs) -> None:
+    sc, _, _, _, _, attacked, compromised, _ = runs
+    assert compromised.sent["greedy setpoint"] >= 2
+    assert attacked["setpoints_clamped"] >= 2
+    assert attacked["setpoint_rate_violations"] + attacked["setpoint_bound_violations"] >= 2
+    # nothing the plant applied stepped C'_T by more than the rate limit (plus the tolerance
+    # honest agents need: they compute P* with their estimated wind speed)
+    assert attacked["applied_ct_step_max"] <= sc.control.dct_max * (1 + RATE_TOLERANCE) + 1e-9
+    assert attacked["implied_ct_step_max"] > 1.0  # what the greedy agent asked for
+    assert attacked["ct_bound_violations"] == 0
+
+
+def test_an_operator_abort_stops_the_farm_and_the_run_says_so(runs) -> None:
+    _, _, _, _, _, attacked, compromised, _ = runs
+    assert compromised.aborted_at is not None
+    assert attacked["status"] == "aborted"
+    assert "STOP on control" in attacked["aborted"]
+    assert ABORT_AT <= attacked["steps"] <= ABORT_AT + 1 < STEPS_B

@@ -1,0 +1,52 @@
+"""The plant's setpoint guard and the aggregator's plausibility check, on numbers."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from agents.plausibility import LIE_LIMIT, LiarBook, PowerEnvelope
+from agents.setpoint_guard import RATE_TOLERANCE, SetpointGuard
+
+KAPPA = 1.2e4  # W per (m/s)³
+GUARD = SetpointGuard(ct_min=0.1, ct_max=2.0, dct_max=0.2, kappa_P=KAPPA, rated_power_W=5e6)
+
+
+def test_an_honest_setpoint_passes_bit_for_bit() -> None:
+    U, prev = 6.0, 1.2
+    p = KAPPA * U**3 * (prev + 0.2 * (1 + 0.5 * RATE_TOLERANCE))  # within limit + tolerance
+    a = GUARD.admit(p, U, prev)
+    assert a.power_W == p and not a.clamped
+
+
+@pytest.mark.parametrize("p_W, bound, rate, want_ct", [
+    (0.0, True, True, 1.0),  # P* = 0: below ct_min, and a step of −1.1 (clamped to −0.2)
+    (1e9, False, True, 1.4),  # 1 GW: rated cap (C'_T 1.93), a step of +0.73
+    (KAPPA * 216 * 1.7, False, True, 1.4),  # a plain jump of 0.5
+])
+def test_a_setpoint_beyond_bounds_or_rate_is_clamped_and_counted(p_W, bound, rate, want_ct):
+    U, prev = 6.0, 1.2
+    a = GUARD.admit(p_W, U, prev)
+    assert a.clamped and a.bound_violation is bound and a.rate_violation is rate
+    assert a.ct == pytest.approx(want_ct)
+    assert a.power_W == pytest.approx(KAPPA * U**3 * want_ct)
+    assert abs(a.ct - prev) <= GUARD.dct_max + 1e-12
+
+
+def test_claimed_power_outside_the_measured_envelope_is_implausible() -> None:
+    env = PowerEnvelope(kappa_P=KAPPA, ct_min=0.1, ct_max=2.0)
+    U, ct = 8.0, 1.5
+    P_meas = KAPPA * U**3 * ct
+    honest = np.full(10, KAPPA * U**3 * 1.9)
+    assert env.plausible(honest, U, P_meas, ct)
+    assert not env.plausible(honest + 5e6, U, P_meas, ct)  # 5 MW more than real
+    assert not env.plausible(np.full(10, -1e6), U, P_meas, ct)
+    lo, hi = env.bounds_W(U, P_meas, ct)
+    assert lo < KAPPA * U**3 * 0.1 and hi > KAPPA * U**3 * 2.0
+
+
+def test_an_agent_is_excluded_at_its_lie_limit_once() -> None:
+    book = LiarBook()
+    hits = [book.lied(4) for _ in range(LIE_LIMIT + 2)]
+    assert hits == [False] * (LIE_LIMIT - 1) + [True, False, False]
+    assert book.excluded == {4}
