@@ -156,8 +156,11 @@ class Aggregator:
                 msg.power_W, m.U_disk_ms, m.power_W, m.ct_applied):
             return True
         self.messages_dropped["implausible iterate power"] += 1
-        if self.liars.lied(i):
-            self._drop(i, "implausible iterates", time.monotonic())
+        # like an agent that fell silent: out of this step at once (no wait for a timeout);
+        # back at its next start-of-step iterate, unless it has now lied LIE_LIMIT times
+        banned = self.liars.lied(i)
+        self._drop(i, "implausible iterates" if banned else "implausible iterate",
+                   time.monotonic())
         return False
 
     def on_liveness(self, ev: Liveness, now: float) -> None:
@@ -317,7 +320,8 @@ class Aggregator:
                "objective_cent": r.objective_cent, "central_wall_s": r.central_wall_s,
                "central_status": r.status}
         self.records.append(rec)
-        if np.isfinite(r.max_ct_gap) and r.max_ct_gap > VERIFY_GAP_CT:
+        rec["verify_gap"] = bool(np.isfinite(r.max_ct_gap) and r.max_ct_gap > VERIFY_GAP_CT)
+        if rec["verify_gap"]:
             self.verify_gap_steps.append({"step": r.step, "max_ct_gap": r.max_ct_gap,
                                           "farthest_turbine": r.farthest_turbine})
         return Verification(

@@ -9,10 +9,10 @@ the agent's estimator uses); K_lo and K_hi are the smaller and the larger of the
 power is no bound here: an ADMM iterate's power may exceed it while the price has not yet
 enforced the cap. ``rel`` covers the gap between the agent's estimated U and the measured one
 (on wfsim-9turb the planned-to-implied command ratio, (Û/U)³, ranged 0.92..1.02) and sensor
-noise; ``abs`` the solver's tolerance. An agent with :data:`LIE_LIMIT` dropped iterates is
-excluded from the ADMM for the rest of the run, exactly like an agent that left (its turbine
-holds its last setpoint); an agent that lies once in a while still cannot move the farm, since
-every lie is dropped.
+noise; ``abs`` the solver's tolerance. Each lie takes the agent out of the step at once, as if it
+had left (the step re-opens over the others); with :data:`LIE_LIMIT` lies it is excluded for the
+rest of the run (its turbine holds its last setpoint); an agent that lies once in a while still
+cannot move the farm, since every lie is dropped.
 """
 
 from __future__ import annotations

@@ -6,19 +6,21 @@ only its claim; what moves the rotor is P*. So the plant checks the C'_T that P*
 
 * below ``(1 − r) ct_min`` or (below rated power) above ``(1 + r) ct_max``: a bound violation;
 * more than ``(1 + t) dct_max`` away from the command applied at the previous step: a rate
-  violation;
+  violation (from a turbine's second setpoint on: the first follows the spin-up's command,
+  which no estimate was involved in);
 
 and clamps a violating command into ``[ct_min, ct_max] ∩ [c_prev − dct_max, c_prev + dct_max]``,
 applying the power of the clamped command instead. A setpoint that passes is applied as sent
 (bit for bit). ``t`` and ``r`` are there because an honest agent computes P* with its
 *estimated* U, the turbine converts with the true one (and the estimate moves while the Kalman
-filter settles): on wfsim-9turb the implied command's step reached 0.224 (120 s, centralized) and
-above 0.3 in the first steps of a distributed run, against dct_max = 0.2, and its ratio to the
-planned command ranged 0.92..1.02; so the defaults :data:`RATE_TOLERANCE` = 1 (a step of up to
-2 dct_max passes) and :data:`BOUND_TOLERANCE` = 0.15 leave honest setpoints alone and catch
-gross ones (an attack that swings C'_T by 1.9 in one step, or P* = 0 / 1 GW). A subtler lie
-hides in that band; the aggregator's checks (:mod:`agents.plausibility`) and the verifier see
-the agent's other messages.
+filter settles): on wfsim-9turb the implied command's step reached 0.224 (120 s, centralized)
+and 0.28 in the first steps of a distributed run (0.39 from the spin-up command to the first
+setpoint), against dct_max = 0.2, and its ratio to the planned command ranged 0.92..1.02; so the
+defaults :data:`RATE_TOLERANCE` = 1 (a step of up to 2 dct_max passes) and
+:data:`BOUND_TOLERANCE` = 0.15 leave honest setpoints alone and catch gross ones (an attack that
+swings C'_T by 1.9 in one step, or P* = 0 / 1 GW). A subtler lie hides in that band; the
+aggregator's checks (:mod:`agents.plausibility`) and the verifier see the agent's other
+messages.
 """
 
 from __future__ import annotations
@@ -57,15 +59,20 @@ class SetpointGuard:
     rate_tolerance: float = RATE_TOLERANCE
     bound_tolerance: float = BOUND_TOLERANCE
 
-    def admit(self, power_W: float, U_disk_mps: float, ct_prev: float) -> Admitted:
+    def admit(self, power_W: float, U_disk_mps: float, ct_prev: float | None) -> Admitted:
         """Check P* (W) for a rotor at ``U_disk_mps`` whose last applied command was
-        ``ct_prev``; return what to apply."""
+        ``ct_prev`` (None: no setpoint admitted yet, so no rate to check); return what to
+        apply."""
         k = self.kappa_P * max(U_disk_mps, _U_MIN_MPS) ** 3
         raw = power_W / k
         capped = min(raw, self.rated_power_W / k) if self.rated_power_W > 0 else raw
         r = self.bound_tolerance
         bound = raw < (1 - r) * self.ct_min or capped > (1 + r) * self.ct_max
         c = min(max(capped, self.ct_min), self.ct_max)  # the turbine's own conversion
+        if ct_prev is None:  # the first setpoint: bounds only
+            if not bound:
+                return Admitted(power_W, c, False, False, 0.0)
+            return Admitted(k * c, c, True, False, 0.0)
         rate = abs(c - ct_prev) > (1 + self.rate_tolerance) * self.dct_max
         if not (bound or rate):
             return Admitted(power_W, c, False, False, abs(c - ct_prev))

@@ -75,6 +75,7 @@ class PlantServer:
                                    self.params.kappa_P, sc.plant.turbines.rated_power_W)
         self.control = ControlGuard(ctx.keys, sc.controlled_steps, self.h)
         self.aborted = ""  # why the run was aborted ("" = it was not)
+        self.guarded: set[int] = set()  # turbines that have had a setpoint admitted
         self.started = False
         self.fresh: dict[int, Setpoint] = {}
         self.decided: set[int] | None = None  # the ADMM live set of this step, once announced
@@ -118,7 +119,9 @@ class PlantServer:
         U = self.farm.measure().U_disk_ms  # the speeds the turbines convert P* with now
         for i, sp in fresh.items():
             p_W, self.ct_cmd[i] = self._admit(sp)
-            a = self.guard.admit(p_W, float(U[i]), float(ct_prev[i]))
+            prev = float(ct_prev[i]) if i in self.guarded else None
+            self.guarded.add(i)
+            a = self.guard.admit(p_W, float(U[i]), prev)
             clamped = a.clamped or p_W != sp.power_setpoint_W
             self.setpoints_clamped += int(clamped)
             self.setpoint_bound_violations += int(a.bound_violation)

@@ -50,3 +50,11 @@ def test_an_agent_is_excluded_at_its_lie_limit_once() -> None:
     hits = [book.lied(4) for _ in range(LIE_LIMIT + 2)]
     assert hits == [False] * (LIE_LIMIT - 1) + [True, False, False]
     assert book.excluded == {4}
+
+
+def test_the_first_setpoint_is_checked_against_the_bounds_only() -> None:
+    U = 6.0
+    p = KAPPA * U**3 * 1.9  # far from any previous command, but there is none yet
+    assert not GUARD.admit(p, U, None).clamped
+    a = GUARD.admit(0.0, U, None)
+    assert a.bound_violation and not a.rate_violation and a.ct == GUARD.ct_min

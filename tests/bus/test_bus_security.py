@@ -184,7 +184,7 @@ def test_acl_put_rights_match_the_role_table() -> None:
         ("operator", f"{p}/control"): True,
         ("monitor", f"{p}/control"): False,
         ("monitor", f"{p}/log/monitor/x"): False,  # the monitor publishes nothing
-        ("launcher", f"{p}/launcher/fault"): True,
+        ("launcher", f"{p}/fault"): True,
         ("reference", f"{p}/reference"): True,
         ("reference", f"{p}/plant/setpoint/0"): False,
         ("recorder", f"{p}/log/recorder/main"): True,
@@ -216,7 +216,7 @@ def test_acl_put_rights_match_the_role_table() -> None:
         ("reference", f"{p}/plant/step"): True,
         ("reference", f"{p}/plant/setpoint/*"): False,
         ("monitor", f"{p}/verify"): True,
-        ("monitor", f"{p}/launcher/fault"): True,
+        ("monitor", f"{p}/fault"): True,
         ("monitor", f"{p}/admm/iterate/*"): False,
         ("launcher", f"{p}/plant/step"): True,
         ("rogue", f"{p}/plant/setpoint/0"): False,

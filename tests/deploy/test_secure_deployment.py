@@ -77,9 +77,14 @@ METRICS = ("rms_tracking_error_W", "dF_N", "eF_N", "del_m4_N", "del_m10_N",
            "farm_power_mean_W")
 
 
-def _scenario(steps: int):
+def _scenario(steps: int, uncapped: bool = False):
+    """wfsim-9turb for ``steps`` steps; ``uncapped``: wall-time caps and timeouts far beyond
+    what a loaded machine needs, so that every ADMM step ends on its residuals (or the
+    iteration cap) and two runs can be compared step for step."""
+    caps = ["distributed.max_wall_s=30.0", "distributed.iteration_timeout_s=20.0",
+            "distributed.step_timeout_s=120.0"] if uncapped else []
     return with_overrides(load_scenario("wfsim-9turb"),
-                          [f"run.duration_s={float(steps)}", "plant.time.spinup_s=150.0"])
+                          [f"run.duration_s={float(steps)}", "plant.time.spinup_s=150.0", *caps])
 
 
 def _control_attacks(keys: FarmKeys, h: float) -> list[tuple[str, Control]]:
@@ -128,23 +133,26 @@ class StolenCertificate:
         self.opened: list[Endpoint] = []
         self.thread: threading.Thread | None = None
         self.thief: Endpoint | None = None
+        self.ears: Endpoint | None = None
         self.launcher: Endpoint | None = None
 
     def on_start(self, launcher: Endpoint) -> None:
         keys, limits = launcher.keys, Limits(self.n, self.m)
         self.launcher = launcher
-        # the thief declares the token of a turbine that is not its own, subscribes to what an
-        # agent may read and to what it may not
-        self.thief = Endpoint(role_settings(self.cert_dir, f"agent-{THIEF}", (self.endpoint,)),
-                              keys, "agent", 99, limits)
-        self.opened.append(self.thief)
+        # the thief declares the token of a turbine that is not its own; its ears (a second
+        # session with the same certificate that puts nothing, so that whatever it receives came
+        # through the router) subscribe to what an agent may read and to what it may not
+        settings = role_settings(self.cert_dir, f"agent-{THIEF}", (self.endpoint,))
+        self.thief = Endpoint(settings, keys, "agent", 99, limits)
+        self.ears = Endpoint(settings, keys, "agent", "ears", limits, announce=False)
+        self.opened += [self.thief, self.ears]
         for sel, kind in [*keys.subscriptions("agent", (THIEF,)),
                           (keys.admm_iterates(), Kind.ADMM_ITERATE),
                           (keys.setpoints(), Kind.SETPOINT),
                           (keys.measurements(), Kind.MEASUREMENT),
                           (keys.plant_step(), Kind.CONTROL),
                           (keys.verification(), Kind.VERIFICATION)]:
-            self.thief.subscribe(sel, kind)
+            self.ears.subscribe(sel, kind)
         # the launcher may put control, but not these (each role must drop and count them)
         for msg in (Control(step=2, time_s=2 * self.h, command=Command.STEP),
                     Control(step=5, time_s=5 * self.h, command=Command.START)):
@@ -216,13 +224,12 @@ class StolenCertificate:
                 self.refused[what] = str(err)
 
     def finish(self) -> Counter[str]:
-        """Messages per key the thief was delivered."""
+        """Messages per key the thief was delivered (by the router)."""
         self.stop.set()
         if self.thread is not None:
             self.thread.join(timeout=10)
         got: Counter[str] = Counter()
-        assert self.thief is not None
-        for event in self.thief.drain():
+        for event in self.ears.drain() if self.ears is not None else []:
             if isinstance(event, Received):
                 got[event.key] += 1
         for bus in reversed(self.opened):
@@ -283,8 +290,12 @@ class CompromisedAgents:
                         if m.command is Command.STOP:
                             return
                         continue
-                    out = (agent.on_measurement(m) if isinstance(m, Measurement)
-                           else agent.on_broadcast(m) if isinstance(m, AdmmBroadcast) else [])
+                    try:
+                        out = (agent.on_measurement(m) if isinstance(m, Measurement)
+                               else agent.on_broadcast(m) if isinstance(m, AdmmBroadcast)
+                               else [])
+                    except ValueError:  # as the real agent: a broadcast of a step it is not in
+                        continue
                     for key, msg in out:
                         bus.publish(key, self._tamper(msg) if turbine == LIAR or
                                     isinstance(msg, Setpoint) else msg)  # type: ignore[arg-type]
@@ -321,7 +332,7 @@ def runs(tmp_path_factory):
     old = os.environ.get("WFDMPC_CACHE")
     os.environ["WFDMPC_CACHE"] = str(shared_cache(tmp_path_factory))
     try:
-        sc = _scenario(STEPS)
+        sc = _scenario(STEPS, uncapped=True)
         n, m, h = sc.plant.turbines.count, sc.control.horizon, sc.plant.time.h
         plain = run_distributed(sc, base / "plain", progress=False, farm=FARM)
         plan = secure_bus_plan(base / "certs", FARM, n, extra_cns=("rogue",))
@@ -378,9 +389,10 @@ def test_a_stolen_agent_certificate_changes_nothing_step_for_step(runs) -> None:
         assert secure[key] == pytest.approx(plain[key], rel=1e-6), key
     a, b = _records(base / "plain"), _records(base / "secure")
     assert sorted(a) == sorted(b) == list(range(STEPS))
-    for step in range(STEPS):  # the same ADMM iterations wherever neither hit a wall cap
-        if a[step]["status"] == b[step]["status"] == "optimal":
-            assert a[step]["iterations"] == b[step]["iterations"], step
+    for step in range(STEPS):  # the same ADMM iterations, status and answer, step by step
+        assert a[step]["status"] == b[step]["status"], step
+        assert a[step]["iterations"] == b[step]["iterations"], step
+        assert b[step]["max_ct_gap"] == pytest.approx(a[step]["max_ct_gap"], rel=1e-3, abs=1e-9)
     # the plant learnt the live set of every step over TLS as over TCP (ADMM_DONE delivered)
     for run_dir in (base / "plain", base / "secure"):
         assert _roles(run_dir)["plant"]["admm_done_received"] == STEPS, run_dir

@@ -29,5 +29,5 @@ def test_role_templates_load_once_the_placeholder_is_filled(tmp_path: Path) -> N
     router = json.loads((SECURE / "router.json5").read_text())
     assert router["access_control"]["default_permission"] == "deny"
     assert {s["cert_common_names"][0] for s in router["access_control"]["subjects"]} == {
-        "plant", "aggregator", "reference", "launcher", "recorder", "agent-0", "agent-1",
-        "agent-2"}
+        "plant", "aggregator", "reference", "launcher", "operator", "recorder", "monitor",
+        "agent-0", "agent-1", "agent-2"}

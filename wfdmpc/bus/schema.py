@@ -199,8 +199,8 @@ class AdmmDone:
 
 @dataclass(frozen=True, eq=False)
 class FaultEvent:
-    """Launcher → monitor: a fault injected into turbine ``turbine``'s agent at step ``step``;
-    ``fault`` is an index of :data:`FAULT_CODES`, ``duration_s`` the freeze length (else 0)."""
+    """Launcher → monitors: a fault was injected into turbine ``turbine``'s agent at step
+    ``step``; ``fault`` is a code of FAULT_CODES, ``duration_s`` the planned freeze (else 0)."""
 
     KIND: ClassVar[Kind] = Kind.FAULT_EVENT
     step: int
@@ -210,8 +210,9 @@ class FaultEvent:
     duration_s: float
 
 
-# Fault kinds in the order of their codes on the wire (FaultEvent.fault).
-FAULT_CODES: tuple[str, ...] = ("kill", "freeze", "restart")
+# Fault kinds in the order of their codes on the wire (FaultEvent.fault); "thaw" is the end of a
+# freeze (SIGCONT).
+FAULT_CODES: tuple[str, ...] = ("kill", "freeze", "thaw", "restart")
 
 # SolveStatus values in the order of their codes on the wire (AdmmDone.status).
 STATUS_CODES: tuple[str, ...] = ("optimal", "optimal_inaccurate", "max_iterations", "time_limit",
@@ -318,7 +319,7 @@ SPECS: dict[Kind, KindSpec] = {
     )),
     Kind.FAULT_EVENT: KindSpec(FaultEvent, "required", False, (
         ScalarSpec("fault", 0, len(FAULT_CODES) - 1, "", "int"),
-        ScalarSpec("duration_s", 0.0, TIME_BOUND_S, "s"),
+        ScalarSpec("duration_s", 0.0, 1e6, "s"),
     )),
 }
 KIND_OF_CLASS: dict[type, Kind] = {spec.cls: kind for kind, spec in SPECS.items()}

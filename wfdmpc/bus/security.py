@@ -3,26 +3,20 @@
 Trust model. Every process joins the bus as a Zenoh *client* of one *router* over mutual TLS
 (``tls/<host>:<port>``, both sides present a certificate signed by the deployment CA). The
 router enforces an access-control list keyed on the certificate common name (CN) of each
-link, so the bus only carries what a role is entitled to publish:
+link, so the bus only carries what a role is entitled to publish.
 
-=================  ==========================================================================
-CN                 may put (below ``wfdmpc/<farm>/``) — and declare its own ``alive`` token
-=================  ==========================================================================
-``plant``          ``plant/meas/*``, ``control``
-``agent-<i>``      ``plant/setpoint/<i>``, ``agent/stepdata/<i>``, ``admm/iterate/<i>``,
-                   ``control`` (READY); only its own turbine ``i``
-``aggregator``     ``admm/broadcast``, ``verify``, ``plant/setpoint/*`` (central controller)
-``reference``      ``reference``, ``control``
-``launcher``       ``control``
-``recorder``       (nothing but logs)
-=================  ==========================================================================
-
-and every role may put ``log/<role>/<id>`` and ``result/<role>/<id>`` of its own role. Any
-member may subscribe to (and is delivered) everything of its farm. Everything else is denied:
-a link with an unknown CN (signed by the CA, e.g. ``rogue``) can neither publish nor receive;
-a link whose certificate is not signed by the CA, or that has none, or plain TCP, cannot even
-connect. Role sessions must be clients: peers would mesh directly with each other (gossip)
-and their direct links would bypass the router's ACL.
+Who may put and subscribe to what comes from the topic table (:mod:`wfdmpc.bus.topics`), per
+certificate CN: ``plant``, ``aggregator``, ``reference``, ``launcher``, ``operator``, ``recorder``,
+``monitor`` (subscribe only) and ``agent-<i>`` (its own turbine's per-turbine keys only). A role
+may put the topics it publishes (and its own log/result keys), declare its own liveliness token,
+declare subscribers on and be delivered the topics it subscribes to, and watch every token;
+everything else is denied (and, with ``--deny-log``, logged by the router): a link with an
+unknown CN (signed by the CA, e.g. ``rogue``) can neither publish nor receive; a link whose
+certificate is not signed by the CA, or that has none, or plain TCP, cannot even connect. Role
+sessions must be clients: peers would mesh directly with each other (gossip) and their direct
+links would bypass the router's ACL. The CA's private key is discarded once the certificates
+are signed (or kept outside the certificate directory with ``--ca-key-out``): a role that could
+read it could mint any other role's certificate.
 
 Certificates use ECDSA P-256 keys (PKCS#8 PEM, mode 0600) made with the ``cryptography``
 package in-process (no openssl command line to parse, SANs set without config files).
@@ -30,6 +24,7 @@ package in-process (no openssl command line to parse, SANs set without config fi
 Command line::
 
     python -m wfdmpc.bus.security gen-certs DIR --farm F --agents N [--host 127.0.0.1 ...]
+                                            [--ca-key-out PATH]
     python -m wfdmpc.bus.security router DIR --listen tls/127.0.0.1:7447 [--no-acl]
     python -m wfdmpc.bus.security acl --farm F --agents N
 """

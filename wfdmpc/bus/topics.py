@@ -78,7 +78,7 @@ TOPICS: Final[tuple[Topic, ...]] = (
     Topic("plant_end", "plant/end", Kind.CONTROL, ("plant",),
           ("agent", "aggregator", "reference", "launcher", "operator", "recorder", "monitor"),
           "STOP: the run is over"),
-    Topic("fault_event", "launcher/fault", Kind.FAULT_EVENT, ("launcher",),
+    Topic("fault_event", "fault", Kind.FAULT_EVENT, ("launcher",),
           ("recorder", "monitor"), "a fault the launcher injected"),
 )
 

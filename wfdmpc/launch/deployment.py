@@ -29,7 +29,7 @@ from wfdmpc.launch.supervisor import ProcessGroup
 if TYPE_CHECKING:
     from wfdmpc.bus.endpoint import Endpoint
 
-ROUTER_WAIT_S = 20.0
+ROUTER_WAIT_S = 60.0  # a secure router on a loaded 2-core machine took over 20 s to listen
 ACL_DENIAL_LOG = "acl-denials.jsonl"  # under DIR/logs/: what the secure router refused
 SHUTDOWN_WAIT_S = 30.0
 
@@ -220,7 +220,7 @@ def _drive(bus, group: ProcessGroup, scenario: Scenario, faults: list[Fault],
 
 
 def _announce_fault(bus, f: Fault, step: int, t_s: float) -> None:
-    """Publish an injected fault on ``launcher/fault`` (a monitor subscribes to it)."""
+    """Publish an injected fault on ``fault`` (a monitor subscribes to it)."""
     from wfdmpc.bus.schema import FAULT_CODES, FaultEvent
 
     bus.publish(bus.keys.fault_event(), FaultEvent(

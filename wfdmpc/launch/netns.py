@@ -61,9 +61,10 @@ def drive(settings: BusSettings, scenario: Scenario, farm: str = DEFAULT_FARM,
     ``run_timeout_s`` bounds the run after START (s).
     """
     from wfdmpc.bus.codec import Limits
+    from wfdmpc.bus.control_guard import ControlGuard
     from wfdmpc.bus.endpoint import Endpoint, Liveness, Received
     from wfdmpc.bus.keys import FarmKeys
-    from wfdmpc.bus.schema import Command, Control, Kind
+    from wfdmpc.bus.schema import Command, Control
 
     keys = FarmKeys(farm)
     n = scenario.plant.turbines.count
@@ -73,7 +74,9 @@ def drive(settings: BusSettings, scenario: Scenario, farm: str = DEFAULT_FARM,
     t0 = time.monotonic()
     with Endpoint(settings, keys, "launcher", LAUNCHER_ID,
                   Limits(n, scenario.control.horizon)) as bus:
-        bus.subscribe(keys.control(), Kind.CONTROL)
+        for sel, kind in keys.subscriptions("launcher"):
+            bus.subscribe(sel, kind)
+        guard = ControlGuard(keys, steps, scenario.plant.time.h)
         need = needed_tokens(n)
         while not need <= bus.alive_peers():
             if time.monotonic() - t0 > wait_s:
@@ -91,6 +94,8 @@ def drive(settings: BusSettings, scenario: Scenario, farm: str = DEFAULT_FARM,
             if not (isinstance(event, Received) and isinstance(event.message, Control)):
                 continue
             msg = event.message
+            if not guard.admit(event.key, msg):
+                continue  # counted by the guard: a step no plant would announce
             if msg.command is Command.STEP:
                 done = max(done, msg.step + 1)
             elif msg.command is Command.STOP:
