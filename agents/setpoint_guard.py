@@ -6,8 +6,8 @@ only its claim; what moves the rotor is P*. So the plant checks the C'_T that P*
 
 * below ``(1 − r) ct_min`` or (below rated power) above ``(1 + r) ct_max``: a bound violation;
 * more than ``(1 + t) dct_max`` away from the command applied at the previous step: a rate
-  violation (from a turbine's second setpoint on: the first follows the spin-up's command,
-  which no estimate was involved in);
+  violation (``t`` = :data:`FIRST_RATE_TOLERANCE` for a turbine's first setpoint, which follows
+  the spin-up's command, one no estimate was involved in);
 
 and clamps a violating command into ``[ct_min, ct_max] ∩ [c_prev − dct_max, c_prev + dct_max]``,
 applying the power of the clamped command instead. A setpoint that passes is applied as sent
@@ -28,6 +28,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 RATE_TOLERANCE = 1.0  # on the rate limit, relative to dct_max
+FIRST_RATE_TOLERANCE = 2.0  # the same for a turbine's first setpoint (measured: 0.39 = 1.97 dct)
 BOUND_TOLERANCE = 0.15  # on the bounds, relative
 _U_MIN_MPS = 1e-6  # as the turbine's conversion: no division by a zero speed
 
@@ -59,21 +60,18 @@ class SetpointGuard:
     rate_tolerance: float = RATE_TOLERANCE
     bound_tolerance: float = BOUND_TOLERANCE
 
-    def admit(self, power_W: float, U_disk_mps: float, ct_prev: float | None) -> Admitted:
+    def admit(self, power_W: float, U_disk_mps: float, ct_prev: float,
+              first: bool = False) -> Admitted:
         """Check P* (W) for a rotor at ``U_disk_mps`` whose last applied command was
-        ``ct_prev`` (None: no setpoint admitted yet, so no rate to check); return what to
-        apply."""
+        ``ct_prev`` (``first``: the turbine's first setpoint); return what to apply."""
         k = self.kappa_P * max(U_disk_mps, _U_MIN_MPS) ** 3
         raw = power_W / k
         capped = min(raw, self.rated_power_W / k) if self.rated_power_W > 0 else raw
         r = self.bound_tolerance
         bound = raw < (1 - r) * self.ct_min or capped > (1 + r) * self.ct_max
         c = min(max(capped, self.ct_min), self.ct_max)  # the turbine's own conversion
-        if ct_prev is None:  # the first setpoint: bounds only
-            if not bound:
-                return Admitted(power_W, c, False, False, 0.0)
-            return Admitted(k * c, c, True, False, 0.0)
-        rate = abs(c - ct_prev) > (1 + self.rate_tolerance) * self.dct_max
+        t = FIRST_RATE_TOLERANCE if first else self.rate_tolerance
+        rate = abs(c - ct_prev) > (1 + t) * self.dct_max
         if not (bound or rate):
             return Admitted(power_W, c, False, False, abs(c - ct_prev))
         step = abs(c - ct_prev)

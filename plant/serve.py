@@ -119,9 +119,8 @@ class PlantServer:
         U = self.farm.measure().U_disk_ms  # the speeds the turbines convert P* with now
         for i, sp in fresh.items():
             p_W, self.ct_cmd[i] = self._admit(sp)
-            prev = float(ct_prev[i]) if i in self.guarded else None
+            a = self.guard.admit(p_W, float(U[i]), float(ct_prev[i]), first=i not in self.guarded)
             self.guarded.add(i)
-            a = self.guard.admit(p_W, float(U[i]), prev)
             clamped = a.clamped or p_W != sp.power_setpoint_W
             self.setpoints_clamped += int(clamped)
             self.setpoint_bound_violations += int(a.bound_violation)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from agents.plausibility import LIE_LIMIT, LiarBook, PowerEnvelope
-from agents.setpoint_guard import RATE_TOLERANCE, SetpointGuard
+from agents.setpoint_guard import FIRST_RATE_TOLERANCE, RATE_TOLERANCE, SetpointGuard
 
 KAPPA = 1.2e4  # W per (m/s)³
 GUARD = SetpointGuard(ct_min=0.1, ct_max=2.0, dct_max=0.2, kappa_P=KAPPA, rated_power_W=5e6)
@@ -52,9 +52,10 @@ def test_an_agent_is_excluded_at_its_lie_limit_once() -> None:
     assert book.excluded == {4}
 
 
-def test_the_first_setpoint_is_checked_against_the_bounds_only() -> None:
-    U = 6.0
-    p = KAPPA * U**3 * 1.9  # far from any previous command, but there is none yet
-    assert not GUARD.admit(p, U, None).clamped
-    a = GUARD.admit(0.0, U, None)
-    assert a.bound_violation and not a.rate_violation and a.ct == GUARD.ct_min
+def test_the_first_setpoint_may_step_farther_but_not_far() -> None:
+    U, spun_up = 6.0, 2.0
+    p = KAPPA * U**3 * (spun_up - 0.2 * (1 + FIRST_RATE_TOLERANCE) + 0.01)
+    assert not GUARD.admit(p, U, spun_up, first=True).clamped
+    assert GUARD.admit(p, U, spun_up).rate_violation  # the same step later is too far
+    a = GUARD.admit(0.0, U, spun_up, first=True)
+    assert a.bound_violation and a.rate_violation and a.ct == pytest.approx(1.8)

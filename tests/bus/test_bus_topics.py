@@ -108,3 +108,20 @@ def test_denial_parser_keeps_real_denials_and_skips_cache_evaluations() -> None:
     p = DenialParser()
     got = [d for d in map(p.feed, lines) if d is not None]
     assert got == [("agent-0", "Put", "ingress", "k/a"), ("agent-0", "Put", "ingress", "k/b")]
+
+
+def test_an_agent_host_gets_exactly_its_own_turbines_keys() -> None:
+    hosts = {0: (0, 1), 1: (2, 3, 4)}
+    acl = build_acl("tt", N, hosts)
+    for i in range(N):
+        mine = i in hosts[1]
+        assert _allowed(acl, "host-1", "put", "ingress", KEYS.setpoint(i)) is mine, i
+        assert _allowed(acl, "host-1", "put", "ingress", KEYS.admm_iterate(i)) is mine, i
+        assert _allowed(acl, "host-1", "put", "egress", KEYS.measurement(i)) is mine, i
+        assert _allowed(acl, "host-1", "liveliness_token", "ingress",
+                        KEYS.alive("agent", i)) is mine, i
+    assert _allowed(acl, "host-1", "liveliness_token", "ingress", KEYS.alive("host", 1))
+    assert not _allowed(acl, "host-1", "liveliness_token", "ingress", KEYS.alive("host", 0))
+    assert not _allowed(acl, "host-1", "put", "ingress", KEYS.control())
+    with pytest.raises(ValueError, match="agent host"):
+        build_acl("tt", N, {0: (0, 1), 1: (1, 2)})  # a turbine in two hosts

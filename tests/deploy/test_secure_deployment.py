@@ -40,7 +40,7 @@ from cryptography.hazmat.primitives import hashes, serialization
 from cryptography.x509.oid import NameOID
 from deploy_runs import shared_cache
 
-from agents.setpoint_guard import RATE_TOLERANCE
+from agents.setpoint_guard import FIRST_RATE_TOLERANCE
 from agents.turbine_agent import TurbineAgent
 from wfdmpc.bus.codec import Limits, encode
 from wfdmpc.bus.endpoint import Endpoint, Received
@@ -479,7 +479,8 @@ def test_the_plant_clamps_and_counts_greedy_setpoints(runs) -> None:
     assert attacked["setpoint_rate_violations"] + attacked["setpoint_bound_violations"] >= 2
     # nothing the plant applied stepped C'_T by more than the rate limit (plus the tolerance
     # honest agents need: they compute P* with their estimated wind speed)
-    assert attacked["applied_ct_step_max"] <= sc.control.dct_max * (1 + RATE_TOLERANCE) + 1e-9
+    limit = sc.control.dct_max * (1 + FIRST_RATE_TOLERANCE)  # the widest the guard lets pass
+    assert attacked["applied_ct_step_max"] <= limit + 1e-9
     assert attacked["implied_ct_step_max"] > 1.0  # what the greedy agent asked for
     assert attacked["ct_bound_violations"] == 0
 

@@ -73,10 +73,34 @@ def agent_cn(turbine: int) -> str:
     return f"agent-{turbine}"
 
 
-def role_cns(n_agents: int) -> tuple[str, ...]:
-    """Every role CN of a farm with ``n_agents`` agents (the router's CN excluded)."""
+# host id → the turbines an agent host holds (one process, several whole agents)
+AgentHosts = dict[int, tuple[int, ...]]
+
+
+def host_cn(host: int) -> str:
+    """CN of agent host ``host`` (zero-based)."""
+    return f"host-{host}"
+
+
+def role_cns(n_agents: int, agent_hosts: AgentHosts | None = None) -> tuple[str, ...]:
+    """Every role CN of a farm with ``n_agents`` agents (the router's CN excluded); with
+    ``agent_hosts`` (host id → its turbines) the hosts' CNs too. Every turbine keeps its own
+    ``agent-<i>`` certificate (an agent may also run as a lone process)."""
     _check_agents(n_agents)
-    return (*FIXED_ROLE_CNS, *(agent_cn(i) for i in range(n_agents)))
+    hosts = _check_hosts(agent_hosts or {}, n_agents)
+    return (*FIXED_ROLE_CNS, *(agent_cn(i) for i in range(n_agents)),
+            *(host_cn(h) for h in sorted(hosts)))
+
+
+def _check_hosts(agent_hosts: AgentHosts, n_agents: int) -> AgentHosts:
+    seen: set[int] = set()
+    for h, turbines in agent_hosts.items():
+        bad = [t for t in turbines if not 0 <= t < n_agents or t in seen]
+        if h < 0 or not turbines or bad:
+            raise ValueError(f"agent host {h}: turbines {list(turbines)[:8]} must be distinct, "
+                             f"non-empty and within 0..{n_agents - 1}")
+        seen.update(turbines)
+    return agent_hosts
 
 
 def _check_agents(n_agents: int) -> int:
@@ -224,7 +248,8 @@ def issue_cert(directory: str | Path, cn: str, hosts: Sequence[str] = (),
 
 def gen_certs(directory: str | Path, farm: str, n_agents: int,
               hosts: Sequence[str] = (LOOPBACK,), days: int = DEFAULT_DAYS,
-              extra_cns: Sequence[str] = (), ca_key_out: str | Path | None = None) -> Path:
+              extra_cns: Sequence[str] = (), ca_key_out: str | Path | None = None,
+              agent_hosts: AgentHosts | None = None) -> Path:
     """A new CA, the router's certificate (SANs ``hosts``) and every role's, plus configs.
 
     Writes into ``directory``: ``ca.pem``, ``<cn>.pem``/``<cn>-key.pem`` for ``router`` and
@@ -250,14 +275,15 @@ def gen_certs(directory: str | Path, farm: str, n_agents: int,
     (out / "ca-key.pem").unlink(missing_ok=True)  # a key left by an older gen-certs
     issue_cert(out, ROUTER_CN, hosts, days, ca_key)
     connect = f"tls/{_endpoint_host(hosts[0])}:7447"
-    for cn in (*role_cns(n_agents), *extra_cns):
+    for cn in (*role_cns(n_agents, agent_hosts), *extra_cns):
         issue_cert(out, cn, (), days, ca_key)
         settings = role_bus_dict(out, cn, (connect,))
         (out / f"{cn}.bus.json").write_text(json.dumps(settings, indent=2) + "\n")
     if ca_key_out is not None:
         _write_private(Path(ca_key_out), _pkcs8(ca_key))
     del ca_key  # nothing else holds it: the key is gone with this frame
-    (out / "acl.json").write_text(json.dumps(build_acl(farm, n_agents), indent=2) + "\n")
+    (out / "acl.json").write_text(json.dumps(build_acl(farm, n_agents, agent_hosts), indent=2)
+                                  + "\n")
     router = router_settings(out, (connect,), out / "acl.json")
     (out / "router.json5").write_text(json.dumps(router.zenoh_dict(), indent=2) + "\n")
     return out
@@ -271,8 +297,16 @@ def _endpoint_host(host: str) -> str:
 
 
 # ---- access control --------------------------------------------------------------------------
-def cn_identity(cn: str, n_agents: int) -> tuple[str, tuple[int, ...] | None]:
+def cn_identity(cn: str, n_agents: int, agent_hosts: AgentHosts | None = None
+                ) -> tuple[str, tuple[int, ...] | None]:
     """(role of the topic table, turbines it owns or None) of certificate common name ``cn``."""
+    if cn.startswith("host-"):
+        tail = cn.removeprefix("host-")
+        hosts = agent_hosts or {}
+        if not tail.isdigit() or int(tail) not in hosts:
+            raise ValueError(f"CN {cn!r}: no such agent host (allowed: "
+                             f"{', '.join(host_cn(h) for h in sorted(hosts)) or 'none'})")
+        return "host", tuple(hosts[int(tail)])
     if cn.startswith("agent-"):
         tail = cn.removeprefix("agent-")
         if not tail.isdigit() or str(int(tail)) != tail or not 0 <= int(tail) < n_agents:
@@ -285,7 +319,8 @@ def cn_identity(cn: str, n_agents: int) -> tuple[str, tuple[int, ...] | None]:
     return cn, None
 
 
-def acl_rights(keys: FarmKeys, cn: str, n_agents: int) -> dict[str, list[str]]:
+def acl_rights(keys: FarmKeys, cn: str, n_agents: int,
+               agent_hosts: AgentHosts | None = None) -> dict[str, list[str]]:
     """What ``cn`` may do, from the topic table: key expressions per right.
 
     ``put``: the topics its role publishes (a turbine role: its own turbines' keys only), plus
@@ -296,24 +331,28 @@ def acl_rights(keys: FarmKeys, cn: str, n_agents: int) -> dict[str, list[str]]:
     topics its role subscribes to (declared and delivered), plus every log/result for the roles
     that read them. Every member may watch liveliness (``alive/**``).
     """
-    role, turbines = cn_identity(cn, n_agents)
+    role, turbines = cn_identity(cn, n_agents, agent_hosts)
     p = keys.prefix
     puts = [sel for t in published_by(role) for sel in keys.topic_selectors(t.name, turbines)]
     match = [keys.topic_all(t.name) for t in published_by(role)]
     subs = [sel for t in subscribed_by(role) for sel in keys.topic_selectors(t.name, turbines)]
     own = "*" if turbines is None else None
     if role != "monitor":  # the monitor publishes nothing, not even logs
-        ids = [own] if own else [str(i) for i in turbines or ()]
+        ids = [own] if own else [cn.removeprefix("host-")] if role == "host" else \
+            [str(i) for i in turbines or ()]
         puts += [f"{p}/{name}/{role}/{i}" for name in TEXT_TOPICS for i in ids]
         match += [f"{p}/{name}/{role}/*" for name in TEXT_TOPICS]
     if role in TEXT_SUBSCRIBERS:
         subs += [f"{p}/{name}/**" for name in TEXT_TOPICS]
     tokens = [] if role not in TOKEN_ROLES else (
-        [keys.alive_all(role)] if turbines is None else [keys.alive(role, i) for i in turbines])
+        [keys.alive_all(role)] if turbines is None else [keys.alive("agent", i) for i in turbines])
+    if role == "host":  # its own token and its agents' (each agent is seen alive on its own)
+        tokens.insert(0, keys.alive("host", cn.removeprefix("host-")))
     return {"put": puts, "match": match, "token": tokens, "subscribe": subs}
 
 
-def build_acl(farm: str, n_agents: int) -> dict[str, Any]:
+def build_acl(farm: str, n_agents: int, agent_hosts: AgentHosts | None = None
+              ) -> dict[str, Any]:
     """The router's ``access_control`` block: default deny, one subject and policy per CN.
 
     Per CN (Zenoh matches subjects on the TLS peer's certificate CN): ``put-<cn>`` (ingress
@@ -332,8 +371,8 @@ def build_acl(farm: str, n_agents: int) -> dict[str, Any]:
     ]
     subjects: list[dict[str, Any]] = []
     policies: list[dict[str, Any]] = []
-    for cn in role_cns(n_agents):
-        rights = acl_rights(keys, cn, n_agents)
+    for cn in role_cns(n_agents, agent_hosts):
+        rights = acl_rights(keys, cn, n_agents, agent_hosts)
         own: list[str] = ["liveliness", "liveliness-receive"]
         candidates = [
             (f"put-{cn}", ["ingress"], ["put"], rights["put"]),

@@ -12,8 +12,9 @@ the roles that subscribe to it. Derived from :data:`TOPICS`:
 
 A new message kind is one row here plus its schema in :mod:`wfdmpc.bus.schema`.
 
-Roles whose identity is a turbine (:data:`TURBINE_ROLES`, e.g. ``agent`` = agent ``i``) get the
-per-turbine topics of their own turbine(s) only; every other role gets all turbines'. Control
+Roles whose identity is a turbine or a set of them (:data:`TURBINE_ROLES`: ``agent`` = agent
+``i``; ``host`` = an agent host, one process holding several whole agents) get the per-turbine
+topics of their own turbine(s) only; every other role gets all turbines'. Control
 is split by sender so that a key names who may have sent it: only the launcher or an operator
 may start or abort the run (``control``), only the plant announces its steps (``plant/step``)
 and the end of a run (``plant/end``); :data:`CONTROL_COMMANDS` says which commands each of these
@@ -47,26 +48,27 @@ class Topic:
 # Roles, in the order the key table lists them. ``operator``: a person or tool entitled to abort
 # the farm; ``monitor``: subscribe-only live view (publishes nothing, not even a token);
 # ``recorder``: a passive witness of all schema traffic; ``tool``: diagnostics (benchmarks).
-ROLES: Final = ("plant", "agent", "aggregator", "reference", "launcher", "operator", "recorder",
-                "monitor", "tool")
-TURBINE_ROLES: Final = frozenset({"agent"})
+ROLES: Final = ("plant", "agent", "host", "aggregator", "reference", "launcher", "operator",
+                "recorder", "monitor", "tool")
+TURBINE_ROLES: Final = frozenset({"agent", "host"})
 # Every role but the monitor declares a liveliness token (alive/<role>/<id>).
 TOKEN_ROLES: Final = tuple(r for r in ROLES if r != "monitor")
-_RUN = ("plant", "agent", "aggregator", "reference")  # the roles of a running farm
+_RUN = ("plant", "agent", "host", "aggregator", "reference")  # the roles of a running farm
+_AGENTS = ("agent", "host")  # who speaks for a turbine's agent
 
 TOPICS: Final[tuple[Topic, ...]] = (
     Topic("measurement", "plant/meas/{i}", Kind.MEASUREMENT, ("plant",),
-          ("agent", "aggregator", "recorder", "monitor"), "what turbine i measured"),
-    Topic("setpoint", "plant/setpoint/{i}", Kind.SETPOINT, ("agent",),
+          (*_AGENTS, "aggregator", "recorder", "monitor"), "what turbine i measured"),
+    Topic("setpoint", "plant/setpoint/{i}", Kind.SETPOINT, _AGENTS,
           ("plant", "recorder", "monitor"), "turbine i's power setpoint for the step"),
     Topic("reference", "reference", Kind.REFERENCE, ("reference",),
           ("aggregator", "recorder", "monitor"), "farm power reference over the horizon"),
-    Topic("step_data", "agent/stepdata/{i}", Kind.STEP_DATA, ("agent",),
+    Topic("step_data", "agent/stepdata/{i}", Kind.STEP_DATA, _AGENTS,
           ("aggregator", "recorder"), "the QP data agent i used (verified)"),
-    Topic("admm_iterate", "admm/iterate/{i}", Kind.ADMM_ITERATE, ("agent",),
+    Topic("admm_iterate", "admm/iterate/{i}", Kind.ADMM_ITERATE, _AGENTS,
           ("aggregator", "recorder"), "agent i's local ADMM iterate"),
     Topic("admm_broadcast", "admm/broadcast", Kind.ADMM_BROADCAST, ("aggregator",),
-          ("agent", "recorder"), "price and mean force for the next local solve"),
+          (*_AGENTS, "recorder"), "price and mean force for the next local solve"),
     Topic("admm_done", "admm/done", Kind.ADMM_DONE, ("aggregator",),
           ("plant", "recorder", "monitor"), "step decided; the live set"),
     Topic("verification", "verify", Kind.VERIFICATION, ("aggregator",),
@@ -76,7 +78,7 @@ TOPICS: Final[tuple[Topic, ...]] = (
     Topic("plant_step", "plant/step", Kind.CONTROL, ("plant",),
           ("reference", "launcher", "operator", "recorder", "monitor"), "STEP: step t begins"),
     Topic("plant_end", "plant/end", Kind.CONTROL, ("plant",),
-          ("agent", "aggregator", "reference", "launcher", "operator", "recorder", "monitor"),
+          (*_AGENTS, "aggregator", "reference", "launcher", "operator", "recorder", "monitor"),
           "STOP: the run is over"),
     Topic("fault_event", "fault", Kind.FAULT_EVENT, ("launcher",),
           ("recorder", "monitor"), "a fault the launcher injected"),
