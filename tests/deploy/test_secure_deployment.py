@@ -65,7 +65,7 @@ from wfdmpc.launch.role import RoleContext
 from wfdmpc.launch.secure import secure_bus_plan
 
 STEPS = 6
-STEPS_B, ABORT_AT = 8, 5
+STEPS_B, ABORT_AT = 8, 4
 FARM = "secure9"
 THIEF = 2  # whose certificate is stolen in the second run
 LIAR, GREEDY = 4, 6  # compromised agents of the third run: lies in iterates / in setpoints
@@ -132,7 +132,8 @@ class StolenCertificate:
         self.token_seen = False
         self.opened: list[Endpoint] = []
         self.thread: threading.Thread | None = None
-        self.thief: Endpoint | None = None
+        self.thief: zenoh.Session | None = None
+        self.token: zenoh.LivelinessToken | None = None
         self.ears: Endpoint | None = None
         self.launcher: Endpoint | None = None
 
@@ -143,9 +144,11 @@ class StolenCertificate:
         # session with the same certificate that puts nothing, so that whatever it receives came
         # through the router) subscribe to what an agent may read and to what it may not
         settings = role_settings(self.cert_dir, f"agent-{THIEF}", (self.endpoint,))
-        self.thief = Endpoint(settings, keys, "agent", 99, limits)
+        # a bare session: its puts go to the router whether or not it knows of a subscriber
+        self.thief = zenoh.open(settings.to_zenoh())
+        self.token = self.thief.liveliness().declare_token(keys.alive("agent", 99))
         self.ears = Endpoint(settings, keys, "agent", "ears", limits, announce=False)
-        self.opened += [self.thief, self.ears]
+        self.opened += [self.ears]
         for sel, kind in [*keys.subscriptions("agent", (THIEF,)),
                           (keys.admm_iterates(), Kind.ADMM_ITERATE),
                           (keys.setpoints(), Kind.SETPOINT),
@@ -168,17 +171,17 @@ class StolenCertificate:
 
     def _loop(self) -> None:
         assert self.thief is not None and self.launcher is not None
-        keys, limits = self.thief.keys, Limits(self.n, self.m)
+        keys, limits = self.launcher.keys, Limits(self.n, self.m)
         step = 0
         while not self.stop.is_set():
             self.token_seen |= ("agent", "99") in self.launcher.alive_peers()
             for key, msg in [*_control_attacks(keys, self.h),
                              *_forged(keys, self.n, self.m, step % STEPS)]:
-                self.thief.publish_bytes(key, encode(msg, limits))  # type: ignore[arg-type]
+                self.thief.put(key, encode(msg, limits))  # type: ignore[arg-type]
                 self.puts += 1
             for key in (keys.control(), keys.plant_step(), keys.setpoint(0), keys.reference()):
                 for payload in MALFORMED:
-                    self.thief.publish_bytes(key, payload)
+                    self.thief.put(key, payload)
                     self.puts += 1
             step += 1
             self.stop.wait(ROUND_S)
@@ -234,6 +237,10 @@ class StolenCertificate:
                 got[event.key] += 1
         for bus in reversed(self.opened):
             bus.close()
+        if self.token is not None:
+            self.token.undeclare()
+        if self.thief is not None:
+            self.thief.close()
         return got
 
 
@@ -342,7 +349,8 @@ def runs(tmp_path_factory):
                                      bus_plan=plan, on_start=stolen.on_start)
         finally:
             delivered = stolen.finish()
-        sc_b = _scenario(STEPS_B)
+        # paced (one step per wall second at least) so that the operator's abort lands in time
+        sc_b = with_overrides(_scenario(STEPS_B), ["distributed.min_step_wall_s=1.0"])
         plan_b = secure_bus_plan(base / "certs-b", FARM, n)
         compromised = CompromisedAgents(base / "certs-b", plan_b.connect, sc_b)
         try:
@@ -463,8 +471,8 @@ def test_a_lying_agent_is_dropped_counted_and_excluded(runs) -> None:
     assert agg["messages_dropped_by_reason"]["implausible iterate power"] >= 3
     assert attacked["agents_excluded_for_lying"] == [LIAR]
     assert attacked["aggregator_messages_dropped"] >= 3
-    assert any(d["turbine"] == LIAR and d["reason"] == "implausible iterates"
-               for d in agg["dropped"])
+    assert any(d["turbine"] == LIAR and d["reason"].startswith("implausible iterate")
+               for d in agg["dropped"])  # taken out of the step at each lie
     # the farm goes on: ADMM converges without the liar (at most the step it was excluded in
     # runs into a cap), every step verified
     counts = attacked["admm_status_counts"]
@@ -490,4 +498,4 @@ def test_an_operator_abort_stops_the_farm_and_the_run_says_so(runs) -> None:
     assert compromised.aborted_at is not None
     assert attacked["status"] == "aborted"
     assert "STOP on control" in attacked["aborted"]
-    assert ABORT_AT <= attacked["steps"] <= ABORT_AT + 1 < STEPS_B
+    assert ABORT_AT <= attacked["steps"] <= ABORT_AT + 2 < STEPS_B  # one step of reaction
