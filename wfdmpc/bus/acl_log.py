@@ -7,10 +7,10 @@ decision: ``<zid> on …CertCommonName(<cn>)… is unauthorized to <Action> (<fl
 When a key is first used it also evaluates every action on it in a row ("caching permissions
 for `<key>`"): those evaluations are not denials and are skipped.
 
-:class:`DenialLog` takes those lines over (fd 1 becomes a pipe read by a thread; the process's
-own prints go to the original stdout) and keeps, per (CN, action, flow, key), the number of
-denials, rewritten atomically as JSON lines every :data:`FLUSH_S` and at close, and prints the
-first denial of each to stderr (the router's log).
+:class:`DenialLog` takes those lines over (fd 1 becomes a pipe read by a helper process; the
+router's own prints go to the original stdout); :func:`follow` keeps, per (CN, action, flow,
+key), the number of denials, rewritten atomically as JSON lines every :data:`FLUSH_S` and at the
+end, and prints the first denial of each to stderr (the router's log).
 """
 
 from __future__ import annotations
@@ -18,11 +18,12 @@ from __future__ import annotations
 import json
 import os
 import re
+import subprocess
 import sys
-import threading
 import time
 from collections import Counter
 from pathlib import Path
+from typing import IO
 
 ZENOH_ACL_TARGET = "zenoh::net::routing::interceptor::access_control"
 LOG_FILTER = f"{ZENOH_ACL_TARGET}=trace,warn"
@@ -66,21 +67,49 @@ class DenialParser:
         return (self.cn_of_zid.get(d["zid"], d["zid"]), d["action"], d["flow"], d["key"])
 
 
+def follow(lines: IO[str], path: Path) -> Counter[tuple[str, str, str, str]]:
+    """Read Zenoh's ACL trace from ``lines`` to its end; keep the denials in ``path`` (JSON
+    lines, rewritten every :data:`FLUSH_S` and at the end); print each first denial to stderr."""
+    parser = DenialParser()
+    counts: Counter[tuple[str, str, str, str]] = Counter()
+    dirty, last = False, time.monotonic()
+    for raw in lines:
+        denial = parser.feed(raw)
+        if denial is not None:
+            if denial not in counts:
+                cn, action, flow, key = denial
+                print(f"router: ACL denied {cn}: {action} ({flow}) on {key}", file=sys.stderr,
+                      flush=True)
+            counts[denial] += 1
+            dirty = True
+        if dirty and time.monotonic() - last >= FLUSH_S:
+            _write(path, counts)
+            dirty, last = False, time.monotonic()
+    _write(path, counts)
+    return counts
+
+
+def _write(path: Path, counts: Counter[tuple[str, str, str, str]]) -> None:
+    rows = [{"cn": cn, "action": a, "flow": f, "key": k, "count": n}
+            for (cn, a, f, k), n in sorted(counts.items())]
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text("".join(json.dumps(r) + "\n" for r in rows))
+    tmp.replace(path)
+
+
 class DenialLog:
     """Capture this process's Zenoh ACL trace into ``path`` (JSON lines with counts).
 
-    Call :meth:`start` before the first Zenoh session is opened, :meth:`close` after the last.
+    fd 1 becomes a pipe read by a helper *process* (``python -m wfdmpc.bus.acl_log PATH``): a
+    reader thread here would need the GIL, which ``session.close()`` holds while Zenoh's threads
+    block on a full pipe — a deadlock seen on a loaded machine. Call :meth:`start` before the
+    first Zenoh session is opened, :meth:`close` after the last.
     """
 
     def __init__(self, path: str | Path) -> None:
         self.path = Path(path)
-        self.counts: Counter[tuple[str, str, str, str]] = Counter()
-        self._parser = DenialParser()
-        self._lock = threading.Lock()
-        self._thread: threading.Thread | None = None
-        self._read_fd = -1
+        self._reader: subprocess.Popen[bytes] | None = None
         self._stdout_fd = -1
-        self._dirty = False
 
     def start(self) -> None:
         import zenoh
@@ -89,50 +118,43 @@ class DenialLog:
         self.path.write_text("")
         sys.stdout.flush()
         self._stdout_fd = os.dup(1)
-        self._read_fd, write_fd = os.pipe()
+        read_fd, write_fd = os.pipe()
+        try:
+            self._reader = subprocess.Popen(
+                [sys.executable, "-m", "wfdmpc.bus.acl_log", str(self.path)], stdin=read_fd,
+                stdout=subprocess.DEVNULL, close_fds=True)
+        finally:
+            os.close(read_fd)
         os.dup2(write_fd, 1)
         os.close(write_fd)
         sys.stdout = os.fdopen(os.dup(self._stdout_fd), "w", buffering=1)
         os.environ["RUST_LOG"] = LOG_FILTER  # the trace target must be on whatever RUST_LOG says
         zenoh.init_log_from_env_or(LOG_FILTER)
-        self._thread = threading.Thread(target=self._read, name="acl-denials", daemon=True)
-        self._thread.start()
 
-    def _read(self) -> None:
-        last = time.monotonic()
-        with os.fdopen(self._read_fd, "r", errors="replace") as pipe:
-            for raw in pipe:
-                denial = self._parser.feed(raw)
-                if denial is not None:
-                    with self._lock:
-                        first = denial not in self.counts
-                        self.counts[denial] += 1
-                        self._dirty = True
-                    if first:
-                        cn, action, flow, key = denial
-                        print(f"router: ACL denied {cn}: {action} ({flow}) on {key}",
-                              file=sys.stderr, flush=True)
-                if time.monotonic() - last >= FLUSH_S:
-                    self.flush()
-                    last = time.monotonic()
-
-    def flush(self) -> None:
-        with self._lock:
-            if not self._dirty:
-                return
-            rows = [{"cn": cn, "action": a, "flow": f, "key": k, "count": n}
-                    for (cn, a, f, k), n in sorted(self.counts.items())]
-            self._dirty = False
-        tmp = self.path.with_suffix(".tmp")
-        tmp.write_text("".join(json.dumps(r) + "\n" for r in rows))
-        tmp.replace(self.path)
-
-    def close(self) -> None:
-        """Stop capturing (fd 1 back to the original stdout), read what is left, flush."""
-        if self._thread is None:
+    def close(self, timeout_s: float = 30.0) -> None:
+        """Stop capturing (fd 1 back to the original stdout: the helper reads to the end and
+        writes the log) and wait for the helper."""
+        if self._reader is None:
             return
         sys.stdout.flush()
-        os.dup2(self._stdout_fd, 1)  # closes the pipe's last write end: the reader sees EOF
-        self._thread.join(timeout=5.0)
-        self._thread = None
-        self.flush()
+        os.dup2(self._stdout_fd, 1)  # closes the pipe's only write end: the helper sees EOF
+        try:
+            self._reader.wait(timeout=timeout_s)
+        except subprocess.TimeoutExpired:
+            self._reader.kill()
+            self._reader.wait()
+        self._reader = None
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = sys.argv[1:] if argv is None else argv
+    if len(args) != 1:
+        print("usage: python -m wfdmpc.bus.acl_log FILE  (Zenoh's ACL trace on stdin)",
+              file=sys.stderr)
+        return 2
+    follow(sys.stdin, Path(args[0]))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
