@@ -34,6 +34,7 @@ from agents.plausibility import LiarBook, PowerEnvelope
 from agents.verifier import Verifier, VerifyResult, VerifyTask
 from wfdmpc.admm.coordinator import AdmmCoordinator
 from wfdmpc.admm.messages import Broadcast, LocalIterate
+from wfdmpc.admm.settings import AdmmSettings
 from wfdmpc.admm.wire import RESTART_STEP, broadcast_to_bus, iterate_from_bus
 from wfdmpc.bus.control_guard import ControlGuard
 from wfdmpc.bus.endpoint import Liveness, Received
@@ -49,7 +50,6 @@ from wfdmpc.bus.schema import (
     Verification,
 )
 from wfdmpc.control.params import qp_parameters
-from wfdmpc.launch.admm_settings import admm_settings
 from wfdmpc.launch.role import (
     RoleContext,
     StopFlag,
@@ -90,7 +90,8 @@ class Aggregator:
         self.params = qp_parameters(ctx.scenario)
         self.d = ctx.scenario.distributed
         self.n = ctx.n_turbines
-        self.coordinator = AdmmCoordinator(self.params, self.n, admm_settings(ctx.scenario))
+        self.coordinator = AdmmCoordinator(self.params, self.n,
+                                           AdmmSettings.of(self.d.admm))
         self.expected: set[int] = set(range(self.n))  # agents believed alive
         self.steps: dict[int, StepState] = {}
         self.active: int | None = None  # step whose ADMM is running
@@ -153,7 +154,7 @@ class Aggregator:
             return False
         m = self.last_meas.get(i)
         if not evaluated or m is None or self.envelope.plausible(
-                msg.power_W, m.U_disk_ms, m.power_W, m.ct_applied):
+                msg.power_W, m.U_disk_mps, m.power_W, m.ct_applied):
             return True
         self.messages_dropped["implausible iterate power"] += 1
         # like an agent that fell silent: out of this step at once (no wait for a timeout);
@@ -301,7 +302,7 @@ class Aggregator:
                 and all(i in st.step_data for i in live) and st.reference is not None):
             sd = [st.step_data[i] for i in live]
             self.verifier.submit(VerifyTask(
-                step=s, live=tuple(live), U_ms=np.array([d.U_ms for d in sd]),
+                step=s, live=tuple(live), U_mps=np.array([d.U_mps for d in sd]),
                 ct_filtered=np.array([d.ct_filtered for d in sd]),
                 ct_prev=np.array([d.ct_prev for d in sd]),
                 p_ref_W=np.asarray(st.p_ref_live_W, dtype=float),

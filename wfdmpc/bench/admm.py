@@ -22,6 +22,8 @@ from pathlib import Path
 
 from wfdmpc.config import Scenario, scenario_from_dict
 from wfdmpc.config.builtin import builtin_scenario_dict
+from wfdmpc.launch import run_distributed
+from wfdmpc.launch.secure import secure_bus_plan
 
 
 def bench_scenario(agents: int, duration_s: float) -> Scenario:
@@ -60,8 +62,6 @@ def _figures(s: dict, wall: float) -> dict:
 
 
 def run_bench(agents: int, duration_s: float, out: Path | None) -> dict:
-    from wfdmpc.launch import run_distributed
-
     scenario = bench_scenario(agents, duration_s)
     with tempfile.TemporaryDirectory(prefix="wfdmpc-bench-admm-") as tmp:
         run_dir = out or Path(tmp) / "run"
@@ -78,9 +78,6 @@ def _records(run_dir: Path) -> dict[int, dict]:
 
 def run_bench_secure(agents: int, duration_s: float, out: Path | None) -> dict:
     """Plain and secure runs of the same scenario, their figures and their step-by-step match."""
-    from wfdmpc.launch import run_distributed
-    from wfdmpc.launch.secure import secure_bus_plan
-
     scenario = bench_scenario(agents, duration_s)
     farm = "benchsecure"
     with tempfile.TemporaryDirectory(prefix="wfdmpc-bench-secure-") as tmp:

@@ -15,19 +15,24 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
+from tqdm import tqdm
 
-from wfdmpc.bus.zconfig import BusSettings
+from plant import spun_up_farm
+from wfdmpc.bus.codec import Limits
+from wfdmpc.bus.control_guard import ControlGuard
+from wfdmpc.bus.endpoint import Endpoint, Received
+from wfdmpc.bus.keys import FarmKeys
+from wfdmpc.bus.schema import FAULT_CODES, Command, Control, FaultEvent
+from wfdmpc.bus.zconfig import BusSettings, free_loopback_port
 from wfdmpc.config import Scenario, scenario_to_toml
+from wfdmpc.io.provenance import provenance
+from wfdmpc.io.run_summary import RunSummary, read_summary, utc_now
 from wfdmpc.io.summary import write_json_atomic
 from wfdmpc.launch.faults import Fault
 from wfdmpc.launch.role import DEFAULT_FARM, LAUNCHER_ID
 from wfdmpc.launch.supervisor import ProcessGroup
-
-if TYPE_CHECKING:
-    from wfdmpc.bus.endpoint import Endpoint
 
 ROUTER_WAIT_S = 60.0  # a secure router on a loaded 2-core machine took over 20 s to listen
 ACL_DENIAL_LOG = "acl-denials.jsonl"  # under DIR/logs/: what the secure router refused
@@ -58,8 +63,6 @@ class DeploymentBus:
     @classmethod
     def loopback(cls) -> DeploymentBus:
         """A plain-TCP router on a free loopback port (the default)."""
-        from wfdmpc.bus.zconfig import free_loopback_port
-
         port = free_loopback_port()
         endpoint = f"tcp/127.0.0.1:{port}"
         return cls(router_args=("router", "--listen", endpoint), port=port, connect=endpoint,
@@ -88,8 +91,6 @@ def run_distributed(scenario: Scenario, out_dir: Path, *, progress: bool = True,
     starts (tests use it to put hostile messages on the roles' keys). ``bus_plan`` says how the
     processes connect (default: a plain router on loopback).
     """
-    from plant import spun_up_farm
-
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     for stale in ("verification.jsonl",):
@@ -107,6 +108,7 @@ def run_distributed(scenario: Scenario, out_dir: Path, *, progress: bool = True,
 
     faults = sorted(faults or [])
     wall0 = time.perf_counter()
+    started_utc = utc_now()
     status = "failed"
     with ProcessGroup(out_dir / "logs") as group:
         deny_log = ["--deny-log", str(out_dir / "logs" / ACL_DENIAL_LOG)] if plan.acl else []
@@ -124,16 +126,13 @@ def run_distributed(scenario: Scenario, out_dir: Path, *, progress: bool = True,
         finally:
             bus.close()  # roles that follow the launcher see its token go and exit
             group.wait([r for r in group.roles if r != "router"], SHUTDOWN_WAIT_S)
-    summary = merge_results(out_dir, n, time.perf_counter() - wall0, status)
+    summary = merge_results(out_dir, n, time.perf_counter() - wall0, status,
+                            started_utc=started_utc)
     write_json_atomic(out_dir / "summary.json", summary)
     return summary
 
 
 def _launcher_endpoint(scenario: Scenario, settings: BusSettings, farm: str):
-    from wfdmpc.bus.codec import Limits
-    from wfdmpc.bus.endpoint import Endpoint
-    from wfdmpc.bus.keys import FarmKeys
-
     keys = FarmKeys(farm)
     bus = Endpoint(settings, keys, "launcher",
                    LAUNCHER_ID, Limits(scenario.plant.turbines.count, scenario.control.horizon))
@@ -161,12 +160,6 @@ def _wait_tokens(bus, group: ProcessGroup, n: int, timeout_s: float) -> None:
 def _drive(bus, group: ProcessGroup, scenario: Scenario, faults: list[Fault],
            args_of: Callable[[str, list[str]], list[str]], progress: bool, on_start) -> str:
     """Start the run, follow the plant's steps, inject faults; returns the run status."""
-    from tqdm import tqdm
-
-    from wfdmpc.bus.control_guard import ControlGuard
-    from wfdmpc.bus.endpoint import Received
-    from wfdmpc.bus.schema import Command, Control
-
     keys = bus.keys
     guard = ControlGuard(keys, scenario.controlled_steps, scenario.plant.time.h)
     bus.publish(keys.control(), Control(step=0, time_s=0.0, command=Command.START))
@@ -186,7 +179,7 @@ def _drive(bus, group: ProcessGroup, scenario: Scenario, faults: list[Fault],
                                                                     "reference", "router")]:
                 raise DeploymentError(f"role {crashed[0].name} crashed; see {crashed[0].log_path}")
             if group.roles["plant"].popen.poll() is not None:
-                return "complete" if done_steps >= steps else "incomplete"
+                return "complete" if done_steps >= steps else "interrupted"
             event = bus.recv(timeout_s=0.2)
             if not (isinstance(event, Received) and isinstance(event.message, Control)):
                 continue
@@ -196,7 +189,7 @@ def _drive(bus, group: ProcessGroup, scenario: Scenario, faults: list[Fault],
             topic = keys.parse(event.key).topic
             if topic == "plant_end" and msg.command is Command.STOP:
                 group.wait(["plant"], SHUTDOWN_WAIT_S)
-                return "complete" if msg.step + 1 >= steps else "incomplete"
+                return "complete" if msg.step + 1 >= steps else "interrupted"
             if topic != "plant_step" or msg.command is not Command.STEP:
                 continue
             bar.update(msg.step + 1 - done_steps)
@@ -221,8 +214,6 @@ def _drive(bus, group: ProcessGroup, scenario: Scenario, faults: list[Fault],
 
 def _announce_fault(bus, f: Fault, step: int, t_s: float) -> None:
     """Publish an injected fault on ``fault`` (a monitor subscribes to it)."""
-    from wfdmpc.bus.schema import FAULT_CODES, FaultEvent
-
     bus.publish(bus.keys.fault_event(), FaultEvent(
         step=step, time_s=t_s, turbine=f.turbine, fault=FAULT_CODES.index(f.kind),
         duration_s=f.duration_s))
@@ -282,11 +273,17 @@ def _acl_denials(out_dir: Path) -> int | None:
                if line.strip())
 
 
-def merge_results(out_dir: Path, n_turbines: int, wall_s: float, status: str) -> dict:
-    """The plant's summary plus the distributed-only numbers from the other roles' files."""
+def merge_results(out_dir: Path, n_turbines: int, wall_s: float, status: str, *,
+                  started_utc: str | None = None) -> dict:
+    """The plant's summary plus the distributed-only numbers from the other roles' files.
+
+    ``status`` is the launcher's (complete, interrupted or failed); a plant that failed or was
+    aborted keeps its status. The provenance becomes the launcher's (this process): it owns the run.
+    """
     out_dir = Path(out_dir)
     summary_path = out_dir / "summary.json"
-    summary = json.loads(summary_path.read_text()) if summary_path.exists() else {}
+    plant = read_summary(summary_path) if summary_path.exists() else RunSummary()
+    summary = plant.to_json_dict()
     roles = {}
     for p in sorted((out_dir / "roles").glob("*.json")) if (out_dir / "roles").exists() else []:
         roles[p.stem] = json.loads(p.read_text())
@@ -307,10 +304,12 @@ def merge_results(out_dir: Path, n_turbines: int, wall_s: float, status: str) ->
     planned = summary.get("steps_planned", summary.get("steps", 0))
     # agents that leave once the run is over are not faults
     dropped = [d for d in agg.get("dropped", []) if d.get("step", 0) < planned]
-    kept = summary.get("status") in ("failed", "aborted")  # the plant's word wins for these
-    summary.update({
+    now = utc_now()
+    merged = plant.updated(**provenance(), **{
+        "started_utc": started_utc or plant.started_utc, "ended_utc": now, "heartbeat_utc": now,
         "mode": "distributed",
-        "status": summary["status"] if kept else status,
+        # the plant's word wins for a failed or an aborted run
+        "status": plant.status if plant.status in ("failed", "aborted") else status,
         "wall_s": wall_s,
         "agent_processes": len({r["pid"] for r in agents}),
         "admm_iterations_mean": float(its.mean()) if its.size else None,
@@ -342,4 +341,4 @@ def merge_results(out_dir: Path, n_turbines: int, wall_s: float, status: str) ->
         "agents_rejoined": len(agg.get("rejoined", [])),
         "admm_steps_skipped": len(agg.get("skipped_steps", [])),
     })
-    return summary
+    return merged.to_json_dict()

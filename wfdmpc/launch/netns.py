@@ -9,7 +9,7 @@ roles started with ``--follow-launcher`` leave when it goes. It prints one JSON 
 
     {"status": "complete", "steps": 10, "startup_s": 8.1, "run_s": 6.3}
 
-``status`` is ``complete`` (the plant stopped after its last step), ``incomplete`` (it stopped
+``status`` is ``complete`` (the plant stopped after its last step), ``interrupted`` (it stopped
 early or left), ``no-start`` (a token never came) or ``timeout``. Exit code 0 only if complete.
 """
 
@@ -22,8 +22,13 @@ import time
 from dataclasses import dataclass
 from typing import Any
 
+from wfdmpc.bus.codec import Limits
+from wfdmpc.bus.control_guard import ControlGuard
+from wfdmpc.bus.endpoint import Endpoint, Liveness, Received
+from wfdmpc.bus.keys import FarmKeys
+from wfdmpc.bus.schema import Command, Control
 from wfdmpc.bus.zconfig import BusSettings
-from wfdmpc.config import Scenario
+from wfdmpc.config import Scenario, load_scenario
 from wfdmpc.launch.role import DEFAULT_FARM, LAUNCHER_ID, bus_settings
 
 POLL_S = 0.2
@@ -60,12 +65,6 @@ def drive(settings: BusSettings, scenario: Scenario, farm: str = DEFAULT_FARM,
     ``startup_timeout_s``: None takes the scenario's ``distributed.startup_timeout_s``;
     ``run_timeout_s`` bounds the run after START (s).
     """
-    from wfdmpc.bus.codec import Limits
-    from wfdmpc.bus.control_guard import ControlGuard
-    from wfdmpc.bus.endpoint import Endpoint, Liveness, Received
-    from wfdmpc.bus.keys import FarmKeys
-    from wfdmpc.bus.schema import Command, Control
-
     keys = FarmKeys(farm)
     n = scenario.plant.turbines.count
     steps = scenario.controlled_steps
@@ -89,7 +88,7 @@ def drive(settings: BusSettings, scenario: Scenario, farm: str = DEFAULT_FARM,
         while time.monotonic() - t_start < run_timeout_s:
             event = bus.recv(timeout_s=POLL_S)
             if isinstance(event, Liveness) and event.role == "plant" and not event.alive:
-                return DriveResult("complete" if done >= steps else "incomplete", done,
+                return DriveResult("complete" if done >= steps else "interrupted", done,
                                    t_start - t0, time.monotonic() - t_start)
             if not (isinstance(event, Received) and isinstance(event.message, Control)):
                 continue
@@ -99,14 +98,12 @@ def drive(settings: BusSettings, scenario: Scenario, farm: str = DEFAULT_FARM,
             if msg.command is Command.STEP:
                 done = max(done, msg.step + 1)
             elif msg.command is Command.STOP:
-                return DriveResult("complete" if msg.step + 1 >= steps else "incomplete", done,
+                return DriveResult("complete" if msg.step + 1 >= steps else "interrupted", done,
                                    t_start - t0, time.monotonic() - t_start)
         return DriveResult("timeout", done, t_start - t0, time.monotonic() - t_start)
 
 
 def main(argv: list[str] | None = None) -> int:
-    from wfdmpc.config import load_scenario
-
     ap = argparse.ArgumentParser(prog="python -m wfdmpc.launch.netns", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--scenario", required=True, help="scenario name or TOML file (the roles')")
