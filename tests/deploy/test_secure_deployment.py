@@ -81,7 +81,7 @@ def _scenario(steps: int, uncapped: bool = False):
     """wfsim-9turb for ``steps`` steps; ``uncapped``: wall-time caps and timeouts far beyond
     what a loaded machine needs, so that every ADMM step ends on its residuals (or the
     iteration cap) and two runs can be compared step for step."""
-    caps = ["distributed.max_wall_s=30.0", "distributed.iteration_timeout_s=20.0",
+    caps = ["distributed.admm.max_wall_s=30.0", "distributed.iteration_timeout_s=20.0",
             "distributed.step_timeout_s=120.0"] if uncapped else []
     return with_overrides(load_scenario("wfsim-9turb"),
                           [f"run.duration_s={float(steps)}", "plant.time.spinup_s=150.0", *caps])

@@ -9,7 +9,9 @@ With ``--secure`` it runs the same scenario twice, plain (TCP router, no ACL) th
 (:func:`wfdmpc.launch.secure.secure_bus_plan`: fresh certificates, mutual TLS, the topic table's
 ACL, the router's denial log), reports both sets of figures and whether the two runs were equal
 step for step: the same ADMM iterations and status wherever neither run hit its wall-time cap,
-and the relative difference of the closed-loop metrics.
+and the relative difference of the closed-loop metrics. On a loaded machine the 0.8 s ADMM wall
+cap cuts steps short at different points in the two runs; ``--wall-cap S`` raises it (and the
+agents' and the plant's timeouts with it) so that every step ends on its residuals.
 """
 
 from __future__ import annotations
@@ -20,7 +22,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from wfdmpc.config import Scenario, scenario_from_dict
+from wfdmpc.config import Scenario, scenario_from_dict, with_overrides
 from wfdmpc.config.builtin import builtin_scenario_dict
 from wfdmpc.launch import run_distributed
 from wfdmpc.launch.secure import secure_bus_plan
@@ -76,9 +78,15 @@ def _records(run_dir: Path) -> dict[int, dict]:
     return {r["step"]: r for r in map(json.loads, path.read_text().splitlines())}
 
 
-def run_bench_secure(agents: int, duration_s: float, out: Path | None) -> dict:
+def run_bench_secure(agents: int, duration_s: float, out: Path | None,
+                     wall_cap_s: float | None = None) -> dict:
     """Plain and secure runs of the same scenario, their figures and their step-by-step match."""
     scenario = bench_scenario(agents, duration_s)
+    if wall_cap_s is not None:
+        scenario = with_overrides(scenario, [
+            f"distributed.admm.max_wall_s={wall_cap_s}",
+            f"distributed.iteration_timeout_s={wall_cap_s}",
+            f"distributed.step_timeout_s={4 * wall_cap_s}"])
     farm = "benchsecure"
     with tempfile.TemporaryDirectory(prefix="wfdmpc-bench-secure-") as tmp:
         base = out or Path(tmp)
@@ -97,7 +105,8 @@ def run_bench_secure(agents: int, duration_s: float, out: Path | None) -> dict:
            if plain.get(m) is not None and secure.get(m) is not None}
     worst = max(rel.values(), default=float("inf"))
     return {
-        "agents": agents, "plain": _figures(plain, t1 - t0),
+        "agents": agents, "wall_cap_s": scenario.distributed.admm.max_wall_s,
+        "plain": _figures(plain, t1 - t0),
         "secure": {**_figures(secure, t2 - t1), "acl_denials": secure.get("acl_denials")},
         "steps_compared": len(uncapped), "steps_equal": len(equal),
         "steps_capped": len(both) - len(uncapped), "metrics_rel_diff_max": worst,
@@ -116,6 +125,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object (the default)")
     p.add_argument("--secure", action="store_true",
                    help="run plain and secure (mTLS + ACL) and compare them step for step")
+    p.add_argument("--wall-cap", type=float, default=None, metavar="S",
+                   help="with --secure: ADMM wall cap and timeouts (default: the scenario's)")
     p.set_defaults(func=lambda args: print(json.dumps(
-        (run_bench_secure if args.secure else run_bench)(args.agents, args.duration,
-                                                         args.out))) or 0)
+        run_bench_secure(args.agents, args.duration, args.out, args.wall_cap) if args.secure
+        else run_bench(args.agents, args.duration, args.out))) or 0)
