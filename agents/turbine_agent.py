@@ -27,8 +27,10 @@ from wfdmpc.launch.role import (
     RoleContext,
     StopFlag,
     add_role_arguments,
+    agent_role_name,
     is_launcher_gone,
     role_context,
+    turbine_index,
     write_role_report,
 )
 
@@ -41,7 +43,7 @@ class TurbineAgent:
     def __init__(self, ctx: RoleContext, turbine: int) -> None:
         n = ctx.n_turbines
         if not 0 <= turbine < n:
-            raise ValueError(f"--turbine {turbine} is out of range (allowed: 0..{n - 1})")
+            raise ValueError(f"turbine index {turbine} is out of range (allowed: 0..{n - 1})")
         self.ctx, self.turbine = ctx, turbine
         self.params = qp_parameters(ctx.scenario)
         self.estimator_settings = estimator_settings(ctx.scenario)
@@ -134,11 +136,11 @@ def run_agent(ctx: RoleContext, turbine: int) -> int:
                     continue
             except ValueError as exc:  # a message that does not fit this agent's state
                 errors += 1
-                print(f"agent {turbine}: dropped {type(msg).__name__}: {exc}", flush=True)
+                print(f"agent WT{turbine + 1}: dropped {type(msg).__name__}: {exc}", flush=True)
                 continue
             for key, message in out:
                 bus.publish(key, message)
-        write_role_report(ctx, f"agent-{turbine}", bus.counters(), turbine=turbine,
+        write_role_report(ctx, agent_role_name(turbine), bus.counters(), turbine=turbine,
                           steps=agent.steps_done, admm_local_solves=agent.iterations,
                           estimates_rejected=agent.estimates_rejected, state_errors=errors,
                           wall_clock_end=time.time())
@@ -147,6 +149,13 @@ def run_agent(ctx: RoleContext, turbine: int) -> int:
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("agent", help="run one turbine agent (Kalman filter + ADMM) on the bus")
-    p.add_argument("--turbine", type=int, required=True, help="turbine index, 0-based (WT1 = 0)")
+    p.add_argument("--turbine", type=int, required=True, metavar="NUMBER",
+                   help="the turbine this agent controls, counted from 1 as in the paper "
+                   "(WT1 = 1)")
     add_role_arguments(p)
-    p.set_defaults(func=lambda args: run_agent(role_context(args), args.turbine))
+    p.set_defaults(func=_run_from_args)
+
+
+def _run_from_args(args: argparse.Namespace) -> int:
+    ctx = role_context(args)
+    return run_agent(ctx, turbine_index(args.turbine, ctx.n_turbines))

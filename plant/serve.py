@@ -176,7 +176,8 @@ def run_plant_server(ctx: RoleContext, start_now: bool = False) -> int:
         status = "incomplete"  # until the last step: what a killed run leaves on disk
         write_json_atomic(run_dir / "summary.json", {**meta, "status": status, "steps": 0})
         writer = TimeSeriesWriter(run_dir / "timeseries.nc", RUN_SERIES, server.n, attrs={
-            k: v for k, v in meta.items() if not isinstance(v, bool)})
+            k: v for k, v in meta.items() if not isinstance(v, bool)},
+            x_m=sc.plant.turbines.x, y_m=sc.plant.turbines.y)
         try:
             for t in range(sc.controlled_steps):
                 if stop:
@@ -192,7 +193,7 @@ def run_plant_server(ctx: RoleContext, start_now: bool = False) -> int:
             status = "failed"
             raise
         finally:
-            writer.close()
+            writer.close(status)
             write_json_atomic(run_dir / "summary.json", _summary(
                 meta, history, server, time.perf_counter() - wall0, status))
             bus.publish(keys.control(), Control(step=max(history.steps - 1, 0),

@@ -5,7 +5,7 @@
     wfd-router : wfdmpc router --listen tcp/10.77.0.1:7447
     wfd-plant  : wfdmpc plant serve, wfdmpc reference, the launcher session
     wfd-agg    : wfdmpc aggregator
-    wfd-agents : wfdmpc agent --turbine 0 … N-1
+    wfd-agents : wfdmpc agent --turbine 1 … N (WT1 = 1)
 
 Each role is ``ip netns exec NS python -m wfdmpc ROLE --connect tcp/10.77.0.1:7447
 --scenario DIR/scenario.toml --farm F --run-dir DIR --follow-launcher``; the only path
@@ -67,7 +67,7 @@ def deployment_commands(scenario: Scenario, run_dir: Path, farm: str = DEFAULT_F
     env = _env(impairment)
     role = [("plant", ("plant", "serve")), ("reference", ("reference",)),
             ("aggregator", ("aggregator",)),
-            *((f"agent-{i}", ("agent", "--turbine", str(i))) for i in range(n))]
+            *((f"agent-{i + 1}", ("agent", "--turbine", str(i + 1))) for i in range(n))]
     out = [Command(topology.ROUTER_NS, (*_env(None), python, "-m", "wfdmpc", "router",
                                         "--listen", ENDPOINT), "router", service=True,
                    ready="READY")]

@@ -39,7 +39,7 @@ def test_run_across_namespaces_completes_verified_without_violations(run) -> Non
     assert summary["steps_missed"] == 0 and summary["setpoints_clamped"] == 0
     # every role ran in its own host namespace and wrote its report to the shared run dir
     logs = {p.name for p in (out / "logs").glob("*.log")}
-    for role in ("plant", "reference", "aggregator", *(f"agent-{i}" for i in range(n))):
+    for role in ("plant", "reference", "aggregator", *(f"agent-{i + 1}" for i in range(n))):
         assert f"{PLACEMENT[role.split('-')[0]]}.{role}.log" in logs, role
         assert (out / "roles" / f"{role}.json").exists(), role
     assert json.loads((out / "summary.json").read_text())["netns"]["endpoint"].startswith(

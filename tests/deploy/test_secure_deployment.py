@@ -231,7 +231,7 @@ def test_forged_messages_are_accepted_zero_times(runs) -> None:
                        if not k.startswith(f"{keys.control()}|")}
         assert off_control == {}, (name, off_control)
     # the positive control: what the launcher may put does arrive, and is counted and dropped
-    for name in ("plant", "aggregator", *(f"agent-{i}" for i in range(n))):
+    for name in ("plant", "aggregator", *(f"agent-{i + 1}" for i in range(n))):
         assert roles[name]["bad_messages_dropped"] == attack.control_malformed, name
     assert secure["bad_messages_dropped"] >= (n + 2) * attack.control_malformed
 

@@ -15,6 +15,7 @@ import time
 from pathlib import Path
 
 from wfdmpc.config import Scenario, scenario_from_dict
+from wfdmpc.config.argtypes import int_range, positive_float
 from wfdmpc.config.builtin import builtin_scenario_dict
 
 
@@ -62,8 +63,9 @@ def run_bench(agents: int, duration_s: float, out: Path | None) -> dict:
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("admm", help="distributed run with N agent processes: step time, "
                        "iterations, memory")
-    p.add_argument("--agents", type=int, default=64, help="number of agent processes (1..64)")
-    p.add_argument("--duration", type=float, default=60.0,
+    p.add_argument("--agents", type=int_range(1, 64), default=64,
+                   help="number of agent processes (1..64)")
+    p.add_argument("--duration", type=positive_float, default=60.0,
                    help="controlled window in simulated seconds (default 60)")
     p.add_argument("--out", type=Path, help="keep the run directory here")
     p.add_argument("--json", action="store_true", help="print one JSON object (the default)")

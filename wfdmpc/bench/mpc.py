@@ -16,8 +16,12 @@ import time
 
 import numpy as np
 
+from wfdmpc.config.argtypes import int_range
+from wfdmpc.config.base import UsageError
 from wfdmpc.qp.instance import QPParameters, QPStepData
-from wfdmpc.qp.registry import make_solver
+from wfdmpc.qp.registry import SOLVER_METHODS, make_solver
+
+WARMUP_STEPS = 5  # first steps of the sequence, not timed (solver set-up, caches)
 
 # Wake-like rotor-speed ratio per row along the flow (first row free stream), and the free
 # stream's rotor-disk speed: speeds span ≈ 6.2–9 m/s as in a waked farm near rated.
@@ -55,10 +59,13 @@ def closed_loop_steps(params: QPParameters, n_turbines: int, steps: int, seed: i
     return out
 
 
-def run_benchmark(n_turbines: int = 64, horizon: int = 10, steps: int = 60, skip: int = 5,
+def run_benchmark(n_turbines: int = 64, horizon: int = 10, steps: int = 60,
+                  skip: int = WARMUP_STEPS,
                   methods: tuple[str, ...] = ("centralized", "clarabel_rebuild", "cvxpy"),
                   ) -> dict:
     """Median solve time per method on the same closed-loop data; the first is the default."""
+    if steps <= skip:
+        raise ValueError(f"steps = {steps} must exceed the {skip} warm-up steps")
     params = QPParameters(horizon=horizon, w=1e3, s=0.5)
     sequence = closed_loop_steps(params, n_turbines, steps)
     solvers = {method: _make(method, params, n_turbines) for method in methods}
@@ -102,9 +109,10 @@ def _make(method: str, params: QPParameters, n_turbines: int):
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("mpc", help="median time of one farm-QP solve in a closed-loop sequence")
     p.add_argument("--json", action="store_true", help="print one JSON object (the default)")
-    p.add_argument("--turbines", type=int, default=64)
-    p.add_argument("--horizon", type=int, default=10)
-    p.add_argument("--steps", type=int, default=60)
+    p.add_argument("--turbines", type=int_range(1, 1024), default=64, help="farm size N")
+    p.add_argument("--horizon", type=int_range(1, 200), default=10, help="horizon M")
+    p.add_argument("--steps", type=int_range(WARMUP_STEPS + 1), default=60,
+                   help=f"closed-loop steps; the first {WARMUP_STEPS} (warm-up) are not timed")
     p.add_argument("--methods", default="centralized,clarabel_rebuild,cvxpy",
                    help="comma-separated; the first one's median is solve_s_median")
     p.set_defaults(func=run)
@@ -112,6 +120,11 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     methods = tuple(m for m in args.methods.split(",") if m)
-    result = run_benchmark(args.turbines, args.horizon, args.steps, methods=methods)
+    unknown = [m for m in methods if m not in (*SOLVER_METHODS, "clarabel_rebuild")]
+    if not methods or unknown:
+        raise UsageError(f"--methods {args.methods!r}: unknown {unknown} (allowed: "
+                         f"{', '.join((*SOLVER_METHODS, 'clarabel_rebuild'))})")
+    result = run_benchmark(args.turbines, args.horizon, args.steps, skip=WARMUP_STEPS,
+                           methods=methods)
     print(json.dumps(result))
     return 0

@@ -16,6 +16,10 @@ import time
 
 import numpy as np
 
+from wfdmpc.config import load_scenario
+from wfdmpc.config.argtypes import int_range
+from wfdmpc.config.base import UsageError
+
 DEFAULT_CASES = ("wfsim-9turb", "paper-9ms")
 
 
@@ -55,13 +59,17 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("plant", help="wall time per plant step and peak RSS per case")
     p.add_argument("--json", action="store_true", help="print one JSON object (the default)")
     p.add_argument("--cases", default=",".join(DEFAULT_CASES), help="comma-separated scenarios")
-    p.add_argument("--steps", type=int, default=30, help="timed steps per case")
-    p.add_argument("--warmup", type=int, default=5, help="untimed steps first")
+    p.add_argument("--steps", type=int_range(1, 100_000), default=30, help="timed steps per case")
+    p.add_argument("--warmup", type=int_range(0, 100_000), default=5, help="untimed steps first")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    cases = tuple(c for c in args.cases.split(",") if c)
+    cases = tuple(c.strip() for c in args.cases.split(",") if c.strip())
+    if not cases:
+        raise UsageError(f"--cases {args.cases!r}: name at least one scenario")
+    for name in cases:  # refuse a bad name here, not as a child's traceback
+        load_scenario(name)
     print(json.dumps(run_cases(cases, args.steps, args.warmup)))
     return 0
 

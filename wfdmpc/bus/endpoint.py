@@ -39,8 +39,27 @@ from wfdmpc.bus.impairment import DelayLine, Impairment
 from wfdmpc.bus.keys import FarmKeys, check_chunk
 from wfdmpc.bus.schema import Kind, Message
 from wfdmpc.bus.zconfig import BusSettings
+from wfdmpc.config.base import UsageError
 
 MAX_TEXT_BYTES = 64 * 1024  # log lines and result records
+
+
+class BusConnectError(UsageError):
+    """This process could not join the bus: the message names the endpoint and how to fix it."""
+
+
+def connect_failure_message(settings: BusSettings, err: Exception) -> str:
+    """One line naming the endpoint(s) that failed and how to start a router there."""
+    detail = str(err).split(" at ", 1)[0].strip()  # Zenoh appends its Rust source location
+    if settings.connect:
+        eps = ", ".join(settings.connect)
+        listen = settings.connect[0].replace("127.0.0.1", "0.0.0.0") if \
+            settings.connect[0].startswith("tcp/") else settings.connect[0]
+        return (f"cannot reach the Zenoh router at {eps} ({detail}); start one on that host "
+                f"with 'wfdmpc router --listen {listen}', or pass --connect with the endpoint of "
+                "a running router")
+    return (f"cannot open a Zenoh session listening on {', '.join(settings.listen) or 'loopback'}"
+            f" ({detail}); is the port already in use?")
 
 
 @dataclass(frozen=True)
@@ -131,7 +150,10 @@ class Endpoint:
         self._closed = False
         impairment = impairment if impairment is not None else Impairment.from_env()
         self._line: DelayLine | None = None
-        self._session = zenoh.open(settings.to_zenoh())
+        try:
+            self._session = zenoh.open(settings.to_zenoh())
+        except zenoh.ZError as err:
+            raise BusConnectError(connect_failure_message(settings, err)) from None
         self._token = None
         try:
             if announce:

@@ -9,10 +9,11 @@ from __future__ import annotations
 
 import argparse
 import json
-from pathlib import Path
 
-from wfdmpc.cli.run import add_scenario_arguments, scenario_from_args
+from wfdmpc.cli.run import add_out_arguments, add_scenario_arguments, scenario_from_args
+from wfdmpc.io.rundir import prepare_run_dir
 from wfdmpc.io.summary import write_json_atomic
+from wfdmpc.signals.preflight import check_before_start
 
 # (summary key, label, unit scale, unit) — the rows of the table
 ROWS = [
@@ -62,7 +63,7 @@ def markdown(table: dict) -> str:
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("compare", help="run centralized and distributed on the same scenario")
     add_scenario_arguments(p)
-    p.add_argument("--out", type=Path, required=True, help="output directory")
+    add_out_arguments(p, "SCENARIO-compare")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.set_defaults(func=run)
 
@@ -71,11 +72,12 @@ def run(args: argparse.Namespace) -> int:
     from wfdmpc.closedloop import run_closed_loop
     from wfdmpc.launch import run_distributed
 
-    out: Path = args.out
-    cent = run_closed_loop(scenario_from_args(args, "centralized"), out / "centralized",
-                           progress=not args.quiet)
-    dist = run_distributed(scenario_from_args(args, "distributed"), out / "distributed",
-                           progress=not args.quiet)
+    central, distributed = scenario_from_args(args, "centralized"), \
+        scenario_from_args(args, "distributed")
+    check_before_start(central)
+    out = prepare_run_dir(args.out, force=args.force, name=f"{central.name}-compare")
+    cent = run_closed_loop(central, out / "centralized", progress=not args.quiet)
+    dist = run_distributed(distributed, out / "distributed", progress=not args.quiet)
     table = compare_table(cent, dist)
     write_json_atomic(out / "compare.json", table)
     (out / "compare.md").write_text(markdown(table))

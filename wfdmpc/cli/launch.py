@@ -6,7 +6,10 @@ import argparse
 import json
 from pathlib import Path
 
+from wfdmpc.cli.run import add_out_arguments
 from wfdmpc.config import ScenarioError
+from wfdmpc.io.rundir import prepare_run_dir
+from wfdmpc.signals.preflight import check_before_start
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -14,6 +17,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                        "(see deploy/launch/)")
     p.add_argument("config", type=Path, help="launch TOML file")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_out_arguments(p, "launch")
     p.set_defaults(func=run)
 
 
@@ -28,7 +32,10 @@ def run(args: argparse.Namespace) -> int:
                               scenario.plant.turbines.count, scenario.run.duration_s)
     except ValueError as err:
         raise ScenarioError(f"{args.config}: faults: {err}") from None
-    summary = run_distributed(scenario, Path(cfg.out), progress=not args.quiet, faults=faults,
+    check_before_start(scenario)
+    given = args.out if args.out is not None else (Path(cfg.out) if cfg.out else None)
+    out = prepare_run_dir(given, force=args.force, name=f"{scenario.name}-launch")
+    summary = run_distributed(scenario, out, progress=not args.quiet, faults=faults,
                               farm=cfg.farm)
     print(json.dumps({k: summary.get(k) for k in (
         "status", "steps", "agent_processes", "admm_iterations_mean", "max_ct_gap_vs_centralized",

@@ -4,9 +4,13 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 from pathlib import Path
 
 from wfdmpc.config import DEFAULT_SCENARIO, Scenario, load_scenario, with_overrides
+from wfdmpc.io.rundir import prepare_run_dir
+from wfdmpc.launch.faults import TURBINE_HELP
+from wfdmpc.signals.preflight import check_before_start
 
 RUN_MODES = ("centralized", "proportional", "distributed")
 HEADLINE_KEYS = ("status", "mode", "turbines", "steps", "rms_tracking_error_W", "dF_N", "eF_N",
@@ -42,21 +46,36 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("run", help="run the closed loop on a scenario and write its results")
     add_scenario_arguments(p)
     p.add_argument("--mode", choices=RUN_MODES, help="default: the scenario's control.mode")
-    p.add_argument("--out", type=Path, help="run directory (default: runs/SCENARIO-MODE)")
+    add_out_arguments(p, "SCENARIO-MODE")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     add_fault_arguments(p)
     p.set_defaults(func=run)
 
 
+def add_out_arguments(p: argparse.ArgumentParser, what: str) -> None:
+    """--out and --force, shared by run, compare and launch (see :mod:`wfdmpc.io.rundir`)."""
+    p.add_argument("--out", type=Path, metavar="DIR",
+                   help=f"results directory; refused if it holds results, unless --force "
+                   f"(default: a new runs/{what}-<UTC time>, with runs/latest pointing at it)")
+    p.add_argument("--force", action="store_true",
+                   help="let --out DIR replace the results and report of an earlier run there")
+
+
 def add_fault_arguments(p: argparse.ArgumentParser) -> None:
-    g = p.add_argument_group("fault injection (distributed mode; times in simulated s)")
+    g = p.add_argument_group(
+        "fault injection (distributed mode; times in simulated s)",
+        f"{TURBINE_HELP}. The plan is checked as a whole: a restart needs an earlier kill of "
+        "the same agent, freezes must not overlap a kill or another freeze of that agent, "
+        "every time lies inside the run.")
     g.add_argument("--kill-agent", action="append", default=[], metavar="TURBINE@TIME",
-                   help="SIGKILL turbine's agent at TIME, e.g. 12@120")
+                   help="SIGKILL turbine's agent at TIME, e.g. 12@120 (WT12)")
     g.add_argument("--freeze-agent", action="append", default=[], metavar="TURBINE@TIME:DUR",
                    help="SIGSTOP turbine's agent at TIME for DUR seconds, e.g. 5@300:30")
     g.add_argument("--restart-agent", action="append", default=[], metavar="TURBINE@TIME",
-                   help="start turbine's agent again at TIME, e.g. 12@400")
+                   help="start a killed agent again at TIME, e.g. 12@400")
+    # a value such as "-1@5" is a (bad) fault spec for our parser to name, not an option
+    p._negative_number_matcher = re.compile(r"^-\d")
 
 
 def faults_from_args(args: argparse.Namespace, scenario: Scenario) -> list:
@@ -73,8 +92,9 @@ def faults_from_args(args: argparse.Namespace, scenario: Scenario) -> list:
 def run(args: argparse.Namespace) -> int:
     scenario = scenario_from_args(args, args.mode)
     mode = scenario.control.mode
-    out = args.out or Path("runs") / f"{scenario.name}-{mode}"
     faults = faults_from_args(args, scenario)
+    check_before_start(scenario)
+    out = prepare_run_dir(args.out, force=args.force, name=f"{scenario.name}-{mode}")
     if mode == "distributed":
         from wfdmpc.launch import run_distributed
 

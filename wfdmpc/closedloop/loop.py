@@ -91,7 +91,8 @@ def run_closed_loop(scenario: Scenario, out_dir: Path, *, mode: str | None = Non
     status = "incomplete"  # until the last step: what a killed run leaves on disk
     write_json_atomic(out_dir / "summary.json", {**meta, "status": status, "steps": 0})
     writer = TimeSeriesWriter(out_dir / "timeseries.nc", RUN_SERIES, n,
-                              attrs={k: v for k, v in meta.items() if not isinstance(v, bool)})
+                              attrs={k: v for k, v in meta.items() if not isinstance(v, bool)},
+                              x_m=scenario.plant.turbines.x, y_m=scenario.plant.turbines.y)
     bar = _progress(steps, f"{scenario.name} {mode}", progress)
     meas = farm.measure()
     ct_prev = np.asarray(meas.ct_command, dtype=float).copy()
@@ -130,7 +131,7 @@ def run_closed_loop(scenario: Scenario, out_dir: Path, *, mode: str | None = Non
         raise
     finally:
         bar.close()
-        writer.close()
+        writer.close(status)
         summary = run_summary(meta, history, params, time.perf_counter() - wall0, status)
         write_json_atomic(out_dir / "summary.json", summary)
     return summary

@@ -15,7 +15,15 @@ from typing import Any
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 
-class ScenarioError(ValueError):
+class UsageError(ValueError):
+    """Bad input from a person: a file, a field, an option or an endpoint was refused.
+
+    The message is one short line (or one line per problem) naming the file, field or endpoint
+    and what is allowed; the CLI prints it and exits 2, without a traceback.
+    """
+
+
+class ScenarioError(UsageError):
     """A scenario (or CLI override) was refused. The message names every bad key."""
 
 

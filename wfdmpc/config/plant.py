@@ -12,6 +12,14 @@ from pydantic import model_validator
 
 from wfdmpc.config.base import Section, field
 
+# Smallest hub-to-hub distance between two turbines, in rotor diameters. Below one diameter the
+# rotors physically overlap. Between one and two the downstream (or neighbouring) disk stands in
+# the other's induction zone and unmixed near wake — the mixing length is zero for the first
+# d_lower = 140 m ≈ 1.1 D behind a rotor — where the actuator-disk model, the rotor-averaged
+# speed the estimator and the QP use, and the thrust-to-power relation are not valid; farms are
+# not built that close either (the paper's grid: 5 D along and 3 D across the flow).
+MIN_SPACING_D = 2.0
+
 
 def nearest_node(coord_m: float, spacing_m: float, count: int) -> int:
     """Index of the node of ``linspace(0, (count-1)*spacing_m, count)`` nearest to ``coord_m``.
@@ -95,7 +103,33 @@ class TurbinesConfig(Section):
             raise ValueError("at least one turbine is needed")
         if self.ct_max <= self.ct_min:
             raise ValueError(f"ct_max ({self.ct_max}) must exceed ct_min ({self.ct_min})")
+        if not self.ct_min <= self.ct_initial <= self.ct_max:
+            raise ValueError(
+                f"ct_initial = {self.ct_initial} is outside [ct_min, ct_max] = [{self.ct_min}, "
+                f"{self.ct_max}]: the turbines could not hold it (the plant would clip it and "
+                "the controller would start from a C'_T it cannot command)")
+        self._check_spacing()
         return self
+
+    def _check_spacing(self) -> None:
+        """Refuse rotors that overlap or stand closer than :data:`MIN_SPACING_D` diameters."""
+        d = self.diameter
+        for i in range(len(self.x)):
+            for j in range(i + 1, len(self.x)):
+                dist = math.hypot(self.x[j] - self.x[i], self.y[j] - self.y[i])
+                pair = (f"WT{i + 1} at ({self.x[i]:g}, {self.y[i]:g}) m and WT{j + 1} at "
+                        f"({self.x[j]:g}, {self.y[j]:g}) m")
+                if dist < d:
+                    raise ValueError(
+                        f"{pair}: rotors overlap (hubs {dist:.1f} m apart, less than the rotor "
+                        f"diameter D = {d:g} m)")
+                if dist < MIN_SPACING_D * d:
+                    raise ValueError(
+                        f"{pair} stand {dist:.1f} m apart, closer than the minimum spacing "
+                        f"{MIN_SPACING_D:g} D = {MIN_SPACING_D * d:g} m: the second rotor would "
+                        "sit in the first's induction zone and unmixed near wake, where the "
+                        "actuator-disk wake model, the rotor-averaged speed and the QP's "
+                        "power and thrust predictions are not valid")
 
     @property
     def count(self) -> int:
@@ -132,6 +166,21 @@ class PlantConfig(Section):
     numerics: NumericsConfig = field(default_factory=NumericsConfig,
                                      doc="flow-solver choices (defaults are the project's model)")
 
+    def _check_rated_reachable(self) -> None:
+        """Refuse a rated power the turbines exceed even at ct_min in the free stream: the
+        plant could not hold it and the QP's rated constraint would be infeasible."""
+        t, site = self.turbines, self.site
+        if t.rated_power_W <= 0.0:
+            return
+        area_m2 = math.pi * t.diameter**2 / 4
+        floor_W = t.powerscale * 0.5 * site.rho * area_m2 * site.u_inf**3 * t.ct_min
+        if floor_W > t.rated_power_W:
+            raise ValueError(
+                f"turbines.rated_power_W = {t.rated_power_W:g} W is below the power at "
+                f"ct_min = {t.ct_min:g} in the free stream u_inf = {site.u_inf:g} m/s "
+                f"({floor_W:.4g} W): no allowed C'_T keeps a front-row turbine at rated; lower "
+                "ct_min, raise rated_power_W, or set it to 0 (no cap)")
+
     @model_validator(mode="after")
     def _turbines_fit(self) -> PlantConfig:
         m, t = self.mesh, self.turbines
@@ -149,6 +198,7 @@ class PlantConfig(Section):
                 f"mesh too coarse to resolve a rotor: dy = Ly/(Ny-1) = {m.dy_m:.1f} m gives fewer "
                 f"than 2 cells across D = {t.diameter} m (need Ny ≥ "
                 f"{int(2 * m.Ly / t.diameter) + 2})")
+        self._check_rated_reachable()
         if m.dx_m > t.diameter:
             raise ValueError(
                 f"mesh too coarse along x: dx = Lx/(Nx-1) = {m.dx_m:.1f} m exceeds D = "

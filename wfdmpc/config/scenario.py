@@ -13,9 +13,10 @@ from typing import Any
 
 from pydantic import model_validator
 
-from wfdmpc.config.base import ScenarioError, Section, build, field
+from wfdmpc.config.base import ScenarioError, Section, UsageError, build, field
 from wfdmpc.config.control import ControlConfig
 from wfdmpc.config.distributed import DistributedConfig
+from wfdmpc.config.files import read_user_text
 from wfdmpc.config.plant import PlantConfig
 from wfdmpc.config.reference import ReferenceConfig
 from wfdmpc.config.run import RunConfig
@@ -81,9 +82,11 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
             f"'{text}' is neither a scenario file nor a built-in scenario "
             f"({', '.join(BUILTIN_SCENARIOS)}).{hint}")
     try:
-        data = tomllib.loads(path.read_text())
+        data = tomllib.loads(read_user_text(path, "scenario file (TOML)"))
     except tomllib.TOMLDecodeError as err:
         raise ScenarioError(f"{path}: not valid TOML: {err}") from None
+    except UsageError as err:
+        raise ScenarioError(str(err)) from None
     return scenario_from_dict(data, str(path))
 
 

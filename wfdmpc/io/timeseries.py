@@ -5,6 +5,12 @@ netCDF-C library: each step appends one record and ``sync()`` rewrites only the 
 the header, so a process killed at any moment leaves a file that ``xarray.open_dataset`` reads up
 to the last synced step (at worst the step being written is lost). HDF5-based netCDF-4 is avoided
 on purpose: an HDF5 file whose writer is killed mid-write may not open at all.
+
+The file follows the CF conventions (``Conventions = "CF-1.8"``): per-turbine variables name the
+turbine's hub ``x`` and ``y`` (m) as auxiliary coordinates. The run's status is the global
+attribute ``run_status``, written at creation as ``running`` padded to
+:data:`STATUS_WIDTH` characters and overwritten in place, never longer, when the run ends: a
+netCDF-3 header that grew would have to be rewritten with the data behind it moved.
 """
 
 from __future__ import annotations
@@ -15,6 +21,10 @@ from pathlib import Path
 
 import netCDF4
 import numpy as np
+
+CONVENTIONS = "CF-1.8"
+STATUS_ATTR = "run_status"
+STATUS_WIDTH = 16  # characters; every status word fits ("interrupted" is the longest, 11)
 
 
 @dataclass(frozen=True)
@@ -31,7 +41,11 @@ class TimeSeriesWriter:
     """Append one record per control step; every record is on disk when ``append`` returns."""
 
     def __init__(self, path: Path, specs: list[SeriesSpec], n_turbines: int,
-                 attrs: Mapping[str, str | float | int] | None = None) -> None:
+                 attrs: Mapping[str, str | float | int] | None = None, *,
+                 x_m: np.ndarray | list[float] | None = None,
+                 y_m: np.ndarray | list[float] | None = None,
+                 status: str = "running") -> None:
+        """``x_m``, ``y_m``: hub positions (m, shape (n_turbines,)), written as coordinates."""
         self.path = Path(path)
         self._specs = {s.name: s for s in specs}
         if len(self._specs) != len(specs):
@@ -45,13 +59,29 @@ class TimeSeriesWriter:
         turb = self._ds.createVariable("turbine", "i4", ("turbine",))
         turb.long_name = "turbine number (WT1 = 1)"
         turb[:] = np.arange(1, n_turbines + 1)
+        coords = []
+        for name, values, axis in (("x", x_m, "along the flow"), ("y", y_m, "across the flow")):
+            if values is None:
+                continue
+            arr = np.asarray(values, dtype=float)
+            if arr.shape != (n_turbines,):
+                raise ValueError(f"{name}_m has shape {arr.shape}, expected ({n_turbines},)")
+            var = self._ds.createVariable(name, "f8", ("turbine",))
+            var.units = "m"
+            var.long_name = f"turbine hub position {axis}"
+            var[:] = arr
+            coords.append(name)
         for spec in specs:
             dims = ("time", "turbine") if spec.per_turbine else ("time",)
             var = self._ds.createVariable(spec.name, "f8", dims)
             var.units = spec.units
             var.long_name = spec.description
+            if spec.per_turbine and coords:
+                var.coordinates = " ".join(coords)
         for key, value in (attrs or {}).items():
             setattr(self._ds, key, value)
+        self._ds.Conventions = CONVENTIONS
+        setattr(self._ds, STATUS_ATTR, _fixed_width(status))
         self._ds.sync()
         self.records = 0
 
@@ -70,8 +100,16 @@ class TimeSeriesWriter:
         self._ds.sync()
         self.records += 1
 
-    def close(self) -> None:
+    def set_status(self, status: str) -> None:
+        """Overwrite ``run_status`` in place (same width: the header does not grow)."""
+        setattr(self._ds, STATUS_ATTR, _fixed_width(status))
+        self._ds.sync()
+
+    def close(self, status: str | None = None) -> None:
+        """Close the file, first writing ``status`` (e.g. "complete") when given."""
         if self._ds.isopen():
+            if status is not None:
+                self.set_status(status)
             self._ds.close()
 
     def __enter__(self) -> TimeSeriesWriter:
@@ -79,3 +117,15 @@ class TimeSeriesWriter:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+def _fixed_width(status: str) -> str:
+    if not status or len(status) > STATUS_WIDTH or not status.isascii():
+        raise ValueError(f"run status {status!r} must be 1..{STATUS_WIDTH} ASCII characters")
+    return status.ljust(STATUS_WIDTH)
+
+
+def read_status(ds: netCDF4.Dataset | Mapping[str, object]) -> str:
+    """The run status of an open file (netCDF4 Dataset or xarray attrs), padding removed."""
+    value = ds.getncattr(STATUS_ATTR) if isinstance(ds, netCDF4.Dataset) else ds[STATUS_ATTR]
+    return str(value).strip()

@@ -6,7 +6,8 @@ import tomllib
 from pathlib import Path
 
 from wfdmpc.config import Scenario, ScenarioError, load_scenario, with_overrides
-from wfdmpc.config.base import Section, build, field
+from wfdmpc.config.base import Section, UsageError, build, field
+from wfdmpc.config.files import read_user_text
 
 
 class FaultPlan(Section):
@@ -19,7 +20,9 @@ class FaultPlan(Section):
 class LaunchConfig(Section):
     scenario: str = field("paper-9ms", doc="built-in scenario name or TOML path (relative to "
                           "this file)")
-    out: str = field("runs/launch", doc="run directory (relative to the working directory)")
+    out: str | None = field(None, doc="run directory (relative to the working directory); "
+                            "refused if it holds results unless --force (default: a new "
+                            "runs/SCENARIO-launch-<UTC time>)")
     farm: str = field("farm", doc="key prefix of the farm on the bus")
     duration_s: float | None = field(None, doc="controlled window (default: the scenario's)",
                                      unit="s", gt=0.0, le=1e6)
@@ -31,9 +34,11 @@ def load_launch_config(path: Path) -> tuple[LaunchConfig, Scenario]:
     """Read and validate a launch file and the scenario it names, before anything starts."""
     path = Path(path)
     try:
-        data = tomllib.loads(path.read_text())
-    except (OSError, tomllib.TOMLDecodeError) as err:
-        raise ScenarioError(f"{path}: cannot read launch config: {err}") from None
+        data = tomllib.loads(read_user_text(path, "launch config (TOML)"))
+    except UsageError as err:
+        raise ScenarioError(str(err)) from None
+    except tomllib.TOMLDecodeError as err:
+        raise ScenarioError(f"{path}: launch config is not valid TOML: {err}") from None
     cfg: LaunchConfig = build(LaunchConfig, data, prefix="")
     name = cfg.scenario
     candidate = path.parent / name

@@ -23,7 +23,7 @@ from wfdmpc.bus.zconfig import BusSettings
 from wfdmpc.config import Scenario, scenario_to_toml
 from wfdmpc.io.summary import write_json_atomic
 from wfdmpc.launch.faults import Fault
-from wfdmpc.launch.role import DEFAULT_FARM, LAUNCHER_ID
+from wfdmpc.launch.role import DEFAULT_FARM, LAUNCHER_ID, agent_role_name
 from wfdmpc.launch.supervisor import ProcessGroup
 
 if TYPE_CHECKING:
@@ -115,7 +115,8 @@ def run_distributed(scenario: Scenario, out_dir: Path, *, progress: bool = True,
             group.start("reference", args_of("reference", ["reference"]))
             group.start("aggregator", args_of("aggregator", ["aggregator"]))
             for i in range(n):
-                group.start(f"agent-{i}", args_of(f"agent-{i}", ["agent", "--turbine", str(i)]))
+                name = agent_role_name(i)
+                group.start(name, args_of(name, ["agent", "--turbine", str(i + 1)]))
             _wait_tokens(bus, group, n, scenario.distributed.startup_timeout_s)
             status = _drive(bus, group, scenario, faults, args_of, progress, on_start)
         finally:
@@ -206,8 +207,7 @@ def _drive(bus, group: ProcessGroup, scenario: Scenario, faults: list[Fault],
 
 
 def _agent_role(group: ProcessGroup, turbine: int, restarts: dict[int, int]) -> str:
-    r = restarts.get(turbine, 0)
-    return f"agent-{turbine}" if r == 0 else f"agent-{turbine}-r{r}"
+    return agent_role_name(turbine, restarts.get(turbine, 0))
 
 
 def _inject(f: Fault, group: ProcessGroup, args_of: Callable[[str, list[str]], list[str]],
@@ -224,12 +224,12 @@ def _inject(f: Fault, group: ProcessGroup, args_of: Callable[[str, list[str]], l
             group.roles[role].popen.wait(timeout=10)
         restarts[f.turbine] = restarts.get(f.turbine, 0) + 1
         group.start(_agent_role(group, f.turbine, restarts),
-                    args_of(f"agent-{f.turbine}", ["agent", "--turbine", str(f.turbine)]))
+                    args_of(agent_role_name(f.turbine), ["agent", "--turbine", str(f.number)]))
 
 
 def _log_fault(log_dir: Path, f: Fault, step: int) -> None:
     with open(Path(log_dir) / "faults.jsonl", "a") as fh:
-        fh.write(json.dumps({"kind": f.kind, "turbine": f.turbine, "at_s": f.at_s,
+        fh.write(json.dumps({"kind": f.kind, "turbine": f.number, "at_s": f.at_s,
                              "duration_s": f.duration_s, "step": step,
                              "wall_time": time.time()}) + "\n")
 
@@ -244,8 +244,8 @@ def _drop_detection_s_max(out_dir: Path, dropped: list[dict]) -> float | None:
         f = json.loads(line)
         if f["kind"] not in ("kill", "freeze"):
             continue
-        after = [d["wall_time"] - f["wall_time"] for d in dropped
-                 if d["turbine"] == f["turbine"] and d["wall_time"] >= f["wall_time"] - 1e-3]
+        after = [d["wall_time"] - f["wall_time"] for d in dropped  # log: WT number; d: index
+                 if d["turbine"] + 1 == f["turbine"] and d["wall_time"] >= f["wall_time"] - 1e-3]
         delays.append(min(after) if after else float("inf"))
     return max(delays) if delays else None
 

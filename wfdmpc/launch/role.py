@@ -19,6 +19,8 @@ from wfdmpc.bus.endpoint import BusCounters, Liveness
 from wfdmpc.bus.keys import FarmKeys
 from wfdmpc.bus.zconfig import BusSettings
 from wfdmpc.config import DEFAULT_SCENARIO, Scenario, load_scenario
+from wfdmpc.config.base import UsageError
+from wfdmpc.config.files import read_user_text
 from wfdmpc.io.summary import write_json_atomic
 
 DEFAULT_FARM = "farm"
@@ -70,13 +72,38 @@ def bus_settings(args: argparse.Namespace) -> BusSettings:
 
     data: dict = {}
     if args.bus_config is not None:
-        data = json.loads(Path(args.bus_config).read_text())
+        try:
+            data = json.loads(read_user_text(args.bus_config, "bus config (JSON)"))
+        except json.JSONDecodeError as err:
+            raise UsageError(f"--bus-config {args.bus_config}: not valid JSON: {err}") from None
+        if not isinstance(data, dict):
+            raise UsageError(f"--bus-config {args.bus_config}: must hold a JSON object")
     data.setdefault("mode", args.bus_mode)
     if args.connect:
         data["connect"] = list(args.connect)
     if args.listen:
         data["listen"] = list(args.listen)
-    return BusSettings.from_dict(data)
+    if data.get("mode") == "client" and not data.get("connect"):
+        raise UsageError("--connect: a role in client mode needs the endpoint of a Zenoh router, "
+                         "e.g. --connect tcp/127.0.0.1:7447 (start one with 'wfdmpc router "
+                         "--listen tcp/0.0.0.0:7447'), or use --bus-mode peer")
+    try:
+        return BusSettings.from_dict(data)
+    except (ValueError, TypeError) as err:
+        raise UsageError(f"bus settings refused: {err}") from None
+
+
+def agent_role_name(turbine: int, restart: int = 0) -> str:
+    """The name people read for the agent of 0-based ``turbine``: ``agent-1`` is WT1's
+    (logs, role reports, process names), ``agent-1-r2`` its second restart."""
+    return f"agent-{turbine + 1}" if restart == 0 else f"agent-{turbine + 1}-r{restart}"
+
+
+def turbine_index(number: int, n_turbines: int, flag: str = "--turbine") -> int:
+    """The 0-based index of turbine ``number`` as a person types it (WT1 = 1)."""
+    if not 1 <= number <= n_turbines:
+        raise UsageError(f"{flag} {number}: no such turbine (allowed: 1..{n_turbines}, WT1 = 1)")
+    return number - 1
 
 
 def role_context(args: argparse.Namespace) -> RoleContext:

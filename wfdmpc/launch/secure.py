@@ -31,10 +31,13 @@ def bus_config_path(cert_dir: str | Path, cn: str) -> Path:
 
 
 def _cn_of(role: str, n_agents: int) -> str:
-    """Certificate CN of a launcher role name (``agent-3`` and its restarts ``agent-3-r1``)."""
+    """Certificate CN of a launcher role name (``agent-3`` and its restarts ``agent-3-r1``).
+
+    Role names count turbines from 1 (WT3's agent is ``agent-3``); certificate CNs and the ACL
+    use the bus index, from 0 (``agent-2``)."""
     if role.startswith("agent-"):
-        turbine = role.removeprefix("agent-").split("-", 1)[0]
-        cn = f"agent-{turbine}"
+        number = role.removeprefix("agent-").split("-", 1)[0]
+        cn = f"agent-{int(number) - 1}" if number.isdigit() else role
     else:
         cn = role
     if cn not in role_cns(n_agents):

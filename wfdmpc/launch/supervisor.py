@@ -50,8 +50,9 @@ class ProcessGroup:
         from wfdmpc.bus.zconfig import LEAN_ZENOH_RUNTIME
 
         # the user's own ZENOH_RUNTIME wins; otherwise the lean one (see LEAN_ZENOH_RUNTIME)
-        full_env = {"ZENOH_RUNTIME": LEAN_ZENOH_RUNTIME, **os.environ, "PYTHONUNBUFFERED": "1",
-                    **(env or {})}
+        # WFDMPC_DEBUG: a role's log keeps the traceback of any error (its stderr is the log)
+        full_env = {"ZENOH_RUNTIME": LEAN_ZENOH_RUNTIME, "WFDMPC_DEBUG": "1", **os.environ,
+                    "PYTHONUNBUFFERED": "1", **(env or {})}
         popen = subprocess.Popen(
             [sys.executable, "-m", "wfdmpc", *args], stdout=log, stderr=subprocess.STDOUT,
             stdin=subprocess.DEVNULL, env=full_env, start_new_session=True, close_fds=True)

@@ -9,6 +9,8 @@ from pathlib import Path
 from typing import Any
 
 from wfdmpc.config import ScenarioError
+from wfdmpc.config.base import UsageError
+from wfdmpc.config.files import read_user_text
 
 
 class LayoutError(ScenarioError):
@@ -64,7 +66,11 @@ class _IncludeLoader:
 
         Loader.add_constructor("!include", include)
         try:
-            return yaml.load(path.read_text(), Loader=Loader)  # a SafeLoader subclass
+            text = read_user_text(path, "layout file (YAML)")
+        except UsageError as err:
+            raise LayoutError(str(err)) from None
+        try:
+            return yaml.load(text, Loader=Loader)  # a SafeLoader subclass
         except yaml.YAMLError as err:
             raise LayoutError(f"{path}: not valid YAML: {err}") from None
 

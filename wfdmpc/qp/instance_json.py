@@ -17,6 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
+from wfdmpc.config.base import UsageError
+from wfdmpc.config.files import read_user_text
 from wfdmpc.qp.instance import QPParameters, QPSolution, QPStepData
 
 # JSON key -> QPParameters field, in the documented order.
@@ -32,7 +34,7 @@ STEP_KEYS: dict[str, str] = {
 ALL_KEYS = (*PARAMETER_KEYS, *STEP_KEYS)
 
 
-class InstanceError(ValueError):
+class InstanceError(UsageError):
     """A QP instance was refused; the message names the key and what is allowed."""
 
 
@@ -106,9 +108,9 @@ def instance_to_dict(params: QPParameters, data: QPStepData) -> dict:
 def load_instance(path: str | Path) -> tuple[QPParameters, QPStepData]:
     """Read and validate an instance file."""
     try:
-        text = Path(path).read_text()
-    except OSError as err:
-        raise InstanceError(f"cannot read instance file {path}: {err.strerror}") from err
+        text = read_user_text(path, "QP instance file (JSON)")
+    except UsageError as err:
+        raise InstanceError(str(err)) from None
     try:
         obj = json.loads(text)
     except json.JSONDecodeError as err:

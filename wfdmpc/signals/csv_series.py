@@ -19,10 +19,13 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from wfdmpc.config.base import UsageError
+from wfdmpc.config.files import read_user_text
+
 TIME_COLUMN = "time_s"
 
 
-class SignalFileError(ValueError):
+class SignalFileError(UsageError):
     """A signal CSV was refused. The message names the file, the line and what is wrong."""
 
 
@@ -50,10 +53,9 @@ def load_series_csv(path: str | Path, value_column: str, *,
     """Read and validate a two-column CSV (see module doc); values must lie in [lower, upper]."""
     where = str(path)
     try:
-        text = Path(path).read_text()
-    except OSError as err:
-        raise SignalFileError(f"{where}: cannot read the {value_column} file: "
-                              f"{err.strerror or err}") from None
+        text = read_user_text(path, f"{value_column} signal file (CSV)")
+    except UsageError as err:
+        raise SignalFileError(str(err)) from None
     times: list[float] = []
     values: list[float] = []
     lines: list[int] = []
