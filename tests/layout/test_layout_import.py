@@ -40,7 +40,7 @@ def test_floris_row_along_x_keeps_spacing_and_margins() -> None:
     assert mesh.dy_m == pytest.approx(DY, rel=1e-9)
     np.testing.assert_allclose(t.y, [mesh.Ly / 2] * 3, atol=1e-3)
     assert mesh.Lx - max(t.x) >= DOWN - 1e-6
-    assert t.diameter == 126.0  # FLORIS library nrel_5MW
+    assert t.diameter == 125.88  # FLORIS library nrel_5MW (floris/turbine_library/nrel_5MW.yaml)
     assert (site.u_inf, site.turbulence_intensity, site.rho) == (8.0, 0.06, 1.225)
     assert sc.name == "three_in_a_row"
     assert not any("rotated" in n for n in result.notes)

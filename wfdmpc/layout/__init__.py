@@ -22,7 +22,8 @@ def read_layout(path: Path) -> ImportedFarm:
         return read_windio(data, source)
     keys = ", ".join(sorted(data)) if isinstance(data, dict) else type(data).__name__
     raise LayoutError(f"{source}: neither a FLORIS v4 input (needs 'farm.layout_x') nor a windIO "
-                      f"plant file (needs 'wind_farm'); top-level keys: {keys}")
+                      "plant file (needs 'wind_farm', or 'layouts' and 'turbines' of a "
+                      f"plant_wind_farm file); top-level keys: {keys}")
 
 
 def import_layout(path: Path, base: str | Path | Scenario = DEFAULT_SCENARIO) -> ImportResult:

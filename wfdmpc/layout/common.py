@@ -33,6 +33,8 @@ class ImportedFarm:
     y_m: list[float]
     diameter_m: float | None = None
     rated_power_W: float | None = None
+    hub_height_m: float | None = None
+    turbine_name: str | None = None
     u_inf_ms: float | None = None
     turbulence_intensity: float | None = None
     rho_kg_m3: float | None = None

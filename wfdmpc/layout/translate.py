@@ -54,6 +54,31 @@ def _nodes(length_m: float, spacing_m: float) -> int:
     return math.ceil(length_m / spacing_m - 1e-9) + 1
 
 
+def _carry_turbine(farm: ImportedFarm, turbines: dict) -> list[str]:
+    """Put the file's rotor into the scenario's turbines (in place); the notes say what came
+    from where. A rotor that differs from the base's is carried over, never replaced."""
+    notes = []
+    name = farm.turbine_name or "the file's turbine"
+    if farm.diameter_m is not None:
+        if farm.diameter_m != turbines["diameter"]:
+            notes.append(f"rotor diameter {farm.diameter_m:g} m from {name} (base: "
+                         f"{turbines['diameter']:g} m)")
+        turbines["diameter"] = farm.diameter_m
+    if farm.rated_power_W is not None:
+        if turbines["rated_power_W"] > 0:
+            turbines["rated_power_W"] = farm.rated_power_W
+            notes.append(f"rated power {farm.rated_power_W:g} W from {name}")
+        else:
+            notes.append(f"rated power {farm.rated_power_W:g} W of {name} not applied: the base "
+                         "scenario has no rated cap (rated_power_W = 0)")
+    if farm.hub_height_m is not None:
+        # the 2-D model is the hub-height plane with a uniform inflow (no shear): the hub height
+        # changes nothing in it, so it is recorded, not modelled
+        notes.append(f"hub height {farm.hub_height_m:g} m (recorded; the 2-D hub-height model "
+                     "has no vertical shear, so it does not enter the flow)")
+    return notes
+
+
 def farm_to_scenario(farm: ImportedFarm, base: Scenario) -> ImportResult:
     """A validated scenario: ``base`` with the farm's turbines, site values and a fitted domain.
 
@@ -78,16 +103,15 @@ def farm_to_scenario(farm: ImportedFarm, base: Scenario) -> ImportResult:
     ys = y - y.min() + (Ly - span_y) / 2
     data = base.model_dump()
     data["name"] = farm.name
-    data["description"] = f"imported from {farm.source} ({farm.format}); base {base.name}"
+    hub = f"; hub height {farm.hub_height_m:g} m" if farm.hub_height_m is not None else ""
+    data["description"] = (f"imported from {farm.source} ({farm.format}); base {base.name}"
+                           f"{hub}")
     plant = data["plant"]
     plant["mesh"].update(Lx=round(Lx, 6), Ly=round(Ly, 6), Nx=nx, Ny=ny)
     turbines = plant["turbines"]
     turbines["x"] = [round(float(v), 3) for v in xs]
     turbines["y"] = [round(float(v), 3) for v in ys]
-    if farm.diameter_m is not None:
-        turbines["diameter"] = farm.diameter_m
-    if farm.rated_power_W is not None and turbines["rated_power_W"] > 0:
-        turbines["rated_power_W"] = farm.rated_power_W
+    notes += _carry_turbine(farm, turbines)
     site = plant["site"]
     for attr, key in (("u_inf_ms", "u_inf"), ("turbulence_intensity", "turbulence_intensity"),
                       ("rho_kg_m3", "rho")):

@@ -1,5 +1,8 @@
-"""windIO plant files: ``wind_farm.layouts`` (mapping or list form), ``wind_farm.turbine(s)``
-and a scalar ``site.energy_resource.wind_resource``."""
+"""windIO plant files: a ``wind_energy_system`` (``wind_farm`` + ``site``) or a
+``plant_wind_farm`` file on its own (top-level ``layouts`` and ``turbines``, as the windIO
+repository's ``examples/plant/plant_wind_farm/*.yaml``); layouts in mapping or list form,
+``turbine(s)`` inline or through ``!include``, and a scalar
+``site.energy_resource.wind_resource``."""
 
 from __future__ import annotations
 
@@ -16,7 +19,13 @@ from wfdmpc.layout.common import (
 
 
 def is_windio(data: Any) -> bool:
-    return isinstance(data, dict) and "wind_farm" in data
+    return isinstance(data, dict) and ("wind_farm" in data or is_plant_wind_farm(data))
+
+
+def is_plant_wind_farm(data: Any) -> bool:
+    """A windIO ``plant_wind_farm`` document: the farm itself at the top level."""
+    return isinstance(data, dict) and "layouts" in data and \
+        ("turbines" in data or "turbine" in data)
 
 
 def _layout(wind_farm: dict, source: str) -> tuple[Any, str]:
@@ -39,7 +48,7 @@ def _layout(wind_farm: dict, source: str) -> tuple[Any, str]:
 
 
 def read_windio(data: dict, source: str) -> ImportedFarm:
-    wind_farm = get_key(data, "wind_farm", source)
+    wind_farm = data if is_plant_wind_farm(data) else get_key(data, "wind_farm", source)
     if isinstance(wind_farm, list):  # several farms: the first one
         if not wind_farm:
             raise LayoutError(f"{source}: 'wind_farm' is an empty list")
@@ -62,6 +71,10 @@ def read_windio(data: dict, source: str) -> ImportedFarm:
         if rated is not None:
             farm.rated_power_W = number(rated, f"wind_farm.{turbine_key}.performance."
                                         "rated_power", source, positive=True)
+        if turbine.get("hub_height") is not None:
+            farm.hub_height_m = number(turbine["hub_height"], f"wind_farm.{turbine_key}."
+                                       "hub_height", source, positive=True)
+        farm.turbine_name = str(turbine.get("name") or "windIO turbine")
     else:
         farm.notes.append("no wind_farm.turbine.rotor_diameter: keeping the base scenario's "
                           "rotor diameter")

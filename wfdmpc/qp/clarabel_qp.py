@@ -15,9 +15,16 @@ import clarabel
 import numpy as np
 
 from wfdmpc.qp.clarabel_assembly import FarmConicForm
-from wfdmpc.qp.instance import QPParameters, QPSolution, QPStepData
+from wfdmpc.qp.diagnose import infeasibility_reason
+from wfdmpc.qp.instance import QPParameters, QPSolution, QPStepData, SolveStatus
 from wfdmpc.qp.prediction import objective_SI
-from wfdmpc.qp.scaling import CLARABEL_TOLERANCES, COST_SCALE, ScaledStep, check_step
+from wfdmpc.qp.scaling import (
+    CLARABEL_ROBUST,
+    CLARABEL_TOLERANCES,
+    COST_SCALE,
+    ScaledStep,
+    check_step,
+)
 from wfdmpc.qp.status import from_clarabel
 
 # Measured on the 64-turbine, M = 10 benchmark (``wfdmpc bench mpc``), against a 1e-13 solution:
@@ -39,17 +46,18 @@ class ClarabelFarmQP:
     """Direct Clarabel solver of the farm QP for fixed ``params`` and ``n_turbines``."""
 
     def __init__(self, params: QPParameters, n_turbines: int, *,
-                 settings: dict | None = None, rebuild: bool = False) -> None:
+                 settings: dict | None = None, rebuild: bool = False,
+                 fallback: bool = True) -> None:
         if n_turbines < 1:
             raise ValueError(f"n_turbines = {n_turbines} is out of range (allowed: ≥ 1)")
         self.params, self.n_turbines, self.rebuild = params, n_turbines, rebuild
         self.form = FarmConicForm(params, n_turbines)
-        self.settings = clarabel.DefaultSettings()
-        for key, value in {**DEFAULT_SETTINGS, **(settings or {})}.items():
-            if not hasattr(self.settings, key):
-                raise ValueError(f"unknown Clarabel setting '{key}'")
-            setattr(self.settings, key, value)
+        self.settings = _settings({**DEFAULT_SETTINGS, **(settings or {})})
         self._solver: clarabel.DefaultSolver | None = None
+        # a second solver with CLARABEL_ROBUST, used when the fast one is not accurate
+        self._robust = ClarabelFarmQP(params, n_turbines, settings={
+            **(settings or {}), **CLARABEL_ROBUST}, rebuild=True, fallback=False) \
+            if fallback else None
 
     def _load(self, step: ScaledStep) -> float:
         """Put the step's data into the solver; returns the cost constant (scaled units)."""
@@ -66,8 +74,25 @@ class ClarabelFarmQP:
         return form.constant(step)
 
     def solve(self, data: QPStepData, *, warm: QPSolution | None = None) -> QPSolution:
-        """Solve the QP for one step's data. ``warm`` is ignored (interior point)."""
+        """Solve the QP for one step's data. ``warm`` is ignored (interior point).
+
+        If the fast settings do not end at an accurate optimum, the step is solved again with
+        :data:`CLARABEL_ROBUST` (``info["fallback"]`` says so); an infeasible answer names the
+        constraint that cannot be met (``info["infeasible_constraint"]``).
+        """
         del warm
+        first = self._solve_once(data)
+        if first.status is SolveStatus.OPTIMAL or self._robust is None:
+            return first
+        second = self._robust.solve(data)
+        second.solve_s += first.solve_s
+        second.iterations += first.iterations
+        second.info["fallback"] = f"first attempt: {first.info['solver_status']}"
+        if second.status is SolveStatus.INFEASIBLE:
+            second.info["infeasible_constraint"] = infeasibility_reason(self.params, data)
+        return second
+
+    def _solve_once(self, data: QPStepData) -> QPSolution:
         check_step(self.params, data, self.n_turbines)
         t0 = time.perf_counter()
         constant = self._load(ScaledStep.of(self.params, data))
@@ -88,3 +113,12 @@ class ClarabelFarmQP:
             info={"method": "clarabel", "solver_status": str(result.status),
                   "objective_solver_SI": solver_objective,
                   "clarabel_solve_s": float(result.solve_time)})
+
+
+def _settings(values: dict) -> clarabel.DefaultSettings:
+    settings = clarabel.DefaultSettings()
+    for key, value in values.items():
+        if not hasattr(settings, key):
+            raise ValueError(f"unknown Clarabel setting '{key}'")
+        setattr(settings, key, value)
+    return settings

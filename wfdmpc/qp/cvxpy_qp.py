@@ -15,9 +15,11 @@ import time
 import cvxpy as cp
 import numpy as np
 
+from wfdmpc.qp.diagnose import infeasibility_reason
 from wfdmpc.qp.instance import QPParameters, QPSolution, QPStepData, SolveStatus
 from wfdmpc.qp.prediction import lag_matrices, objective_SI, rated_ct_bound
 from wfdmpc.qp.scaling import (
+    CLARABEL_ROBUST,
     CLARABEL_TOLERANCES,
     COST_SCALE,
     UNIT_W,
@@ -105,19 +107,24 @@ class CvxpyFarmQP:
                                    step.ct_prev)
             self.power_cap.value = step.power_gain_MW[:, None] * np.minimum(bound, 1e6)
 
+    def _run(self, options: dict) -> tuple[SolveStatus, str]:
+        try:
+            self.problem.solve(solver=cp.CLARABEL, **options)
+        except cp.error.SolverError as err:
+            return SolveStatus.ERROR, str(err)
+        return from_cvxpy(self.problem.status), ""
+
     def solve(self, data: QPStepData, *, warm: QPSolution | None = None) -> QPSolution:
         """Solve the QP for one step's data. ``warm`` is ignored (interior point)."""
         del warm
         check_step(self.params, data, self.n_turbines)
         self._assign(data)
         t0 = time.perf_counter()
-        try:
-            self.problem.solve(solver=cp.CLARABEL, **self.solver_options)
-            status = from_cvxpy(self.problem.status)
-        except cp.error.SolverError as err:
-            status, message = SolveStatus.ERROR, str(err)
-        else:
-            message = ""
+        status, message = self._run(self.solver_options)
+        fallback = ""
+        if status is not SolveStatus.OPTIMAL:  # see CLARABEL_ROBUST
+            fallback = f"first attempt: {self.problem.status or message}"
+            status, message = self._run({**self.solver_options, **CLARABEL_ROBUST})
         solve_s = time.perf_counter() - t0
         stats = self.problem.solver_stats
         iterations = int(stats.num_iters or 0) if stats is not None else 0
@@ -133,5 +140,9 @@ class CvxpyFarmQP:
                                         if status.usable else float("nan"))}
         if message:
             info["message"] = message
+        if fallback:
+            info["fallback"] = fallback
+        if status is SolveStatus.INFEASIBLE:
+            info["infeasible_constraint"] = infeasibility_reason(self.params, data)
         return QPSolution(ct=ct, objective=objective, status=status, solve_s=solve_s,
                           iterations=iterations, info=info)
