@@ -246,7 +246,8 @@ class Aggregator:
         stats = self.coordinator.stats
         record = {
             "step": s, "iterations": stats.iterations, "status": stats.status.value,
-            "live": len(live), "admm_wall_s": now - self.step_t0,
+            "live": len(live), "live_turbines": [i + 1 for i in live],  # WT numbers
+            "admm_wall_s": now - self.step_t0,
             "primal_residual": stats.primal[-1] if stats.primal else float("nan"),
             "dual_residual": stats.dual[-1] if stats.dual else float("nan"),
             "restarts": stats.restarts, "aborted": aborted, "reopened": st.reopened,

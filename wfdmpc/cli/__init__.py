@@ -31,6 +31,7 @@ COMMANDS: dict[str, str] = {
     "plant": "wfdmpc.cli.plant",
     "bench": "wfdmpc.cli.bench",
     "sweep": "wfdmpc.cli.sweep",
+    "soak": "wfdmpc.cli.soak",
     "report": "wfdmpc.cli.report",
 }
 
