@@ -50,10 +50,15 @@ def test_round_trip_keeps_every_key() -> None:
     (lambda o: o.update(U=[8.0, None, 6.0]), "'U[1]' must be a number"),
     (lambda o: o.update(U=[8.0, -1.0, 6.0]), "'U' must be ≥ 0"),
     (lambda o: o.update(U=[]), "'U' must be a non-empty list"),
-    (lambda o: o.update(s=1.5), "s = 1.5 is out of range"),
+    (lambda o: o.update(s=1.5), "'s' = 1.5 is out of range"),
     (lambda o: o.update(ct_max=0.05), "ct_max = 0.05 is out of range"),
-    (lambda o: o.update(r=0), "r = 0.0 is out of range"),
-    (lambda o: o.update(p_rated_W=-1), "p_rated_W = -1.0 is out of range"),
+    (lambda o: o.update(r=0), "'r' = 0 is out of range (allowed: ≥ 1e+10 and ≤ 1e+15"),
+    (lambda o: o.update(r=1e18), "'r' = 1e+18 is out of range"),
+    (lambda o: o.update(w=1e8), "'w' = 1e+08 is out of range (allowed: ≥ 0 and ≤ 10000"),
+    (lambda o: o.update(q=1e6), "'q' = 1e+06 is out of range"),
+    (lambda o: o.update(U=[8.0, 40.0, 6.0]), "'U' = 40 is out of range"),
+    (lambda o: o.update(p_ref_W=[2e12] * 4), "'p_ref_W' must lie within ±3e+10 W"),
+    (lambda o: o.update(p_rated_W=-1), "'p_rated_W' = -1 is out of range"),
 ])
 def test_bad_instances_are_refused_naming_the_key(change, message: str) -> None:
     obj = _instance()

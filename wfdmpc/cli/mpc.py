@@ -37,8 +37,14 @@ def run_solve(args: argparse.Namespace) -> int:
     result = solution_to_dict(solution, args.method)
     if solution.status.usable:
         result["violations"] = constraint_violations(params, data, solution.ct)
+    if "infeasible_constraint" in solution.info:
+        result["infeasible_constraint"] = solution.info["infeasible_constraint"]
     if args.json:
         print(json.dumps(result))
+    elif not solution.status.usable:
+        why = result.get("infeasible_constraint") or solution.info.get("message", "")
+        print(f"status {result['status']}: {why or 'no usable solution'} "
+              f"({result['iterations']} iterations, {1e3 * result['solve_s']:.2f} ms)")
     else:
         print(f"status {result['status']}, J = {result['objective']} (SI), "
               f"{result['iterations']} iterations, {1e3 * result['solve_s']:.2f} ms")

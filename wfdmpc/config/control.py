@@ -14,10 +14,14 @@ class ControlConfig(Section):
         "centralized", doc="how the farm reference is split: the farm QP solved centrally, "
         "proportional dispatch, or ADMM among turbine agents")
     horizon: int = field(10, doc="prediction horizon M (steps of h)", ge=1, le=200)
+    # The weights' ranges are those where every QP method returns the same optimum in double
+    # precision (relative objective within 1e-6): the grid of tests/qp/test_qp_robustness.py.
+    # Wider (q to 1e6, r from 0 or to 1e18, w to 1e8) the interior-point methods stall or
+    # disagree by up to 1e-4, and r = 0 is not strictly convex (no unique answer).
     q: float = field(1.0, doc="weight of the farm power tracking error (per W^2)", ge=0.0,
-                     le=1e6)
-    r: float = field(1e12, doc="weight of the C'_T command change", ge=0.0, le=1e18)
-    w: float = field(1e3, doc="weight of the fatigue terms (per N^2)", ge=0.0, le=1e8)
+                     le=10.0)
+    r: float = field(1e12, doc="weight of the C'_T command change", ge=1e10, le=1e15)
+    w: float = field(1e3, doc="weight of the fatigue terms (per N^2)", ge=0.0, le=1e4)
     s: float = field(0.5, doc="split of w between dynamic load (s) and load equalisation "
                      "(1 - s)", ge=0.0, le=1.0)
     dct_max: float = field(0.2, doc="largest C'_T command change per step", gt=0.0, le=10.0)

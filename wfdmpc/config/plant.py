@@ -54,7 +54,9 @@ class MeshConfig(Section):
 
 
 class SiteConfig(Section):
-    u_inf: float = field(doc="mean inflow speed along x", unit="m/s", gt=0.0, le=40.0)
+    # 25 m/s: the reference turbines' cut-out speed; above it a turbine is parked, which the
+    # model does not represent (and the QP's storm instances stop agreeing across methods)
+    u_inf: float = field(doc="mean inflow speed along x", unit="m/s", gt=0.0, le=25.0)
     v_inf: float = field(0.0, doc="mean inflow speed along y", unit="m/s", ge=-20.0, le=20.0)
     rho: float = field(1.2, doc="air density", unit="kg/m^3", ge=0.5, le=2.0)
     lm_slope: float = field(0.05, doc="mixing-length growth rate behind a rotor", ge=0.0, le=1.0)

@@ -31,6 +31,13 @@ def _check_source(value: str, keywords: tuple[str, ...], columns: str) -> str:
     return text
 
 
+# Largest |P_ref| (W) a QP instance may carry: 30 GW, about 100 times the 64-turbine farm. Every
+# method solves references up to here (tests/qp/test_qp_robustness.py); at 1e11 W and 25 m/s
+# cvxpy's Clarabel stops at "inaccurate" and at 3e11 W fails. A CSV command is held to
+# [0, MAX_REFERENCE_W].
+MAX_REFERENCE_W = 3e10
+
+
 class PowerCommandConfig(Section):
     source: str = field("builtin", doc="'builtin' (RegD-like) or the path of a CSV file "
                         "(time_s, power_W; linear interpolation)")

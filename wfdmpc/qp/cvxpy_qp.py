@@ -30,6 +30,8 @@ from wfdmpc.qp.scaling import (
 )
 from wfdmpc.qp.status import from_cvxpy
 
+CVXPY_LAST_GAP = {"tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10}
+
 
 class CvxpyFarmQP:
     """cvxpy + Clarabel solver of the farm QP for fixed ``params`` and ``n_turbines``.
@@ -122,9 +124,13 @@ class CvxpyFarmQP:
         t0 = time.perf_counter()
         status, message = self._run(self.solver_options)
         fallback = ""
-        if status is not SolveStatus.OPTIMAL:  # see CLARABEL_ROBUST
-            fallback = f"first attempt: {self.problem.status or message}"
-            status, message = self._run({**self.solver_options, **CLARABEL_ROBUST})
+        # see CLARABEL_ROBUST; through cvxpy's own reformulation the 1e-12 gap is sometimes out
+        # of reach ("inaccurate" with a reference ten times the farm's power): last, 1e-10
+        for extra in (CLARABEL_ROBUST, {**CLARABEL_ROBUST, **CVXPY_LAST_GAP}):
+            if status is SolveStatus.OPTIMAL:
+                break
+            fallback += f"attempt: {self.problem.status or message}; "
+            status, message = self._run({**self.solver_options, **extra})
         solve_s = time.perf_counter() - t0
         stats = self.problem.solver_stats
         iterations = int(stats.num_iters or 0) if stats is not None else 0

@@ -17,8 +17,11 @@ from pathlib import Path
 
 import numpy as np
 
-from wfdmpc.config.base import UsageError
+from wfdmpc.config.base import UsageError, allowed_range
+from wfdmpc.config.control import ControlConfig
 from wfdmpc.config.files import read_user_text
+from wfdmpc.config.plant import SiteConfig, TimeConfig, TurbinesConfig
+from wfdmpc.config.reference import MAX_REFERENCE_W
 from wfdmpc.qp.instance import QPParameters, QPSolution, QPStepData
 
 # JSON key -> QPParameters field, in the documented order.
@@ -32,6 +35,30 @@ STEP_KEYS: dict[str, str] = {
     "U": "U_ms", "ct_filtered": "ct_filtered", "ct_prev": "ct_prev", "p_ref_W": "p_ref_W",
 }
 ALL_KEYS = (*PARAMETER_KEYS, *STEP_KEYS)
+# JSON key -> (schema section, field) whose range the key shares: an instance accepts what a
+# scenario accepts, no more (U: each entry within the inflow speed's range).
+SCHEMA_FIELDS = {
+    "h": (TimeConfig, "h"), "tau": (TurbinesConfig, "tau_s"), "M": (ControlConfig, "horizon"),
+    "rho": (SiteConfig, "rho"), "diameter": (TurbinesConfig, "diameter"),
+    "powerscale": (TurbinesConfig, "powerscale"), "ct_min": (TurbinesConfig, "ct_min"),
+    "ct_max": (TurbinesConfig, "ct_max"), "dct_max": (ControlConfig, "dct_max"),
+    "p_rated_W": (TurbinesConfig, "rated_power_W"), "q": (ControlConfig, "q"),
+    "r": (ControlConfig, "r"), "w": (ControlConfig, "w"), "s": (ControlConfig, "s"),
+    "U": (SiteConfig, "u_inf"),
+}
+
+
+def _in_schema_range(key: str, value: float) -> None:
+    model, name = SCHEMA_FIELDS[key]
+    for meta in model.model_fields[name].metadata:
+        for attr, ok in (("ge", value >= getattr(meta, "ge", value)),
+                         ("gt", value > getattr(meta, "gt", value - 1)),
+                         ("le", value <= getattr(meta, "le", value)),
+                         ("lt", value < getattr(meta, "lt", value + 1))):
+            if getattr(meta, attr, None) is not None and not ok:
+                raise InstanceError(f"'{key}' = {value:g} is out of range (allowed: "
+                                    f"{allowed_range(model, name)}, as the scenario's "
+                                    f"{model.__name__}.{name})")
 
 
 class InstanceError(UsageError):
@@ -76,6 +103,11 @@ def instance_from_dict(obj: object) -> tuple[QPParameters, QPStepData]:
             values[field] = m
         else:
             values[field] = _number(key, obj[key], nullable=(key == "p_rated_W"))
+    for key in PARAMETER_KEYS:
+        value = obj[key]
+        if value is not None and key != "M":
+            _in_schema_range(key, float(value))
+    _in_schema_range("M", float(obj["M"]))
     try:
         params = QPParameters(**values)
     except ValueError as err:
@@ -91,6 +123,11 @@ def instance_from_dict(obj: object) -> tuple[QPParameters, QPStepData]:
                             f"{params.horizon} (k = 1..M)")
     if np.any(arrays["U"] < 0):
         raise InstanceError("'U' must be ≥ 0 m/s in every entry")
+    if np.max(arrays["U"]) > 0:  # the upper bound of the inflow speed's range
+        _in_schema_range("U", float(np.max(arrays["U"])))
+    if np.any(np.abs(arrays["p_ref_W"]) > MAX_REFERENCE_W):
+        raise InstanceError(f"'p_ref_W' must lie within ±{MAX_REFERENCE_W:g} W in every entry "
+                            "(the largest reference every method solves)")
     for key in ("ct_filtered", "ct_prev"):
         if np.any(arrays[key] < 0):
             raise InstanceError(f"'{key}' must be ≥ 0 in every entry")

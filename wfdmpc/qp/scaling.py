@@ -27,12 +27,12 @@ CLARABEL_TOLERANCES: dict[str, float] = {"tol_gap_abs": 1e-12, "tol_gap_rel": 1e
 # accurate optimum. With a reference far from the farm's power (p_ref = 1e10 W: e(k) ~ 1e4 MW
 # against commands of O(1)) the default infeasibility test (1e-8) fires on a feasible QP after
 # a few iterations, and at 40 m/s the unequilibrated KKT system stalls at "AlmostSolved".
-# Equilibration, iterative refinement and a 1e-14 infeasibility tolerance solve both (to 1e-11
-# relative objective, measured against ADMM); the fast path stays the default because they cost
-# about 40 % more time on ordinary steps.
+# Equilibration, iterative refinement, a 1e-14 infeasibility and a 1e-10 feasibility tolerance
+# solve both (to 1e-11 relative objective, measured against ADMM); the fast path stays the
+# default because they cost about 40 % more time on ordinary steps.
 CLARABEL_ROBUST: dict[str, float | bool] = {
     "equilibrate_enable": True, "iterative_refinement_enable": True,
-    "tol_infeas_abs": 1e-14, "tol_infeas_rel": 1e-14,
+    "tol_infeas_abs": 1e-14, "tol_infeas_rel": 1e-14, "tol_feas": 1e-10, "max_iter": 1000,
 }
 
 

@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from wfdmpc.config.reference import ReferenceConfig
+from wfdmpc.config.reference import MAX_REFERENCE_W, ReferenceConfig
 from wfdmpc.signals.csv_series import TimeSeries, check_coverage, interpolate, load_series_csv
 from wfdmpc.signals.frequency_block import filtered_derivative, reference_power_W
 from wfdmpc.signals.regd import held_value, regd_like_signal
@@ -123,7 +123,8 @@ class GridReference:
             regd = regd_like_signal(math.ceil(duration_s / pc.hold_s - 1e-9) + 1,
                                     hold_s=pc.hold_s, bandwidth_Hz=pc.bandwidth_Hz, seed=pc.seed)
         else:
-            p_cmd = load_series_csv(_resolve(pc.source, base_dir), "power_W", lower=0.0)
+            p_cmd = load_series_csv(_resolve(pc.source, base_dir), "power_W", lower=0.0,
+                                    upper=MAX_REFERENCE_W)
             check_coverage(p_cmd, 0.0, run_s)
         return cls(cfg, duration_s=duration_s, h_s=h_s, pmu_f_Hz=pmu_f, p_cmd=p_cmd,
                    regd=regd, available_power_W=available_power_W)
