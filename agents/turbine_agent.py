@@ -107,44 +107,71 @@ class TurbineAgent:
 
 
 def run_agent(ctx: RoleContext, turbine: int) -> int:
+    """Serve the agent until STOP; after a stall longer than :func:`stall_limit_s` (the process
+    was frozen: the router has dropped its session for good after the lease) it opens a new
+    session and rejoins at the next step, instead of staying deaf for the rest of the run."""
     agent = TurbineAgent(ctx, turbine)
     stop = StopFlag()
-    keys = ctx.keys
-    with ctx.endpoint("agent", turbine) as bus:
-        bus.subscribe(keys.measurement(turbine), Kind.MEASUREMENT)
-        bus.subscribe(keys.admm_broadcast(), Kind.ADMM_BROADCAST)
-        bus.subscribe(keys.control(), Kind.CONTROL)
-        bus.announce()
-        errors = 0
-        while not stop:
-            event = bus.recv(timeout_s=POLL_S)
-            if event is None:
+    errors = sessions = 0
+    while True:
+        sessions += 1
+        with ctx.endpoint("agent", turbine) as bus:
+            stalled_s, errors = _serve(ctx, agent, bus, stop, errors)
+            if stalled_s is None:
+                write_role_report(ctx, agent_role_name(turbine), bus.counters(),
+                                  turbine=turbine, steps=agent.steps_done,
+                                  admm_local_solves=agent.iterations,
+                                  estimates_rejected=agent.estimates_rejected,
+                                  state_errors=errors, bus_sessions=sessions,
+                                  wall_clock_end=time.time())
+                return 0
+        print(f"agent WT{turbine + 1}: stalled {stalled_s:.1f} s (frozen?): the router has "
+              "dropped the session; rejoining with a new one", flush=True)
+
+
+def stall_limit_s(ctx: RoleContext) -> float:
+    """A loop iteration longer than this means the process was stopped past its bus lease."""
+    return 3.0 * ctx.bus.lease_ms / 1000.0 + POLL_S
+
+
+def _serve(ctx: RoleContext, agent: TurbineAgent, bus, stop: StopFlag,
+           errors: int) -> tuple[float | None, int]:
+    """One bus session; returns (stall seconds, or None when the run is over; state errors)."""
+    keys, turbine = ctx.keys, agent.turbine
+    bus.subscribe(keys.measurement(turbine), Kind.MEASUREMENT)
+    bus.subscribe(keys.admm_broadcast(), Kind.ADMM_BROADCAST)
+    bus.subscribe(keys.control(), Kind.CONTROL)
+    bus.announce()
+    limit_s, last = stall_limit_s(ctx), time.monotonic()
+    while not stop:
+        event = bus.recv(timeout_s=POLL_S)
+        now = time.monotonic()
+        if now - last > limit_s:
+            return now - last, errors
+        last = now
+        if event is None:
+            continue
+        if is_launcher_gone(event, ctx):
+            break
+        if not isinstance(event, Received):
+            continue
+        msg = event.message
+        if isinstance(msg, Control) and msg.command is Command.STOP:
+            break
+        try:
+            if isinstance(msg, Measurement) and msg.turbine == turbine:
+                out = agent.on_measurement(msg)
+            elif isinstance(msg, AdmmBroadcast):
+                out = agent.on_broadcast(msg)
+            else:
                 continue
-            if is_launcher_gone(event, ctx):
-                break
-            if not isinstance(event, Received):
-                continue
-            msg = event.message
-            if isinstance(msg, Control) and msg.command is Command.STOP:
-                break
-            try:
-                if isinstance(msg, Measurement) and msg.turbine == turbine:
-                    out = agent.on_measurement(msg)
-                elif isinstance(msg, AdmmBroadcast):
-                    out = agent.on_broadcast(msg)
-                else:
-                    continue
-            except ValueError as exc:  # a message that does not fit this agent's state
-                errors += 1
-                print(f"agent WT{turbine + 1}: dropped {type(msg).__name__}: {exc}", flush=True)
-                continue
-            for key, message in out:
-                bus.publish(key, message)
-        write_role_report(ctx, agent_role_name(turbine), bus.counters(), turbine=turbine,
-                          steps=agent.steps_done, admm_local_solves=agent.iterations,
-                          estimates_rejected=agent.estimates_rejected, state_errors=errors,
-                          wall_clock_end=time.time())
-    return 0
+        except ValueError as exc:  # a message that does not fit this agent's state
+            errors += 1
+            print(f"agent WT{turbine + 1}: dropped {type(msg).__name__}: {exc}", flush=True)
+            continue
+        for key, message in out:
+            bus.publish(key, message)
+    return None, errors
 
 
 def register(sub: argparse._SubParsersAction) -> None:
