@@ -40,7 +40,7 @@ def _data(rng: np.random.Generator, U: float, p_ref: str | float, params: QPPara
     farm_W = float(np.sum(params.kappa_P * Uv**3 * c0))
     value = {"farm": farm_W, "10x": 10 * farm_W, "max": MAX_REFERENCE_W,
              "-max": -MAX_REFERENCE_W, "zero": 0.0}.get(p_ref, p_ref)
-    return QPStepData(U_ms=Uv, ct_filtered=c0, ct_prev=prev, p_ref_W=np.full(M, float(value)))
+    return QPStepData(U_mps=Uv, ct_filtered=c0, ct_prev=prev, p_ref_W=np.full(M, float(value)))
 
 
 def robustness_grid(seed: int = 3) -> list[tuple[str, QPParameters, QPStepData]]:

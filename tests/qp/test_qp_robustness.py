@@ -29,7 +29,7 @@ def test_every_method_reaches_the_same_optimum(name, params, data):
 def test_reference_far_above_the_farm_is_solved_by_the_centralized_path():
     # issue 12: p_ref = 1e12 W made Clarabel and cvxpy report "infeasible" (a feasible QP)
     params = QPParameters(horizon=5)
-    data = QPStepData(U_ms=np.full(3, 9.0), ct_filtered=np.full(3, 1.5),
+    data = QPStepData(U_mps=np.full(3, 9.0), ct_filtered=np.full(3, 1.5),
                       ct_prev=np.full(3, 1.5), p_ref_W=np.full(5, 1e12))
     sol = make_solver("centralized", params, 3).solve(data)
     assert sol.status is SolveStatus.OPTIMAL
@@ -39,7 +39,7 @@ def test_reference_far_above_the_farm_is_solved_by_the_centralized_path():
 
 def test_infeasible_instance_names_the_constraint(tmp_path):
     params = QPParameters(horizon=4)
-    data = QPStepData(U_ms=np.full(N, 9.0), ct_filtered=np.full(N, 1.0),
+    data = QPStepData(U_mps=np.full(N, 9.0), ct_filtered=np.full(N, 1.0),
                       ct_prev=np.r_[np.full(N - 1, 1.0), 3.0], p_ref_W=np.full(4, 2e7))
     for method in ("centralized", "cvxpy"):
         sol = make_solver(method, params, N).solve(data)

@@ -16,6 +16,7 @@ import time
 
 import numpy as np
 
+from plant.farm import WindFarm
 from wfdmpc.config import load_scenario
 from wfdmpc.config.argtypes import int_range
 from wfdmpc.config.base import UsageError
@@ -25,9 +26,6 @@ DEFAULT_CASES = ("wfsim-9turb", "paper-9ms")
 
 def measure_case(name: str, steps: int, warmup: int) -> dict:
     """Median wall time of ``steps`` steps after ``warmup`` steps, and this process's peak RSS."""
-    from plant.farm import WindFarm
-    from wfdmpc.config import load_scenario
-
     farm = WindFarm(load_scenario(name).plant, lag=False)
     for _ in range(warmup):
         farm.step_ct(2.0)

@@ -11,8 +11,10 @@ import argparse
 import json
 
 from wfdmpc.cli.run import add_out_arguments, add_scenario_arguments, scenario_from_args
+from wfdmpc.closedloop import run_closed_loop
 from wfdmpc.io.rundir import prepare_run_dir
 from wfdmpc.io.summary import write_json_atomic
+from wfdmpc.launch import run_distributed
 from wfdmpc.signals.preflight import check_before_start
 
 # (summary key, label, unit scale, unit) — the rows of the table
@@ -69,9 +71,6 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from wfdmpc.closedloop import run_closed_loop
-    from wfdmpc.launch import run_distributed
-
     central, distributed = scenario_from_args(args, "centralized"), \
         scenario_from_args(args, "distributed")
     check_before_start(central)

@@ -9,6 +9,9 @@ from pathlib import Path
 from wfdmpc.cli.run import add_out_arguments
 from wfdmpc.config import ScenarioError
 from wfdmpc.io.rundir import prepare_run_dir
+from wfdmpc.launch import run_distributed
+from wfdmpc.launch.config import load_launch_config
+from wfdmpc.launch.faults import parse_faults
 from wfdmpc.signals.preflight import check_before_start
 
 
@@ -22,10 +25,6 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from wfdmpc.launch import run_distributed
-    from wfdmpc.launch.config import load_launch_config
-    from wfdmpc.launch.faults import parse_faults
-
     cfg, scenario = load_launch_config(args.config)
     try:
         faults = parse_faults(cfg.faults.kill, cfg.faults.freeze, cfg.faults.restart,

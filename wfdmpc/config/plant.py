@@ -58,7 +58,7 @@ class SiteConfig(Section):
     # model does not represent (and the QP's storm instances stop agreeing across methods)
     u_inf: float = field(doc="mean inflow speed along x", unit="m/s", gt=0.0, le=25.0)
     v_inf: float = field(0.0, doc="mean inflow speed along y", unit="m/s", ge=-20.0, le=20.0)
-    rho: float = field(1.2, doc="air density", unit="kg/m^3", ge=0.5, le=2.0)
+    rho_air_kgm3: float = field(1.2, doc="air density", unit="kg/m^3", ge=0.5, le=2.0)
     lm_slope: float = field(0.05, doc="mixing-length growth rate behind a rotor", ge=0.0, le=1.0)
     d_lower: float = field(140.0, doc="mixing length starts this far behind a rotor", unit="m",
                            ge=0.0, le=1e5)
@@ -175,7 +175,7 @@ class PlantConfig(Section):
         if t.rated_power_W <= 0.0:
             return
         area_m2 = math.pi * t.diameter**2 / 4
-        floor_W = t.powerscale * 0.5 * site.rho * area_m2 * site.u_inf**3 * t.ct_min
+        floor_W = t.powerscale * 0.5 * site.rho_air_kgm3 * area_m2 * site.u_inf**3 * t.ct_min
         if floor_W > t.rated_power_W:
             raise ValueError(
                 f"turbines.rated_power_W = {t.rated_power_W:g} W is below the power at "

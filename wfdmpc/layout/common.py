@@ -35,7 +35,7 @@ class ImportedFarm:
     rated_power_W: float | None = None
     hub_height_m: float | None = None
     turbine_name: str | None = None
-    u_inf_ms: float | None = None
+    u_inf_mps: float | None = None
     turbulence_intensity: float | None = None
     rho_kg_m3: float | None = None
     wind_direction_deg: float | None = None

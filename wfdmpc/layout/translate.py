@@ -113,8 +113,8 @@ def farm_to_scenario(farm: ImportedFarm, base: Scenario) -> ImportResult:
     turbines["y"] = [round(float(v), 3) for v in ys]
     notes += _carry_turbine(farm, turbines)
     site = plant["site"]
-    for attr, key in (("u_inf_ms", "u_inf"), ("turbulence_intensity", "turbulence_intensity"),
-                      ("rho_kg_m3", "rho")):
+    for attr, key in (("u_inf_mps", "u_inf"), ("turbulence_intensity", "turbulence_intensity"),
+                      ("rho_kg_m3", "rho_air_kgm3")):
         value = getattr(farm, attr)
         if value is not None:
             site[key] = float(value)

@@ -15,15 +15,14 @@ from pathlib import Path
 
 import numpy as np
 
+from plant import spun_up_with_available_power
 from wfdmpc.bus.endpoint import Endpoint, Liveness, Received
 from wfdmpc.bus.schema import AdmmDone, Command, Control, Kind, Measurement, Setpoint
-from wfdmpc.closedloop.loop import SUMMARY_EVERY_STEPS, History
 from wfdmpc.closedloop.series import RUN_SERIES
-from wfdmpc.closedloop.summary import run_summary
+from wfdmpc.closedloop.summary import run_base
 from wfdmpc.control.params import qp_parameters
 from wfdmpc.control.sensors import Sensors
-from wfdmpc.io.summary import write_json_atomic
-from wfdmpc.io.timeseries import TimeSeriesWriter
+from wfdmpc.io.recorder import History, RunRecorder
 from wfdmpc.launch.role import (
     RoleContext,
     StopFlag,
@@ -32,6 +31,7 @@ from wfdmpc.launch.role import (
     role_context,
     write_role_report,
 )
+from wfdmpc.signals import GridReference
 
 SUBSCRIBER_WAIT_S = 30.0
 
@@ -40,29 +40,35 @@ class PlantServer:
     """Steps the farm with the setpoints that arrive; owns the run's time series."""
 
     def __init__(self, ctx: RoleContext, bus: Endpoint, stop: StopFlag) -> None:
-        from plant import spun_up_farm
-        from wfdmpc.signals import GridReference
-
         self.ctx, self.bus, self.stop = ctx, bus, stop
         sc = ctx.scenario
         self.params = qp_parameters(sc)
-        self.farm = spun_up_farm(sc.plant)
+        self.farm, self.available_W = spun_up_with_available_power(sc.plant)
         self.n = self.farm.n_turbines
         self.h = sc.plant.time.h
         self.sensors = Sensors(sc.sensors)
         # The reference role publishes P_ref for control; the plant evaluates the same
         # deterministic signal only to record P_ref(t + h) beside the power it made.
-        self.available_W = float(np.sum(self.farm.available_power_W()))
         self.reference = GridReference.for_scenario(sc, self.available_W)
         meas = self.farm.measure()
         self.meas = meas
-        self.p_star = self.farm.kappa_P * meas.U_disk_ms**3 * meas.ct_command
+        self.p_star = self.farm.kappa_P * meas.U_disk_mps**3 * meas.ct_command
         self.ct_cmd = np.asarray(meas.ct_command, dtype=float).copy()
         self.agents_alive: set[int] = set(range(self.n))
         self.steps_missed = 0
         self.setpoints_clamped = 0
         self.fresh: dict[int, Setpoint] = {}
         self.decided: set[int] | None = None  # the ADMM live set of this step, once announced
+
+    def counters(self, history: History) -> dict[str, float | int]:
+        """The plant's own summary fields: missed and clamped setpoints, wall time per step."""
+        out: dict[str, float | int] = {"steps_missed": self.steps_missed,
+                                       "setpoints_clamped": self.setpoints_clamped}
+        if history.steps:
+            step_s = history.array("solve_s")
+            out["step_wall_s_median"] = float(np.median(step_s))
+            out["step_wall_s_max"] = float(np.max(step_s))
+        return out
 
     def _handle(self, event: object, step: int) -> None:
         if is_launcher_gone(event, self.ctx):
@@ -99,12 +105,12 @@ class PlantServer:
         t0_s = t * self.h
         bus.publish(keys.control(), Control(step=t, time_s=t0_s, command=Command.STEP))
         m = self.meas
-        r = self.sensors.read(m.power_W, m.thrust_N, m.U_disk_ms, m.ct_applied, m.ct_command)
+        r = self.sensors.read(m.power_W, m.thrust_N, m.U_disk_mps, m.ct_applied, m.ct_command)
         for i in range(self.n):
             bus.publish(keys.measurement(i), Measurement(
                 step=t, time_s=t0_s, turbine=i, power_W=float(r.power_W[i]),
                 thrust_N=float(r.thrust_N[i]), ct_applied=float(r.ct_applied[i]),
-                ct_command=float(r.ct_command[i]), U_disk_ms=float(r.U_disk_ms[i])))
+                ct_command=float(r.ct_command[i]), U_disk_mps=float(r.U_disk_mps[i])))
         t_pub = time.monotonic()
         deadline = t_pub + self.ctx.scenario.distributed.step_timeout_s
         self.fresh = {}
@@ -137,10 +143,10 @@ class PlantServer:
         return {
             "power_W": self.meas.power_W, "thrust_N": self.meas.thrust_N,
             "ct_applied": self.meas.ct_applied, "ct_command": self.ct_cmd.copy(),
-            "power_setpoint_W": self.p_star.copy(), "U_disk_ms": self.meas.U_disk_ms,
-            "U_est_ms": np.full(self.n, np.nan), "farm_power_W": float(np.sum(self.meas.power_W)),
+            "power_setpoint_W": self.p_star.copy(), "U_disk_mps": self.meas.U_disk_mps,
+            "U_est_mps": np.full(self.n, np.nan), "farm_power_W": float(np.sum(self.meas.power_W)),
             "p_ref_W": ref.p_ref_W, "p_cmd_W": ref.p_cmd_W, "f_Hz": ref.f_meas_Hz,
-            "u_inflow_ms": self.meas.u_inflow_ms, "solve_s": control_s, "plant_step_s": plant_s,
+            "u_inflow_mps": self.meas.u_inflow_mps, "solve_s": control_s, "plant_step_s": plant_s,
         }
 
 
@@ -168,53 +174,24 @@ def run_plant_server(ctx: RoleContext, start_now: bool = False) -> int:
                 server._handle(event, -1)
         for i in range(server.n):  # a measurement put before its agent subscribed is lost
             bus.wait_subscribers(keys.measurement(i), SUBSCRIBER_WAIT_S)
-        meta = {"scenario": sc.name, "mode": "distributed", "turbines": server.n,
-                "steps_planned": sc.controlled_steps, "h_s": server.h, "w": sc.control.w,
-                "s": sc.control.s, "u_inf_ms": sc.plant.site.u_inf,
-                "available_power_W": server.available_W}
-        history = History()
-        status = "incomplete"  # until the last step: what a killed run leaves on disk
-        write_json_atomic(run_dir / "summary.json", {**meta, "status": status, "steps": 0})
-        writer = TimeSeriesWriter(run_dir / "timeseries.nc", RUN_SERIES, server.n, attrs={
-            k: v for k, v in meta.items() if not isinstance(v, bool)},
-            x_m=sc.plant.turbines.x, y_m=sc.plant.turbines.y)
+        base = run_base(sc, "distributed", server.n, server.available_W)
+        recorder = RunRecorder(run_dir, RUN_SERIES, server.n, server.params, base,
+                               extra=server.counters, wall0_s=wall0,
+                               x_m=sc.plant.turbines.x, y_m=sc.plant.turbines.y)
         try:
-            for t in range(sc.controlled_steps):
-                if stop:
-                    break
-                record = server.step(t)
-                writer.append((t + 1) * server.h, record)
-                history.add(record)
-                if (t + 1) % SUMMARY_EVERY_STEPS == 0:
-                    write_json_atomic(run_dir / "summary.json", _summary(
-                        meta, history, server, time.perf_counter() - wall0, "incomplete"))
-            status = "complete" if history.steps == sc.controlled_steps else "incomplete"
-        except BaseException:
-            status = "failed"
-            raise
+            with recorder:  # stopped early (STOP, SIGTERM/SIGINT via the StopFlag): interrupted
+                for t in range(sc.controlled_steps):
+                    if stop:
+                        break
+                    recorder.record((t + 1) * server.h, server.step(t))
         finally:
-            writer.close(status)
-            write_json_atomic(run_dir / "summary.json", _summary(
-                meta, history, server, time.perf_counter() - wall0, status))
-            bus.publish(keys.control(), Control(step=max(history.steps - 1, 0),
-                                                time_s=history.steps * server.h,
+            steps = recorder.history.steps
+            bus.publish(keys.control(), Control(step=max(steps - 1, 0), time_s=steps * server.h,
                                                 command=Command.STOP))
-            write_role_report(ctx, "plant", bus.counters(), steps=history.steps,
+            write_role_report(ctx, "plant", bus.counters(), steps=steps,
                               steps_missed=server.steps_missed,
                               setpoints_clamped=server.setpoints_clamped)
-    return 0 if status == "complete" else 1
-
-
-def _summary(meta: dict, history: History, server: PlantServer, wall_s: float,
-             status: str) -> dict:
-    out = run_summary(meta, history, server.params, wall_s, status)
-    out["steps_missed"] = server.steps_missed
-    out["setpoints_clamped"] = server.setpoints_clamped
-    if history.steps:
-        step_s = history.array("solve_s")
-        out["step_wall_s_median"] = float(np.median(step_s))
-        out["step_wall_s_max"] = float(np.max(step_s))
-    return out
+    return 0 if recorder.status == "complete" else 1
 
 
 def register_serve(actions: argparse._SubParsersAction) -> None:
