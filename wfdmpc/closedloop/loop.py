@@ -61,7 +61,8 @@ def run_closed_loop(scenario: Scenario, out_dir: Path, *, mode: str | None = Non
     base = run_base(scenario, mode, n, available_W)
     recorder = RunRecorder(Path(out_dir), RUN_SERIES, n, params, base,
                            scenario_toml=scenario_to_toml(scenario), handle_sigterm=True,
-                           wall0_s=wall0)
+                           wall0_s=wall0, x_m=scenario.plant.turbines.x,
+                           y_m=scenario.plant.turbines.y)
     bar = _progress(steps, f"{scenario.name} {mode}", progress)
     meas = farm.measure()
     ct_prev = np.asarray(meas.ct_command, dtype=float).copy()

@@ -90,7 +90,9 @@ class RunRecorder:
     def __init__(self, out_dir: Path, series: Sequence[SeriesSpec], n_turbines: int,
                  params: QPParameters, base: RunSummary, *, scenario_toml: str | None = None,
                  extra: Callable[[History], dict[str, Any]] | None = None,
-                 handle_sigterm: bool = False, wall0_s: float | None = None) -> None:
+                 handle_sigterm: bool = False, wall0_s: float | None = None,
+                 x_m: Sequence[float] | None = None,
+                 y_m: Sequence[float] | None = None) -> None:
         self.out_dir = Path(out_dir)
         self.series, self.n, self.params = list(series), n_turbines, params
         self.base = base.updated(**provenance(), status="running", steps=0)
@@ -102,6 +104,7 @@ class RunRecorder:
         # wall time is counted from wall0_s (a perf_counter reading, e.g. before the spin-up)
         self._wall0 = time.perf_counter() if wall0_s is None else wall0_s
         self._old_sigterm: Any = None
+        self._xy_m = (x_m, y_m)  # hub positions (m), the time series' turbine coordinates
 
     @property
     def summary_path(self) -> Path:
@@ -117,7 +120,7 @@ class RunRecorder:
         attrs = {k: v for k, v in self.base.to_json_dict().items()
                  if k in _ATTR_FIELDS and v is not None}
         self._writer = TimeSeriesWriter(self.out_dir / "timeseries.nc", self.series, self.n,
-                                        attrs=attrs)
+                                        attrs=attrs, x_m=self._xy_m[0], y_m=self._xy_m[1])
         if self.handle_sigterm and threading.current_thread() is threading.main_thread():
             self._old_sigterm = signal.signal(signal.SIGTERM, _raise_sigterm)
         return self
@@ -145,7 +148,7 @@ class RunRecorder:
             status = "failed"
         try:
             if self._writer is not None:
-                self._writer.close()
+                self._writer.close(status)  # the file's fixed-width run_status, in place
         finally:
             self._write(status)
 
