@@ -44,6 +44,8 @@ def sample_messages() -> dict[schema.Kind, schema.Message]:
             step=7, iteration=23, time_s=7.5, status=0, live=np.array([0.0, 1.0, 3.0])),
         schema.Kind.CONTROL: schema.Control(
             step=8, time_s=8.0, command=schema.Command.STEP),
+        schema.Kind.FAULT_EVENT: schema.FaultEvent(
+            step=120, time_s=120.0, turbine=2, fault=1, duration_s=30.5),
     }
 
 

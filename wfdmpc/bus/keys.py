@@ -21,6 +21,9 @@ wfdmpc/<farm>/admm/done           ADMM_DONE       aggregator → plant        no
 wfdmpc/<farm>/verify              VERIFICATION    aggregator → recorder     no
 wfdmpc/<farm>/control             CONTROL         launcher / plant → all    no
                                                   (start / step / stop)
+wfdmpc/<farm>/fault               FAULT_EVENT     launcher → monitors       no
+                                                  (kill / freeze / thaw /
+                                                  restart of an agent)
 wfdmpc/<farm>/log/<role>/<id>     UTF-8 text      any process → recorder    no
 wfdmpc/<farm>/result/<role>/<id>  UTF-8 (JSON)    any process → launcher    no
 wfdmpc/<farm>/alive/<role>/<id>   liveliness      every live process        no
@@ -58,6 +61,7 @@ TOPICS: Final[dict[str, str]] = {
     "admm_done": "admm/done",
     "verification": "verify",
     "control": "control",
+    "fault_event": "fault",
 }
 PER_TURBINE_TOPICS: Final = frozenset(t for t, p in TOPICS.items() if "{i}" in p)
 
@@ -140,6 +144,9 @@ class FarmKeys:
 
     def control(self) -> str:
         return self.topic_key("control")
+
+    def fault_event(self) -> str:
+        return self.topic_key("fault_event")
 
     def log(self, role: str, ident: str | int) -> str:
         return f"{self.prefix}/log/{check_chunk(role, 'role')}/{check_chunk(str(ident), 'id')}"

@@ -50,6 +50,7 @@ class Kind(enum.IntEnum):
     VERIFICATION = 7
     CONTROL = 8
     ADMM_DONE = 9
+    FAULT_EVENT = 10
 
 
 class Command(enum.IntEnum):
@@ -194,13 +195,30 @@ class AdmmDone:
     live: np.ndarray
 
 
+@dataclass(frozen=True, eq=False)
+class FaultEvent:
+    """Launcher → monitors: a fault was injected into turbine ``turbine``'s agent at step
+    ``step``; ``fault`` is a code of FAULT_CODES, ``duration_s`` the planned freeze (else 0)."""
+
+    KIND: ClassVar[Kind] = Kind.FAULT_EVENT
+    step: int
+    time_s: float
+    turbine: int
+    fault: int
+    duration_s: float
+
+
+# Fault kinds in the order of their codes on the wire (FaultEvent.fault); "thaw" is the end of a
+# freeze (SIGCONT).
+FAULT_CODES: tuple[str, ...] = ("kill", "freeze", "thaw", "restart")
+
 # SolveStatus values in the order of their codes on the wire (AdmmDone.status).
 STATUS_CODES: tuple[str, ...] = ("optimal", "optimal_inaccurate", "max_iterations", "time_limit",
                                  "infeasible", "error")
 MAX_TURBINES = 100_000
 
 Message = (Measurement | Setpoint | Reference | StepData | AdmmIterate | AdmmBroadcast
-           | Verification | Control | AdmmDone)
+           | Verification | Control | AdmmDone | FaultEvent)
 
 
 # ---- the table -------------------------------------------------------------------------------
@@ -296,6 +314,10 @@ SPECS: dict[Kind, KindSpec] = {
     ), arrays=(ArraySpec("live", 0.0, MAX_TURBINES - 1, "", (0, MAX_TURBINES)),)),
     Kind.CONTROL: KindSpec(Control, "optional", False, (
         ScalarSpec("command", min(Command), max(Command), "", "command"),
+    )),
+    Kind.FAULT_EVENT: KindSpec(FaultEvent, "required", False, (
+        ScalarSpec("fault", 0, len(FAULT_CODES) - 1, "", "int"),
+        ScalarSpec("duration_s", 0.0, 1e6, "s"),
     )),
 }
 KIND_OF_CLASS: dict[type, Kind] = {spec.cls: kind for kind, spec in SPECS.items()}
