@@ -88,6 +88,8 @@ class BusCounters:
     # link impairment (tests): messages discarded for good / delayed by a retransmission
     impairment_dropped: int = 0
     impairment_resent: int = 0
+    # samples seen by count_traffic() subscribers (monitors), not decoded
+    traffic: int = 0
 
     @property
     def n_bad(self) -> int:
@@ -216,6 +218,12 @@ class Endpoint:
         self._subscribers.append(self._session.declare_subscriber(
             selector, lambda sample: self._on_sample(sample, None)))
 
+    def count_traffic(self, selector: str) -> None:
+        """Count every sample on ``selector`` without decoding or queueing it (a monitor's
+        messages per second; read ``counters().traffic``)."""
+        self._check_open()
+        self._subscribers.append(self._session.declare_subscriber(selector, self._on_traffic))
+
     def recv(self, timeout_s: float | None = None) -> Event | None:
         """Next event; block up to ``timeout_s`` (None: forever, 0: poll). None on timeout."""
         try:
@@ -247,7 +255,8 @@ class Endpoint:
             return BusCounters(Counter(c.sent), Counter(c.received), Counter(c.bad),
                                dict(c.last_bad_reason), c.dropped_queue_full,
                                c.liveliness_events, c.impairment_dropped,
-                               0 if self._line is None else self._line.resent)
+                               0 if self._line is None else self._line.resent,
+                               traffic=c.traffic)
 
     # ---- callbacks (Zenoh threads: no Zenoh calls, never raise) ---------------------------
     def _push(self, event: Event) -> None:
@@ -303,6 +312,10 @@ class Endpoint:
         if info.turbine is not None and info.turbine != turbine:
             raise BadMessage("turbine", f"message of turbine {turbine} on the key of turbine "
                              f"{info.turbine}")
+
+    def _on_traffic(self, sample: Any) -> None:
+        with self._lock:
+            self._counters.traffic += 1
 
     def _on_liveliness(self, sample: Any) -> None:
         key = "?"

@@ -20,6 +20,7 @@ COMMANDS: dict[str, str] = {
     "run": "wfdmpc.cli.run",
     "compare": "wfdmpc.cli.compare",
     "launch": "wfdmpc.cli.launch",
+    "monitor": "wfdmpc.cli.monitor",
     "agent": "agents.turbine_agent",
     "aggregator": "agents.aggregator",
     "reference": "agents.reference_role",

@@ -31,6 +31,21 @@ if TYPE_CHECKING:
 
 ROUTER_WAIT_S = 20.0
 SHUTDOWN_WAIT_S = 30.0
+MONITOR_TOKEN = ("recorder", "monitor")  # agents.monitor_role's identity on the bus
+
+
+@dataclass(frozen=True)
+class MonitorPlan:
+    """Start the web monitor with the deployment: HTTP ``port`` on ``bind`` (loopback unless
+    the user said otherwise)."""
+
+    port: int
+    bind: str = "127.0.0.1"
+
+    @property
+    def url(self) -> str:
+        host = "127.0.0.1" if self.bind in ("0.0.0.0", "::") else self.bind
+        return f"http://{host}:{self.port}/"
 
 
 class DeploymentError(RuntimeError):
@@ -79,12 +94,15 @@ def _wait_port(port: int, timeout_s: float, group: ProcessGroup) -> None:
 def run_distributed(scenario: Scenario, out_dir: Path, *, progress: bool = True,
                     faults: list[Fault] | None = None, farm: str = DEFAULT_FARM,
                     on_start: Callable[[Endpoint], None] | None = None,
-                    bus_plan: DeploymentBus | None = None) -> dict:
+                    bus_plan: DeploymentBus | None = None,
+                    monitor: MonitorPlan | None = None) -> dict:
     """Run ``scenario`` with one process per role; return the merged summary.
 
     ``on_start(bus)`` is called with the launcher's own bus endpoint right after the run
     starts (tests use it to put hostile messages on the roles' keys). ``bus_plan`` says how the
-    processes connect (default: a plain router on loopback).
+    processes connect (default: a plain router on loopback). ``monitor``: also start the web
+    monitor role (its URL is printed once it serves). With ``progress``, start-up says what it
+    waits for ("agents up 37/64").
     """
     from plant import spun_up_farm
 
@@ -116,7 +134,13 @@ def run_distributed(scenario: Scenario, out_dir: Path, *, progress: bool = True,
             group.start("aggregator", args_of("aggregator", ["aggregator"]))
             for i in range(n):
                 group.start(f"agent-{i}", args_of(f"agent-{i}", ["agent", "--turbine", str(i)]))
-            _wait_tokens(bus, group, n, scenario.distributed.startup_timeout_s)
+            if monitor is not None:
+                group.start("monitor", args_of("monitor", [
+                    "monitor", "--port", str(monitor.port), "--bind", monitor.bind]))
+            _wait_tokens(bus, group, n, scenario.distributed.startup_timeout_s,
+                         monitor is not None, progress)
+            if monitor is not None:
+                print(f"monitor: {monitor.url}", flush=True)
             status = _drive(bus, group, scenario, faults, args_of, progress, on_start)
         finally:
             bus.close()  # roles that follow the launcher see its token go and exit
@@ -139,11 +163,18 @@ def _launcher_endpoint(scenario: Scenario, settings: BusSettings, farm: str):
     return bus
 
 
-def _wait_tokens(bus, group: ProcessGroup, n: int, timeout_s: float) -> None:
+def _wait_tokens(bus, group: ProcessGroup, n: int, timeout_s: float, with_monitor: bool = False,
+                 progress: bool = False) -> None:
     need = {("plant", "0"), ("reference", "0"), ("aggregator", "0")}
     need |= {("agent", str(i)) for i in range(n)}
+    if with_monitor:
+        need.add(MONITOR_TOKEN)
     deadline = time.monotonic() + timeout_s
+    shown = None
     while not need <= bus.alive_peers():
+        if progress and (line := startup_line(need, bus.alive_peers())) != shown:
+            print(f"start-up: {line}", flush=True)
+            shown = line
         if crashed := group.crashed():
             names = ", ".join(r.name for r in crashed)
             raise DeploymentError(f"role(s) {names} exited during start-up; see "
@@ -153,6 +184,18 @@ def _wait_tokens(bus, group: ProcessGroup, n: int, timeout_s: float) -> None:
             raise DeploymentError(f"no liveliness token from {', '.join(missing[:10])} "
                                   f"within {timeout_s} s")
         bus.recv(timeout_s=0.2)
+    if progress:
+        print(f"start-up: {startup_line(need, bus.alive_peers())}: starting the run", flush=True)
+
+
+def startup_line(need: set[tuple[str, str]], up: set[tuple[str, str]]) -> str:
+    """``agents up 37/64, plant up, reference waiting, …``: who has announced itself."""
+    agents = {x for x in need if x[0] == "agent"}
+    parts = [f"agents up {len(agents & up)}/{len(agents)}"]
+    for token in sorted(need - agents):
+        parts.append(f"{token[0] if token[1] == '0' else token[1]} "
+                     f"{'up' if token in up else 'waiting'}")
+    return ", ".join(parts)
 
 
 def _drive(bus, group: ProcessGroup, scenario: Scenario, faults: list[Fault],
@@ -172,7 +215,7 @@ def _drive(bus, group: ProcessGroup, scenario: Scenario, faults: list[Fault],
     bar = tqdm(total=steps, desc=f"{scenario.name} distributed", unit="step",
                disable=not progress, dynamic_ncols=True)
     pending = list(faults)
-    thaw: list[tuple[int, str]] = []  # (step, role) to SIGCONT
+    thaw: list[tuple[int, str, int]] = []  # (step, role, turbine) to SIGCONT
     restarts: dict[int, int] = {}
     done_steps = 0
     try:
@@ -194,13 +237,19 @@ def _drive(bus, group: ProcessGroup, scenario: Scenario, faults: list[Fault],
             bar.update(msg.step + 1 - done_steps)
             done_steps = msg.step + 1
             t_s = msg.step * h
-            for step_at, role in [x for x in thaw if x[0] <= msg.step]:
-                group.signal(role, signal.SIGCONT)
-                thaw.remove((step_at, role))
+            for entry in [x for x in thaw if x[0] <= msg.step]:
+                group.signal(entry[1], signal.SIGCONT)
+                thaw.remove(entry)
+                _publish_fault(bus, "thaw", entry[2], msg.step, t_s)
+                if progress:
+                    bar.write(f"fault: step {msg.step}: thaw turbine {entry[2]}'s agent")
             while pending and pending[0].at_s <= t_s:
                 f = pending.pop(0)
                 _inject(f, group, args_of, restarts, thaw, h)
                 _log_fault(group.log_dir, f, msg.step)
+                _publish_fault(bus, f.kind, f.turbine, msg.step, t_s, f.duration_s)
+                if progress:
+                    bar.write(f"fault: step {msg.step}: {f.kind} turbine {f.turbine}'s agent")
     finally:
         bar.close()
 
@@ -211,13 +260,13 @@ def _agent_role(group: ProcessGroup, turbine: int, restarts: dict[int, int]) -> 
 
 
 def _inject(f: Fault, group: ProcessGroup, args_of: Callable[[str, list[str]], list[str]],
-            restarts: dict[int, int], thaw: list[tuple[int, str]], h: float) -> None:
+            restarts: dict[int, int], thaw: list[tuple[int, str, int]], h: float) -> None:
     role = _agent_role(group, f.turbine, restarts)
     if f.kind == "kill":
         group.signal(role, signal.SIGKILL)
     elif f.kind == "freeze":
         group.signal(role, signal.SIGSTOP)
-        thaw.append((round((f.at_s + f.duration_s) / h), role))
+        thaw.append((round((f.at_s + f.duration_s) / h), role, f.turbine))
     elif f.kind == "restart":
         if group.roles[role].alive():
             group.signal(role, signal.SIGKILL)
@@ -225,6 +274,16 @@ def _inject(f: Fault, group: ProcessGroup, args_of: Callable[[str, list[str]], l
         restarts[f.turbine] = restarts.get(f.turbine, 0) + 1
         group.start(_agent_role(group, f.turbine, restarts),
                     args_of(f"agent-{f.turbine}", ["agent", "--turbine", str(f.turbine)]))
+
+
+def _publish_fault(bus, kind: str, turbine: int, step: int, time_s: float,
+                   duration_s: float = 0.0) -> None:
+    """FAULT_EVENT on the bus, so a monitor (here or on another host) sees it as it happens."""
+    from wfdmpc.bus.schema import FAULT_CODES, FaultEvent
+
+    bus.publish(bus.keys.fault_event(), FaultEvent(
+        step=step, time_s=time_s, turbine=turbine, fault=FAULT_CODES.index(kind),
+        duration_s=duration_s))
 
 
 def _log_fault(log_dir: Path, f: Fault, step: int) -> None:
