@@ -23,10 +23,12 @@ from wfdmpc.bus.schema import (
     Reference,
     Verification,
 )
+from wfdmpc.config import FrequencyConfig
 from wfdmpc.launch.role import RoleContext, StopFlag, is_launcher_gone
 from wfdmpc.monitor.replay import layout_of
 from wfdmpc.monitor.server import EXPOSED_WARNING, MonitorServer, is_loopback
 from wfdmpc.monitor.state import MonitorState
+from wfdmpc.signals.frequency_block import reference_power_W
 
 MONITOR_ROLE = "recorder"  # the subscribe-only identity of wfdmpc.bus.security
 MONITOR_ID = "monitor"
@@ -34,9 +36,10 @@ TRAFFIC_PERIOD_S = 1.0
 POLL_S = 0.1
 
 
-def feed(state: MonitorState, ev: object) -> str | None:
+def feed(state: MonitorState, ev: object, fc: FrequencyConfig) -> str | None:
     """Put one bus event into ``state``; returns a log line for the events a person wants to
-    see (faults, agents leaving or coming back, the end of the run), else None."""
+    see (faults, agents leaving or coming back, the end of the run), else None. ``fc``: the
+    frequency block's constants, for P_ref at the step's own time (eq. 5 on P_cmd, f, df/dt)."""
     if isinstance(ev, Liveness):
         if ev.role != "agent":
             return None
@@ -45,7 +48,7 @@ def feed(state: MonitorState, ev: object) -> str | None:
         except ValueError:
             return None
         state.on_liveness(i, ev.alive)
-        return f"WT{i + 1} agent {'is up' if ev.alive else 'left the bus'}"
+        return f"WT{i + 1} (turbine {i}) agent {'is up' if ev.alive else 'left the bus'}"
     if not isinstance(ev, Received):
         return None
     m = ev.message
@@ -57,7 +60,11 @@ def feed(state: MonitorState, ev: object) -> str | None:
         state.finish()
         return f"run stopped after step {m.step}"
     elif isinstance(m, Reference):
-        state.on_reference(m.time_s + state.layout.h_s, float(m.p_ref_W[0]))
+        # the horizon holds the frequency of t0 over k = 1..M; P_ref(t0) itself is eq. 5 on the
+        # signals sampled at t0, which the message carries
+        state.on_reference(m.time_s, float(reference_power_W(
+            m.p_cmd_W, m.f_Hz, m.dfdt_Hz_per_s, f0_Hz=fc.f0_Hz,
+            K_D_W_per_Hz=fc.K_D_W_per_Hz, K_I_Ws_per_Hz=fc.K_I_Ws_per_Hz)))
     elif isinstance(m, AdmmDone):
         state.on_admm_done(m.step, m.iteration, [int(i) for i in m.live])
     elif isinstance(m, Verification):
@@ -66,7 +73,7 @@ def feed(state: MonitorState, ev: object) -> str | None:
     elif isinstance(m, FaultEvent):
         kind = FAULT_CODES[m.fault]
         state.on_fault(m.step, m.turbine, kind, m.duration_s)
-        return f"step {m.step}: fault {kind} of WT{m.turbine + 1}'s agent"
+        return f"step {m.step}: fault {kind} of WT{m.turbine + 1}'s agent (turbine {m.turbine})"
     return None
 
 
@@ -79,6 +86,7 @@ def run_monitor(ctx: RoleContext, port: int, address: str) -> int:
         print(EXPOSED_WARNING.format(address=address, port=port), flush=True)
     stop = StopFlag()
     keys = ctx.keys
+    fc = ctx.scenario.reference.frequency
     with ctx.endpoint(MONITOR_ROLE, MONITOR_ID) as bus:
         for sel, kind in ((keys.control(), Kind.CONTROL), (keys.measurements(), Kind.MEASUREMENT),
                           (keys.reference(), Kind.REFERENCE), (keys.admm_done(), Kind.ADMM_DONE),
@@ -100,7 +108,7 @@ def run_monitor(ctx: RoleContext, port: int, address: str) -> int:
                     if is_launcher_gone(ev, ctx):
                         stop.set()
                         print("monitor: the launcher left; stopping", flush=True)
-                    elif (line := feed(state, ev)) is not None:
+                    elif (line := feed(state, ev, fc)) is not None:
                         print(f"monitor: {line}", flush=True)
                 now = time.monotonic()
                 if now - last >= TRAFFIC_PERIOD_S:

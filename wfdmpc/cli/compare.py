@@ -11,6 +11,7 @@ import argparse
 import json
 from pathlib import Path
 
+from wfdmpc.cli.monitor import add_monitor_arguments, monitor_plan
 from wfdmpc.cli.run import add_scenario_arguments, scenario_from_args
 from wfdmpc.io.summary import write_json_atomic
 
@@ -64,6 +65,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_scenario_arguments(p)
     p.add_argument("--out", type=Path, required=True, help="output directory")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
+    add_monitor_arguments(p)
     p.set_defaults(func=run)
 
 
@@ -72,10 +74,11 @@ def run(args: argparse.Namespace) -> int:
     from wfdmpc.launch import run_distributed
 
     out: Path = args.out
+    plan = monitor_plan(args)
     cent = run_closed_loop(scenario_from_args(args, "centralized"), out / "centralized",
                            progress=not args.quiet)
     dist = run_distributed(scenario_from_args(args, "distributed"), out / "distributed",
-                           progress=not args.quiet)
+                           progress=not args.quiet, monitor=plan)
     table = compare_table(cent, dist)
     write_json_atomic(out / "compare.json", table)
     (out / "compare.md").write_text(markdown(table))

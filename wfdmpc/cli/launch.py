@@ -6,6 +6,7 @@ import argparse
 import json
 from pathlib import Path
 
+from wfdmpc.cli.monitor import add_monitor_arguments, monitor_plan
 from wfdmpc.config import ScenarioError
 
 
@@ -14,6 +15,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                        "(see deploy/launch/)")
     p.add_argument("config", type=Path, help="launch TOML file")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_monitor_arguments(p)
     p.set_defaults(func=run)
 
 
@@ -29,7 +31,7 @@ def run(args: argparse.Namespace) -> int:
     except ValueError as err:
         raise ScenarioError(f"{args.config}: faults: {err}") from None
     summary = run_distributed(scenario, Path(cfg.out), progress=not args.quiet, faults=faults,
-                              farm=cfg.farm)
+                              farm=cfg.farm, monitor=monitor_plan(args))
     print(json.dumps({k: summary.get(k) for k in (
         "status", "steps", "agent_processes", "admm_iterations_mean", "max_ct_gap_vs_centralized",
         "step_wall_s_median", "agents_dropped", "agents_rejoined")}, indent=2))

@@ -26,6 +26,29 @@ def add_server_arguments(p: argparse.ArgumentParser) -> None:
                         "anyone who can reach the port read the farm's data")
 
 
+def add_monitor_arguments(p: argparse.ArgumentParser) -> None:
+    """``--monitor PORT`` (and ``--monitor-bind``) of the commands that start a deployment."""
+    p.add_argument("--monitor", type=int, metavar="PORT",
+                   help="start the web monitor with the deployment on http://127.0.0.1:PORT/")
+    p.add_argument("--monitor-bind", default="127.0.0.1", metavar="ADDRESS",
+                   help="address the monitor listens on (default: 127.0.0.1; any other lets "
+                        "anyone who can reach the port read the farm's data)")
+
+
+def monitor_plan(args: argparse.Namespace):
+    """The MonitorPlan of ``--monitor`` (None without it); a bad port is refused by name."""
+    from wfdmpc.launch import MonitorPlan
+    from wfdmpc.monitor.server import EXPOSED_WARNING, is_loopback
+
+    if args.monitor is None:
+        return None
+    if not 0 < args.monitor < 65536:
+        raise ScenarioError(f"--monitor {args.monitor} is out of range (allowed: 1..65535)")
+    if not is_loopback(args.monitor_bind):
+        print(EXPOSED_WARNING.format(address=args.monitor_bind, port=args.monitor))
+    return MonitorPlan(args.monitor, args.monitor_bind)
+
+
 def register(sub: argparse._SubParsersAction) -> None:
     from wfdmpc.launch.role import add_role_arguments
 

@@ -6,6 +6,7 @@ import argparse
 import json
 from pathlib import Path
 
+from wfdmpc.cli.monitor import add_monitor_arguments, monitor_plan
 from wfdmpc.config import DEFAULT_SCENARIO, Scenario, load_scenario, with_overrides
 
 RUN_MODES = ("centralized", "proportional", "distributed")
@@ -46,6 +47,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     add_fault_arguments(p)
+    add_monitor_arguments(p)
     p.set_defaults(func=run)
 
 
@@ -79,8 +81,14 @@ def run(args: argparse.Namespace) -> int:
         from wfdmpc.launch import run_distributed
 
         summary = run_distributed(scenario, out, progress=not (args.quiet or args.json),
-                                  faults=faults)
+                                  faults=faults, monitor=monitor_plan(args))
     else:
+        if args.monitor is not None:
+            from wfdmpc.config import ScenarioError
+
+            raise ScenarioError("--monitor needs --mode distributed (the monitor watches a "
+                                "deployment's bus; replay a finished run with 'wfdmpc monitor "
+                                "RUN_DIR')")
         if faults:
             from wfdmpc.config import ScenarioError
 

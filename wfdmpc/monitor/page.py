@@ -109,7 +109,7 @@ def build_document(doc: Document, state: MonitorState, mode: str) -> None:
     size = _marker_size_px(layout.n)
     fmap.scatter("x_m", "y_m", source=turb, size=size, marker="marker",
                  fill_color={"field": "value", "transform": mapper}, line_color="line",
-                 line_width=2)
+                 line_width=2 if layout.n <= 100 else 1)
     bar = ColorBar(color_mapper=mapper, title="C'_T (applied)", width=10)
     fmap.add_layout(bar, "right")
     fmap.add_tools(HoverTool(tooltips=[("turbine", "WT@label"), ("value", "@value"),

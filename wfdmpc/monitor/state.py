@@ -75,7 +75,7 @@ class MonitorState:
         self._count = dict.fromkeys(SERIES_COLUMNS, 0)  # points ever appended per series
         self._meas_step: int | None = None
         self._meas_seen = np.zeros(n, dtype=bool)
-        self._meas_power = np.zeros(n)
+        self._meas = np.full((3, n), np.nan)  # power_W, thrust_N, ct of the step coming in
         self._last_step_wall: float | None = None
 
     # ---- feeding -----------------------------------------------------------------------
@@ -91,11 +91,11 @@ class MonitorState:
                 self._add("wall", self.step, per_step)
             self._last_step_wall = wall_s
             self.step = step
-            self.time_s = step * self.layout.h_s
 
     def on_measurement(self, step: int, turbine: int, power_W: float, thrust_N: float,
                        ct: float) -> None:
-        """Turbine ``turbine`` measured at the start of step ``step`` (time step·h)."""
+        """Turbine ``turbine`` measured at the start of step ``step`` (time step·h). A step's
+        values are shown together, once all turbines are in (or the next step begins)."""
         if not 0 <= turbine < self.layout.n:
             return
         with self._lock:
@@ -103,34 +103,32 @@ class MonitorState:
                 self._close_power_step()
                 self._meas_step = step
                 self._meas_seen[:] = False
-                self._meas_power[:] = 0.0
-            self.power_W[turbine], self.thrust_N[turbine], self.ct[turbine] = \
-                power_W, thrust_N, ct
+            self._meas[:, turbine] = power_W, thrust_N, ct
             self._meas_seen[turbine] = True
-            self._meas_power[turbine] = power_W
             if self._meas_seen.all():
                 self._close_power_step()
 
     def _close_power_step(self) -> None:
-        """Record the farm power of the measurement step in progress once (all turbines in)."""
+        """Show the measurement step in progress (once), and record its farm power."""
         if self._meas_step is None or not self._meas_seen.any():
             return
+        seen = self._meas_seen
+        self.power_W[seen], self.thrust_N[seen], self.ct[seen] = self._meas[:, seen]
         t_s = self._meas_step * self.layout.h_s
-        self.farm_power_W = float(self._meas_power.sum())
+        self.farm_power_W = float(np.nansum(self.power_W))
+        self.time_s = t_s
         self._add("power", t_s, self.farm_power_W)
-        self.p_ref_W = self._p_ref_at.get(round(t_s, 9), self.p_ref_W)
+        self.p_ref_W = self._p_ref_at.get(round(t_s, 9))  # unknown at t = 0 (k = 1..M only)
         self._meas_seen[:] = False
         self._meas_step = None
 
     def on_reference(self, time_s: float, p_ref_W: float) -> None:
-        """P_ref at ``time_s`` (the first horizon point of a step's reference is at t0 + h)."""
+        """P_ref at ``time_s`` (eq. 5 at the step's own time t0)."""
         with self._lock:
             self._add("reference", time_s, p_ref_W)
             self._p_ref_at[round(time_s, 9)] = p_ref_W
             if len(self._p_ref_at) > 64:
                 self._p_ref_at.pop(next(iter(self._p_ref_at)))
-            if self.farm_power_W is None:
-                self.p_ref_W = p_ref_W
 
     def on_record(self, step: int, time_s: float, power_W: np.ndarray, thrust_N: np.ndarray,
                   ct: np.ndarray, p_ref_W: float, step_wall_s: float) -> None:
@@ -164,8 +162,11 @@ class MonitorState:
             self._add("admm_wall", step, admm_wall_s)
 
     def on_liveness(self, turbine: int, alive: bool) -> None:
+        """An agent's token came or went; departures after the run's end are not faults."""
         if 0 <= turbine < self.layout.n:
             with self._lock:
+                if self.finished and not alive:
+                    return
                 self.token[turbine] = alive
                 if alive:
                     self.in_admm[turbine] = True  # it joins at the next step it opens
@@ -181,11 +182,11 @@ class MonitorState:
                 self.frozen[turbine] = False
             if fault == "kill":
                 self.token[turbine] = False
-            text = {"kill": f"WT{turbine + 1} agent killed",
-                    "freeze": f"WT{turbine + 1} agent frozen for {duration_s:g} s",
-                    "thaw": f"WT{turbine + 1} agent thawed",
-                    "restart": f"WT{turbine + 1} agent restarted"}.get(
-                        fault, f"WT{turbine + 1}: {fault}")
+            who = f"WT{turbine + 1} (turbine {turbine})"
+            text = {"kill": f"{who} agent killed",
+                    "freeze": f"{who} agent frozen for {duration_s:g} s",
+                    "thaw": f"{who} agent thawed",
+                    "restart": f"{who} agent restarted"}.get(fault, f"{who}: {fault}")
             self._add("events", step, step * self.layout.h_s, turbine, fault, text)
 
     def on_traffic(self, wall_s: float, messages_per_s: float) -> None:
@@ -215,7 +216,12 @@ class MonitorState:
         return out
 
     def snapshot(self) -> dict:
-        """The ``GET /api/state`` JSON (SI units; ``null`` where nothing has arrived yet)."""
+        """The ``GET /api/state`` JSON (SI units; ``null`` where nothing has arrived yet).
+
+        ``step``: the latest control step (announced live, recorded in a replay); ``time_s``:
+        the simulated time of the turbine values, ``farm_power_W`` and ``p_ref_W`` (live: the
+        measurements at the start of ``step``, t = step·h; replay: the end of the step's
+        record, t = (step + 1)·h)."""
         with self._lock:
             status = self._status()
             x, y = self.layout.x_m, self.layout.y_m
