@@ -36,8 +36,12 @@ class MonitorServer:
 
     def __init__(self, state: MonitorState, port: int, address: str = LOOPBACK_ADDRESS,
                  mode: str = "live") -> None:
+        import importlib.util
+
         if not 0 < port < 65536:
             raise ValueError(f"port = {port} is out of range (allowed: 1..65535)")
+        if importlib.util.find_spec("bokeh") is None:
+            raise RuntimeError("the monitor needs Bokeh: pip install 'wfdmpc[monitor]'")
         self.state, self.port, self.address, self.mode = state, port, address, mode
         self._thread: threading.Thread | None = None
         self._ready = threading.Event()
