@@ -23,7 +23,7 @@ import numpy as np
 from plant.actuator import Rotors, RotorSample, ct_from_power, lag_coefficient, rated_cap_W
 from plant.flow import FlowSolver, StepStats
 from plant.grid import Grid
-from plant.inflow import InflowTurbulence
+from plant.inflow import InflowTurbulence, MeasuredInflow
 from plant.mixing import mixing_length_m
 
 if TYPE_CHECKING:
@@ -82,6 +82,8 @@ class WindFarm:
             self.inflow = InflowTurbulence(self.grid.y_m, site.u_inf, site.turbulence_intensity,
                                            site.turbulence_time_s, site.turbulence_length_m,
                                            site.turbulence_seed, tc.h)
+        self.measured_inflow = None if site.inflow_source == "constant" else \
+            MeasuredInflow.from_csv(site.inflow_source, tc.spinup_s)
         self.time_s = 0.0
         self.unknowns = self.grid.unknowns
         self.ct_applied = np.full(self.n_turbines, turb.ct_initial)
@@ -167,6 +169,9 @@ class WindFarm:
             u_in = self.inflow.u_ms()
         else:
             u_in = np.full(self.grid.Ny, self.config.site.u_inf)
+        if self.measured_inflow is not None:  # the measured mean replaces u_inf (σ scales too)
+            u_in = u_in * (self.measured_inflow.u_mps(self.time_s + self.h_s)
+                           / self.config.site.u_inf)
         # WFSim under-relaxes the very first step from its uniform start (numerics option)
         relax = self.config.numerics.first_step_relaxation if self.time_s == 0.0 else 1.0
         self.last_stats = self.flow.step(force, u_in, self.config.site.v_inf, relax)

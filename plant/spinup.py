@@ -34,6 +34,9 @@ def default_cache_dir() -> Path:
 
 def cache_key(config: PlantConfig) -> str:
     text = config.model_dump_json() + "\n" + SOLVER_VERSION
+    if config.site.inflow_source != "constant":  # the file's content, not only its name
+        with contextlib.suppress(OSError):
+            text += "\n" + hashlib.sha256(Path(config.site.inflow_source).read_bytes()).hexdigest()
     return hashlib.sha256(text.encode()).hexdigest()
 
 

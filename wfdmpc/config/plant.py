@@ -8,7 +8,7 @@ from __future__ import annotations
 import math
 from typing import Literal
 
-from pydantic import model_validator
+from pydantic import field_validator, model_validator
 
 from wfdmpc.config.base import Section, field
 
@@ -62,6 +62,19 @@ class SiteConfig(Section):
     turbulence_length_m: float = field(
         300.0, doc="lateral correlation length of the inflow turbulence", unit="m", gt=0.0,
         le=1e5)
+    inflow_source: str = field(
+        "constant", doc="mean inflow speed: 'constant' (u_inf) or the path of a CSV file "
+        "(time_s, u_mps) of a measured series that replaces it: t = 0 is the start of the "
+        "controlled window, the first value holds during spin-up, linear between samples, "
+        "inflow turbulence scales with it on top; relative paths from the working directory")
+
+    @field_validator("inflow_source")
+    @classmethod
+    def _inflow_source(cls, value: str) -> str:
+        if value != "constant" and not value.lower().endswith(".csv"):
+            raise ValueError(f"'{value}' is neither 'constant' nor the path of a .csv file "
+                             "(columns time_s, u_mps)")
+        return value
 
     @model_validator(mode="after")
     def _mixing_window(self) -> SiteConfig:

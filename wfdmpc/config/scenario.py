@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 import tomllib
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -54,6 +55,22 @@ class Scenario(Section):
     @property
     def spinup_steps(self) -> int:
         return round(self.plant.time.spinup_s / self.plant.time.h)
+
+    @classmethod
+    def load(cls, name_or_path: str | Path) -> Scenario:
+        """A built-in scenario by name (``"paper-9ms"``) or a scenario TOML file."""
+        return load_scenario(name_or_path)
+
+    def with_overrides(self, assignments: Sequence[str] | Mapping[str, Any] = (),
+                       **values: Any) -> Scenario:
+        """A re-validated copy with keys changed, as ``--set`` does: ``["w=1e3", "s=0.5"]``,
+        ``{"control.w": 1e3, "plant.site.u_inf": 12.0}`` or keywords of the short aliases
+        (``w=1e3, s=0.5``). Unknown keys and values out of range raise ScenarioError."""
+        items = list(assignments.items()) if isinstance(assignments, Mapping) else None
+        texts = [] if items is not None else [str(a) for a in assignments]
+        for key, value in [*(items or []), *values.items()]:
+            texts.append(f"{key}={_toml_value(value)}")
+        return with_overrides(self, texts) if texts else self
 
 
 def scenario_from_dict(data: dict[str, Any], source: str = "scenario") -> Scenario:
