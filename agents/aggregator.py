@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import json
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -40,6 +41,7 @@ from wfdmpc.bus.schema import (
     Verification,
 )
 from wfdmpc.control.params import qp_parameters
+from wfdmpc.io.qp_steps import QPStepLog, qp_step_record
 from wfdmpc.launch.admm_settings import admm_settings
 from wfdmpc.launch.role import (
     RoleContext,
@@ -75,8 +77,10 @@ class StepState:
 class Aggregator:
     """Event-driven aggregator logic; ``publish(key, msg)`` is its only way out."""
 
-    def __init__(self, ctx: RoleContext, publish, verifier: Verifier | None) -> None:
+    def __init__(self, ctx: RoleContext, publish, verifier: Verifier | None,
+                 on_qp: Callable[[dict], None] | None = None) -> None:
         self.ctx, self.publish, self.verifier = ctx, publish, verifier
+        self.on_qp = on_qp  # gets the exact QP data of every decided step (qp_steps.jsonl)
         self.params = qp_parameters(ctx.scenario)
         self.d = ctx.scenario.distributed
         self.n = ctx.n_turbines
@@ -255,6 +259,13 @@ class Aggregator:
         self.publish(self.ctx.keys.admm_done(), AdmmDone(
             step=s, iteration=stats.iterations, time_s=self._time_s(s),
             status=STATUS_CODES.index(stats.status.value), live=np.array(live, dtype=float)))
+        if self.on_qp is not None and st.reference is not None \
+                and all(i in st.step_data for i in live):
+            sd = [st.step_data[i] for i in live]
+            self.on_qp(qp_step_record(s, live, np.array([d.U_ms for d in sd]),
+                                      np.array([d.ct_filtered for d in sd]),
+                                      np.array([d.ct_prev for d in sd]),
+                                      np.asarray(st.p_ref_live_W, dtype=float)))
         sel = b.select_iteration
         chosen = st.iterates.get(sel, {})
         if (self.verifier is not None and sel >= 0 and all(i in chosen for i in live)
@@ -300,9 +311,11 @@ def run_aggregator(ctx: RoleContext) -> int:
     out_path = Path(ctx.run_dir) / "verification.jsonl" if ctx.run_dir else None
     log = open(out_path, "a") if out_path else None
     verifier = Verifier(qp_parameters(ctx.scenario)) if ctx.scenario.distributed.verify else None
+    qp_log = QPStepLog(Path(ctx.run_dir)) if ctx.run_dir else None
     try:
         with ctx.endpoint("aggregator", 0) as bus:
-            agg = Aggregator(ctx, bus.publish, verifier)
+            agg = Aggregator(ctx, bus.publish, verifier,
+                             None if qp_log is None else qp_log.append)
 
             def flush(results: list[VerifyResult]) -> None:
                 for r in results:
@@ -350,6 +363,8 @@ def run_aggregator(ctx: RoleContext) -> int:
             verifier.close(drain_s=0.0)
         if log is not None:
             log.close()
+        if qp_log is not None:
+            qp_log.close()
     return 0
 
 

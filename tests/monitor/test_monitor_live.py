@@ -182,3 +182,26 @@ def test_page_stays_readable_with_1024_turbines(tmp_path):
     finally:
         server.stop()
     assert Path(tmp_path / "monitor-1024.png").stat().st_size > 20_000
+
+
+def test_the_distributed_run_exports_the_qp_of_its_live_set(live_run, tmp_path, capsys):
+    """``mpc export`` of a step after the kill: the rows are the live agents, and the
+    centralized solve of that instance is the run's command within the verified gap."""
+    from wfdmpc.api import solve_qp
+    from wfdmpc.cli import main
+
+    _, run_dir, _ = live_run
+    step = 9
+    out = tmp_path / "k.json"
+    assert main(["mpc", "export", str(run_dir), "--step", str(step), "--out", str(out)]) == 0
+    capsys.readouterr()
+    rec = next(json.loads(x) for x in (run_dir / "qp_steps.jsonl").read_text().splitlines()
+               if json.loads(x)["step"] == step)
+    assert KILL not in rec["turbines"] and len(rec["turbines"]) == len(json.loads(
+        out.read_text())["U"])
+    sol = solve_qp(out)
+    with netCDF4.Dataset(run_dir / "timeseries.nc") as ds:
+        ct_run = np.asarray(ds["ct_command"][step])[rec["turbines"]]
+    gap = next(json.loads(x)["max_ct_gap"] for x in (run_dir / "verification.jsonl")
+               .read_text().splitlines() if json.loads(x)["step"] == step)
+    assert np.max(np.abs(sol.ct[:, 0] - ct_run)) <= gap + 1e-6

@@ -1,4 +1,5 @@
-"""``wfdmpc mpc solve INSTANCE.json [--method M] [--json]``: solve one farm-QP instance.
+"""``wfdmpc mpc solve INSTANCE.json [--method M] [--json]``: solve one farm-QP instance;
+``wfdmpc mpc export RUN_DIR --step K [--out FILE]``: the instance a run solved at step K.
 
 The instance format is documented in :mod:`wfdmpc.qp.instance_json`. A refused instance exits
 with code 2 and a message naming the key on stderr; an infeasible or failed solve prints its
@@ -10,6 +11,9 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from pathlib import Path
+
+import numpy as np
 
 from wfdmpc.qp.instance_json import InstanceError, load_instance, solution_to_dict
 from wfdmpc.qp.prediction import constraint_violations
@@ -25,6 +29,46 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="QP method (default: centralized)")
     s.add_argument("--json", action="store_true", help="print one JSON object")
     s.set_defaults(func=run_solve)
+    e = actions.add_parser("export", help="write the QP instance a run solved at step K")
+    e.add_argument("run_dir", type=Path, metavar="RUN_DIR", help="a run directory")
+    e.add_argument("--step", type=int, required=True, metavar="K",
+                   help="control step (0-based, as in the run's records)")
+    e.add_argument("--out", type=Path, metavar="FILE",
+                   help="instance file to write (default: RUN_DIR/qp-step-K.json)")
+    e.set_defaults(func=run_export)
+
+
+def export_instance(run_dir: Path, step: int) -> tuple[dict, list[int]]:
+    """The instance JSON of ``run_dir``'s step ``step`` and the turbines (0-based) of its
+    rows: the scenario's QP parameters with the recorded data of that step."""
+    from wfdmpc.config import load_scenario
+    from wfdmpc.control.params import qp_parameters
+    from wfdmpc.io.qp_steps import read_qp_step
+    from wfdmpc.qp.instance import QPStepData
+    from wfdmpc.qp.instance_json import instance_to_dict
+
+    rec = read_qp_step(run_dir, step)
+    params = qp_parameters(load_scenario(Path(run_dir) / "scenario.toml"))
+    data = QPStepData(U_ms=np.array(rec["U_mps"]), ct_filtered=np.array(rec["ct_filtered"]),
+                      ct_prev=np.array(rec["ct_prev"]), p_ref_W=np.array(rec["p_ref_W"]))
+    return instance_to_dict(params, data), rec["turbines"]
+
+
+def run_export(args: argparse.Namespace) -> int:
+    if args.step < 0:
+        print(f"wfdmpc mpc export: --step {args.step} is out of range (allowed: ≥ 0)",
+              file=sys.stderr)
+        return 2
+    try:
+        instance, turbines = export_instance(args.run_dir, args.step)
+    except (FileNotFoundError, KeyError) as err:
+        print(f"wfdmpc mpc export: {err.args[0]}", file=sys.stderr)
+        return 2
+    out = args.out or Path(args.run_dir) / f"qp-step-{args.step}.json"
+    out.write_text(json.dumps(instance, indent=1) + "\n")
+    print(f"wrote {out}: the farm QP of step {args.step}; its rows are turbines "
+          f"{', '.join(map(str, turbines))} (0-based)")
+    return 0
 
 
 def run_solve(args: argparse.Namespace) -> int:

@@ -24,6 +24,7 @@ from wfdmpc.control.observer import Observer, make_observer
 from wfdmpc.control.params import qp_parameters
 from wfdmpc.control.proportional import ProportionalController
 from wfdmpc.control.sensors import Sensors
+from wfdmpc.io.qp_steps import QPStepLog, qp_step_record
 from wfdmpc.io.summary import write_json_atomic
 from wfdmpc.io.timeseries import TimeSeriesWriter
 from wfdmpc.qp.instance import QPParameters
@@ -95,6 +96,7 @@ def run_closed_loop(scenario: Scenario, out_dir: Path, *, mode: str | None = Non
     bar = _progress(steps, f"{scenario.name} {mode}", progress)
     meas = farm.measure()
     ct_prev = np.asarray(meas.ct_command, dtype=float).copy()
+    qp_log = QPStepLog(out_dir) if isinstance(controller, MpcController) else None
     try:
         for t in range(steps):
             t0_s = t * h
@@ -102,6 +104,9 @@ def run_closed_loop(scenario: Scenario, out_dir: Path, *, mode: str | None = Non
                                     meas.ct_command)
             obs = observer.observe(t0_s, readings, ct_prev)
             action = controller.compute(obs, reference.horizon(t0_s, params.horizon, h))
+            if qp_log is not None and (d := controller.last_data) is not None:
+                qp_log.append(qp_step_record(t, range(n), d.U_ms, d.ct_filtered, d.ct_prev,
+                                             d.p_ref_W))
             tp = time.perf_counter()
             meas = farm.step_power(action.power_setpoint_W)
             plant_s = time.perf_counter() - tp
@@ -131,6 +136,8 @@ def run_closed_loop(scenario: Scenario, out_dir: Path, *, mode: str | None = Non
     finally:
         bar.close()
         writer.close()
+        if qp_log is not None:
+            qp_log.close()
         summary = run_summary(meta, history, params, time.perf_counter() - wall0, status)
         write_json_atomic(out_dir / "summary.json", summary)
     return summary

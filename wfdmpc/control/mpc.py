@@ -22,6 +22,7 @@ class MpcController:
         self.setpoint_form = setpoint_form
         self._solver = make_solver(method, params, n_turbines)
         self._last: QPSolution | None = None
+        self.last_data: QPStepData | None = None  # the QP data of the latest step (records)
 
     def step_data(self, observation: FarmObservation, p_ref_W: np.ndarray) -> QPStepData:
         """The QP data of this step, clipped into what the model can represent."""
@@ -31,6 +32,7 @@ class MpcController:
 
     def compute(self, observation: FarmObservation, p_ref_W: np.ndarray) -> ControlAction:
         data = self.step_data(observation, p_ref_W)
+        self.last_data = data
         t0 = time.perf_counter()
         sol = self._solver.solve(data, warm=self._last)
         wall = time.perf_counter() - t0
