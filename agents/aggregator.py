@@ -78,8 +78,10 @@ class Aggregator:
     """Event-driven aggregator logic; ``publish(key, msg)`` is its only way out."""
 
     def __init__(self, ctx: RoleContext, publish, verifier: Verifier | None,
-                 on_qp: Callable[[dict], None] | None = None) -> None:
+                 on_qp: Callable[[dict], None] | None = None,
+                 log: Callable[[str], None] | None = None) -> None:
         self.ctx, self.publish, self.verifier = ctx, publish, verifier
+        self.log = log or (lambda text: None)  # what a person reading the role log should see
         self.on_qp = on_qp  # gets the exact QP data of every decided step (qp_steps.jsonl)
         self.params = qp_parameters(ctx.scenario)
         self.d = ctx.scenario.distributed
@@ -145,14 +147,17 @@ class Aggregator:
     def _rejoin(self, i: int, step: int) -> None:
         self.expected.add(i)
         self.rejoined.append({"turbine": i, "step": step})
+        self.log(f"step {step}: turbine {i}'s agent rejoins the ADMM")
 
     def _drop(self, i: int, reason: str, now: float) -> None:
         if i not in self.expected:
             return
         self.expected.discard(i)
-        self.dropped.append({"turbine": i, "step": self.active if self.active is not None
-                             else self.last_done_step + 1, "reason": reason,
+        step = self.active if self.active is not None else self.last_done_step + 1
+        self.dropped.append({"turbine": i, "step": step, "reason": reason,
                              "wall_time": time.time()})
+        self.log(f"step {step}: dropped turbine {i}'s agent ({reason}); "
+                 f"{len(self.expected)} agents left, its power is taken off the shared reference")
         if self.active is not None and i in self.active_live:
             self._reopen(now)
 
@@ -315,7 +320,8 @@ def run_aggregator(ctx: RoleContext) -> int:
     try:
         with ctx.endpoint("aggregator", 0) as bus:
             agg = Aggregator(ctx, bus.publish, verifier,
-                             None if qp_log is None else qp_log.append)
+                             None if qp_log is None else qp_log.append,
+                             log=lambda text: print(f"aggregator: {text}", flush=True))
 
             def flush(results: list[VerifyResult]) -> None:
                 for r in results:
@@ -328,6 +334,9 @@ def run_aggregator(ctx: RoleContext) -> int:
                               (keys.control(), Kind.CONTROL)):
                 bus.subscribe(sel, kind)
             bus.announce()
+            print(f"aggregator: on the bus as farm '{keys.farm}'; ADMM over {agg.n} agents, "
+                  f"verification against the centralized QP "
+                  f"{'on' if verifier is not None else 'off'}", flush=True)
             written = 0
             while not stop:
                 event = bus.recv(timeout_s=POLL_S)

@@ -36,6 +36,8 @@ def run_reference(ctx: RoleContext) -> int:
     with ctx.endpoint("reference", 0) as bus:
         bus.subscribe(ctx.keys.control(), Kind.CONTROL)
         bus.announce()
+        print(f"reference: on the bus as farm '{ctx.keys.farm}'; P_ref(k), k = 1..{M}, on "
+              f"every step announcement (available power {available_W / 1e6:.2f} MW)", flush=True)
         while not stop:
             event = bus.recv(timeout_s=0.5)
             if is_launcher_gone(event, ctx):
@@ -44,6 +46,7 @@ def run_reference(ctx: RoleContext) -> int:
                 continue
             msg = event.message
             if msg.command is Command.STOP:
+                print(f"reference: STOP after {published} references", flush=True)
                 break
             if msg.command is not Command.STEP:
                 continue

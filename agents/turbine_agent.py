@@ -113,17 +113,21 @@ def run_agent(ctx: RoleContext, turbine: int) -> int:
         bus.subscribe(keys.admm_broadcast(), Kind.ADMM_BROADCAST)
         bus.subscribe(keys.control(), Kind.CONTROL)
         bus.announce()
+        print(f"agent {turbine}: on the bus as farm '{keys.farm}' (WT{turbine + 1}); waiting "
+              "for its measurements and the aggregator's broadcasts", flush=True)
         errors = 0
         while not stop:
             event = bus.recv(timeout_s=POLL_S)
             if event is None:
                 continue
             if is_launcher_gone(event, ctx):
+                print(f"agent {turbine}: the launcher left; stopping", flush=True)
                 break
             if not isinstance(event, Received):
                 continue
             msg = event.message
             if isinstance(msg, Control) and msg.command is Command.STOP:
+                print(f"agent {turbine}: STOP after {agent.steps_done} steps", flush=True)
                 break
             try:
                 if isinstance(msg, Measurement) and msg.turbine == turbine:

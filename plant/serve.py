@@ -72,6 +72,9 @@ class PlantServer:
                 i = int(event.ident)
             except ValueError:
                 return
+            if event.alive != (i in self.agents_alive):
+                print(f"plant: step {step}: turbine {i}'s agent "
+                      f"{'is back' if event.alive else 'left: its setpoint is held'}", flush=True)
             (self.agents_alive.add if event.alive else self.agents_alive.discard)(i)
         elif isinstance(event, Received):
             m = event.message
@@ -157,7 +160,11 @@ def run_plant_server(ctx: RoleContext, start_now: bool = False) -> int:
         bus.subscribe(keys.admm_done(), Kind.ADMM_DONE)
         bus.subscribe(keys.control(), Kind.CONTROL)
         bus.announce()
+        print(f"plant: on the bus as farm '{keys.farm}'; spinning up or loading the spun-up "
+              "flow", flush=True)
         server = PlantServer(ctx, bus, stop)
+        print(f"plant: {server.n} turbines ready (t = {server.farm.time_s:g} s of spin-up); "
+              f"waiting for the launcher's START", flush=True)
         # wait for the launcher's START (or start at once when run by hand with --start-now)
         while not (start_now or stop):
             event = bus.recv(timeout_s=0.5)
@@ -168,6 +175,7 @@ def run_plant_server(ctx: RoleContext, start_now: bool = False) -> int:
                 server._handle(event, -1)
         for i in range(server.n):  # a measurement put before its agent subscribed is lost
             bus.wait_subscribers(keys.measurement(i), SUBSCRIBER_WAIT_S)
+        print(f"plant: stepping {sc.controlled_steps} steps of {server.h:g} s", flush=True)
         meta = {"scenario": sc.name, "mode": "distributed", "turbines": server.n,
                 "steps_planned": sc.controlled_steps, "h_s": server.h, "w": sc.control.w,
                 "s": sc.control.s, "u_inf_ms": sc.plant.site.u_inf,

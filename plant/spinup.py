@@ -13,6 +13,7 @@ import hashlib
 import os
 import tempfile
 import zipfile
+from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -74,15 +75,19 @@ def _save_atomic(path: Path, snap: dict[str, np.ndarray], key: str) -> None:
         raise
 
 
-def spin_up(farm: WindFarm) -> None:
-    """Run ``spinup_s`` of simulated time at ``ct_initial`` (turbulence running)."""
+def spin_up(farm: WindFarm, on_progress: Callable[[int, int], None] | None = None) -> None:
+    """Run ``spinup_s`` of simulated time at ``ct_initial`` (turbulence running);
+    ``on_progress(done, total)`` (steps) after each step, for a progress display."""
     steps = round(farm.config.time.spinup_s / farm.config.time.h)
     ct = np.full(farm.n_turbines, farm.config.turbines.ct_initial)
-    for _ in range(steps):
+    for k in range(steps):
         farm.step_ct(ct)
+        if on_progress is not None:
+            on_progress(k + 1, steps)
 
 
-def spun_up_farm(config: PlantConfig, cache_dir: Path | None = None) -> WindFarm:
+def spun_up_farm(config: PlantConfig, cache_dir: Path | None = None,
+                 on_progress: Callable[[int, int], None] | None = None) -> WindFarm:
     """A :class:`WindFarm` (with the C'_T lag) after ``spinup_s``, from the cache if possible.
 
     The returned farm's clock reads ``spinup_s``; a cache that cannot be written (read-only
@@ -96,7 +101,7 @@ def spun_up_farm(config: PlantConfig, cache_dir: Path | None = None) -> WindFarm
     if path.exists() and _load(path, farm, key):
         return farm
     farm = WindFarm(config, lag=True)  # a failed restore may have left partial state
-    spin_up(farm)
+    spin_up(farm, on_progress)
     with contextlib.suppress(OSError):
         _save_atomic(path, farm.snapshot(), key)
     return farm

@@ -3,6 +3,8 @@ directory, and its page in a real headless browser."""
 
 from __future__ import annotations
 
+import contextlib
+import io
 import json
 import re
 import threading
@@ -56,13 +58,16 @@ def live_run(tmp_path_factory):
 
     poller = threading.Thread(target=poll, daemon=True)
     poller.start()
+    said = io.StringIO()  # what the launcher shows a person (progress on, as the CLI does)
     try:
-        summary = run_distributed(sc, root / "run", progress=False, faults=faults,
-                                  monitor=MonitorPlan(port))
+        with contextlib.redirect_stdout(said), contextlib.redirect_stderr(said):
+            summary = run_distributed(sc, root / "run", progress=True, faults=faults,
+                                      monitor=MonitorPlan(port))
     finally:
         done.set()
         poller.join(timeout=10)
         mp.undo()
+    (root / "run" / "launcher-output.txt").write_text(said.getvalue())
     return summary, root / "run", [s for s in snaps if s["step"] is not None]
 
 
@@ -205,3 +210,21 @@ def test_the_distributed_run_exports_the_qp_of_its_live_set(live_run, tmp_path, 
     gap = next(json.loads(x)["max_ct_gap"] for x in (run_dir / "verification.jsonl")
                .read_text().splitlines() if json.loads(x)["step"] == step)
     assert np.max(np.abs(sol.ct[:, 0] - ct_run)) <= gap + 1e-6
+
+
+def test_no_silent_stretches_spin_up_start_up_and_role_logs(live_run):
+    _, run_dir, _ = live_run
+    said = (run_dir / "launcher-output.txt").read_text()
+    assert "wfsim-9turb spin-up" in said  # a fresh cache: the spin-up shows its progress
+    assert "start-up: agents up 0/9" in said and "start-up: agents up 9/9" in said
+    assert re.search(r"monitor: http://127\.0\.0\.1:\d+/", said)
+    assert f"fault: step 6: kill turbine {KILL}'s agent" in said
+    logs = run_dir / "logs"
+    plant = (logs / "plant.log").read_text()
+    assert "waiting for the launcher's START" in plant and f"stepping {STEPS} steps" in plant
+    assert f"turbine {KILL}'s agent left: its setpoint is held" in plant
+    agg = (logs / "aggregator.log").read_text()
+    assert "ADMM over 9 agents" in agg and f"dropped turbine {KILL}'s agent" in agg
+    assert f"dropped turbine {FREEZE}'s agent" in agg
+    assert "agent 0: on the bus" in (logs / "agent-0.log").read_text()
+    assert "reference: on the bus" in (logs / "reference.log").read_text()

@@ -24,6 +24,7 @@ from wfdmpc.control.observer import Observer, make_observer
 from wfdmpc.control.params import qp_parameters
 from wfdmpc.control.proportional import ProportionalController
 from wfdmpc.control.sensors import Sensors
+from wfdmpc.io.progress import StepsBar
 from wfdmpc.io.qp_steps import QPStepLog, qp_step_record
 from wfdmpc.io.summary import write_json_atomic
 from wfdmpc.io.timeseries import TimeSeriesWriter
@@ -75,7 +76,8 @@ def run_closed_loop(scenario: Scenario, out_dir: Path, *, mode: str | None = Non
     (out_dir / "scenario.toml").write_text(scenario_to_toml(scenario))  # what ran, exactly
     wall0 = time.perf_counter()
     params = qp_parameters(scenario)
-    farm = spun_up_farm(scenario.plant)
+    farm = spun_up_farm(scenario.plant, on_progress=StepsBar(f"{scenario.name} spin-up",
+                                                              progress))
     n = farm.n_turbines
     h = scenario.plant.time.h
     steps = scenario.controlled_steps

@@ -21,6 +21,7 @@ import numpy as np
 
 from wfdmpc.bus.zconfig import BusSettings
 from wfdmpc.config import Scenario, scenario_to_toml
+from wfdmpc.io.progress import StepsBar
 from wfdmpc.io.summary import write_json_atomic
 from wfdmpc.launch.faults import Fault
 from wfdmpc.launch.role import DEFAULT_FARM, LAUNCHER_ID
@@ -112,7 +113,8 @@ def run_distributed(scenario: Scenario, out_dir: Path, *, progress: bool = True,
         (out_dir / stale).unlink(missing_ok=True)
     scenario_path = out_dir / "scenario.toml"
     scenario_path.write_text(scenario_to_toml(scenario))
-    spun_up_farm(scenario.plant)  # fill the spin-up cache once, before the roles need it
+    # fill the spin-up cache once, before the roles need it
+    spun_up_farm(scenario.plant, on_progress=StepsBar(f"{scenario.name} spin-up", progress))
     n = scenario.plant.turbines.count
     plan = bus_plan or DeploymentBus.loopback()
     common = ["--scenario", str(scenario_path), "--connect", plan.connect, "--farm", farm,
