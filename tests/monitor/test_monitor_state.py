@@ -87,3 +87,21 @@ def test_series_cursors_return_each_point_once_and_the_gap_only_when_verified():
     assert again["admm"]["step"] == [2] and again["gap"]["max_ct_gap"] == [7e-5]
     assert st.series_since(cur2)[0] == {}
     assert set(SERIES_COLUMNS["admm"]) == set(new["admm"])
+
+
+def test_in_a_secure_deployment_the_monitor_is_the_subscribe_only_recorder():
+    from agents.monitor_role import MONITOR_ID, MONITOR_ROLE
+    from wfdmpc.bus.keys import FarmKeys
+    from wfdmpc.bus.security import build_acl
+    from wfdmpc.launch.secure import _cn_of
+
+    assert _cn_of("monitor", 9) == MONITOR_ROLE == "recorder"
+    acl = build_acl("f", 9)
+    rules = {r["id"]: r for r in acl["rules"]}
+    keys = FarmKeys("f")
+    # it may put nothing on the farm's data keys (its own log/result keys only) ...
+    assert rules["put-recorder"]["key_exprs"] == [f"{keys.prefix}/log/recorder/*",
+                                                  f"{keys.prefix}/result/recorder/*"]
+    # ... and its token is one the router lets the recorder declare
+    assert keys.alive(MONITOR_ROLE, MONITOR_ID) == f"{keys.prefix}/alive/recorder/monitor"
+    assert rules["token-recorder"]["key_exprs"] == [keys.alive_all("recorder")]

@@ -35,8 +35,8 @@ def _cn_of(role: str, n_agents: int) -> str:
     if role.startswith("agent-"):
         turbine = role.removeprefix("agent-").split("-", 1)[0]
         cn = f"agent-{turbine}"
-    else:
-        cn = role
+    else:  # the monitor subscribes only: it joins as the subscribe-only recorder
+        cn = "recorder" if role == "monitor" else role
     if cn not in role_cns(n_agents):
         raise ValueError(f"role {role!r} has no certificate (allowed: "
                          f"{', '.join(role_cns(n_agents))})")
