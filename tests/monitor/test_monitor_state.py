@@ -105,3 +105,18 @@ def test_in_a_secure_deployment_the_monitor_is_the_subscribe_only_recorder():
     # ... and its token is one the router lets the recorder declare
     assert keys.alive(MONITOR_ROLE, MONITOR_ID) == f"{keys.prefix}/alive/recorder/monitor"
     assert rules["token-recorder"]["key_exprs"] == [keys.alive_all("recorder")]
+
+
+def test_it_binds_loopback_unless_told_and_then_says_who_can_read(capsys):
+    import argparse
+
+    from wfdmpc.cli.monitor import monitor_plan
+    from wfdmpc.monitor.server import is_loopback
+
+    assert is_loopback("127.0.0.1") and is_loopback("localhost") and is_loopback("::1")
+    assert not is_loopback("0.0.0.0") and not is_loopback("10.0.0.5")
+    plan = monitor_plan(argparse.Namespace(monitor=5006, monitor_bind="127.0.0.1"))
+    assert plan.bind == "127.0.0.1" and capsys.readouterr().out == ""
+    plan = monitor_plan(argparse.Namespace(monitor=5006, monitor_bind="0.0.0.0"))
+    assert "anyone who can reach port 5006 can read this farm's data" in capsys.readouterr().out
+    assert monitor_plan(argparse.Namespace(monitor=None, monitor_bind="127.0.0.1")) is None

@@ -106,7 +106,8 @@ def run_closed_loop(scenario: Scenario, out_dir: Path, *, mode: str | None = Non
                                     meas.ct_command)
             obs = observer.observe(t0_s, readings, ct_prev)
             action = controller.compute(obs, reference.horizon(t0_s, params.horizon, h))
-            if qp_log is not None and (d := controller.last_data) is not None:
+            if isinstance(controller, MpcController) and qp_log is not None \
+                    and (d := controller.last_data) is not None:
                 qp_log.append(qp_step_record(t, range(n), d.U_ms, d.ct_filtered, d.ct_prev,
                                              d.p_ref_W))
             tp = time.perf_counter()
