@@ -20,9 +20,15 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from wfdmpc.closedloop import run_closed_loop
 from wfdmpc.config import Scenario, ScenarioError, load_scenario
+from wfdmpc.io.summary import write_json_atomic
+from wfdmpc.launch import MonitorPlan, run_distributed
 from wfdmpc.launch.faults import Fault, parse_fault
+from wfdmpc.metrics.compare_table import compare_markdown, compare_table
 from wfdmpc.qp.instance import QPParameters, QPSolution, QPStepData
+from wfdmpc.qp.instance_json import instance_from_dict, load_instance
+from wfdmpc.qp.registry import make_solver
 
 RUN_MODES = ("centralized", "proportional", "distributed")
 FAULT_KINDS = ("kill", "freeze", "restart")
@@ -129,14 +135,10 @@ def run(scenario: ScenarioLike, *, mode: str | None = None, duration_s: float | 
                             "agent processes otherwise)")
     out_dir, tmp = _out_dir(out)
     if run_mode == "distributed":
-        from wfdmpc.launch import MonitorPlan, run_distributed
-
         plan = MonitorPlan(monitor_port) if monitor_port is not None else None
         summary = run_distributed(sc, out_dir, progress=progress, faults=fault_list,
                                   monitor=plan)
     else:
-        from wfdmpc.closedloop import run_closed_loop
-
         summary = run_closed_loop(sc, out_dir, progress=progress)
     return RunResult(out_dir, summary, tmp)
 
@@ -168,9 +170,6 @@ def compare(scenario: ScenarioLike, *, duration_s: float | None = None,
             progress: bool = True) -> CompareResult:
     """Run ``scenario`` centralized and distributed (same seeds and estimators; only the QP
     solution differs) and tabulate their metrics, as ``wfdmpc compare`` does."""
-    from wfdmpc.io.summary import write_json_atomic
-    from wfdmpc.metrics.compare_table import compare_markdown, compare_table
-
     out_dir, tmp = _out_dir(out)
     runs = {m: run(scenario, mode=m, duration_s=duration_s, set=set, out=out_dir / m,
                    progress=progress) for m in ("centralized", "distributed")}
@@ -188,9 +187,6 @@ def solve_qp(instance: str | Path | Mapping[str, Any] | tuple[QPParameters, QPSt
     ``(QPParameters, QPStepData)`` pair; ``method`` one of ``wfdmpc.qp.registry``'s
     (centralized, clarabel, cvxpy, admm). Returns commands ``ct`` (N, M), ``objective`` J (SI),
     ``status`` and solver stats."""
-    from wfdmpc.qp.instance_json import instance_from_dict, load_instance
-    from wfdmpc.qp.registry import make_solver
-
     if isinstance(instance, tuple):
         params, data = instance
     elif isinstance(instance, Mapping):

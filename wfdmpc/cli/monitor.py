@@ -13,7 +13,13 @@ import argparse
 import threading
 from pathlib import Path
 
+from agents.monitor_role import run_monitor
 from wfdmpc.config import ScenarioError
+from wfdmpc.launch import MonitorPlan
+from wfdmpc.launch.role import StopFlag, add_role_arguments, role_context
+from wfdmpc.monitor.replay import RunFiles, layout_of, replay
+from wfdmpc.monitor.server import EXPOSED_WARNING, MonitorServer, is_loopback
+from wfdmpc.monitor.state import MonitorState
 
 DEFAULT_PORT = 5006
 
@@ -35,11 +41,8 @@ def add_monitor_arguments(p: argparse.ArgumentParser) -> None:
                         "anyone who can reach the port read the farm's data)")
 
 
-def monitor_plan(args: argparse.Namespace):
+def monitor_plan(args: argparse.Namespace) -> MonitorPlan | None:
     """The MonitorPlan of ``--monitor`` (None without it); a bad port is refused by name."""
-    from wfdmpc.launch import MonitorPlan
-    from wfdmpc.monitor.server import EXPOSED_WARNING, is_loopback
-
     if args.monitor is None:
         return None
     if not 0 < args.monitor < 65536:
@@ -50,8 +53,6 @@ def monitor_plan(args: argparse.Namespace):
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    from wfdmpc.launch.role import add_role_arguments
-
     p = sub.add_parser("monitor", help="live web monitor of a deployment, or replay RUN_DIR")
     p.add_argument("replay_dir", nargs="?", type=Path, metavar="RUN_DIR",
                    help="replay this run directory (timeseries.nc, verification.jsonl) "
@@ -69,20 +70,12 @@ def run(args: argparse.Namespace) -> int:
     if args.speed < 0:
         raise ScenarioError(f"--speed {args.speed} is out of range (allowed: ≥ 0 steps/s)")
     if args.replay_dir is None:
-        from agents.monitor_role import run_monitor
-        from wfdmpc.launch.role import role_context
-
         return run_monitor(role_context(args), args.port, args.bind)
     return replay_run_dir(args.replay_dir, args.port, args.bind, args.speed)
 
 
 def replay_run_dir(run_dir: Path, port: int, address: str, speed: float) -> int:
     """Serve the replay of ``run_dir`` until Ctrl-C."""
-    from wfdmpc.launch.role import StopFlag
-    from wfdmpc.monitor.replay import RunFiles, layout_of, replay
-    from wfdmpc.monitor.server import EXPOSED_WARNING, MonitorServer, is_loopback
-    from wfdmpc.monitor.state import MonitorState
-
     files = RunFiles(run_dir)
     state = MonitorState(layout_of(files.scenario))
     server = MonitorServer(state, port, address, mode=f"replay of {run_dir}")

@@ -15,7 +15,16 @@ from pathlib import Path
 
 import numpy as np
 
-from wfdmpc.qp.instance_json import InstanceError, load_instance, solution_to_dict
+from wfdmpc.config import load_scenario
+from wfdmpc.control.params import qp_parameters
+from wfdmpc.io.qp_steps import read_qp_step
+from wfdmpc.qp.instance import QPStepData
+from wfdmpc.qp.instance_json import (
+    InstanceError,
+    instance_to_dict,
+    load_instance,
+    solution_to_dict,
+)
 from wfdmpc.qp.prediction import constraint_violations
 from wfdmpc.qp.registry import SOLVER_METHODS, make_solver
 
@@ -41,12 +50,6 @@ def register(sub: argparse._SubParsersAction) -> None:
 def export_instance(run_dir: Path, step: int) -> tuple[dict, list[int]]:
     """The instance JSON of ``run_dir``'s step ``step`` and the turbines (0-based) of its
     rows: the scenario's QP parameters with the recorded data of that step."""
-    from wfdmpc.config import load_scenario
-    from wfdmpc.control.params import qp_parameters
-    from wfdmpc.io.qp_steps import read_qp_step
-    from wfdmpc.qp.instance import QPStepData
-    from wfdmpc.qp.instance_json import instance_to_dict
-
     rec = read_qp_step(run_dir, step)
     params = qp_parameters(load_scenario(Path(run_dir) / "scenario.toml"))
     data = QPStepData(U_ms=np.array(rec["U_mps"]), ct_filtered=np.array(rec["ct_filtered"]),

@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from wfdmpc.bus.schema import FAULT_CODES, FaultEvent
 from wfdmpc.bus.zconfig import BusSettings
 from wfdmpc.config import Scenario, scenario_to_toml
 from wfdmpc.io.progress import StepsBar
@@ -281,8 +282,6 @@ def _inject(f: Fault, group: ProcessGroup, args_of: Callable[[str, list[str]], l
 def _publish_fault(bus, kind: str, turbine: int, step: int, time_s: float,
                    duration_s: float = 0.0) -> None:
     """FAULT_EVENT on the bus, so a monitor (here or on another host) sees it as it happens."""
-    from wfdmpc.bus.schema import FAULT_CODES, FaultEvent
-
     bus.publish(bus.keys.fault_event(), FaultEvent(
         step=step, time_s=time_s, turbine=turbine, fault=FAULT_CODES.index(kind),
         duration_s=duration_s))

@@ -15,6 +15,7 @@ import time
 from collections import defaultdict
 from pathlib import Path
 
+import netCDF4
 import numpy as np
 
 from wfdmpc.config import Scenario, ScenarioError, load_scenario
@@ -53,8 +54,6 @@ class RunFiles:
     """The per-step records of a run directory, indexed by step."""
 
     def __init__(self, run_dir: Path) -> None:
-        import netCDF4
-
         run_dir = Path(run_dir)
         self.scenario = run_scenario(run_dir)
         nc_path = run_dir / "timeseries.nc"
