@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import os
 import shutil
+import signal
 import subprocess
 import tempfile
 from pathlib import Path
@@ -11,7 +13,7 @@ import pytest
 
 FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
          "--disable-background-networking", "--disable-component-update", "--disable-sync")
-BROWSER_TIMEOUT_S = 120
+BROWSER_TIMEOUT_S = 300  # generous: a loaded 2-core machine starts chromium slowly
 
 
 def chromium() -> str:
@@ -24,10 +26,20 @@ def chromium() -> str:
 
 
 def _run(args: list[str]) -> subprocess.CompletedProcess:
+    """Run chromium in its own session; its whole process tree is gone when this returns."""
     with tempfile.TemporaryDirectory(prefix="wfdmpc-chromium-") as profile:
-        return subprocess.run([chromium(), *FLAGS, f"--user-data-dir={profile}", *args],
-                              capture_output=True, text=True, timeout=BROWSER_TIMEOUT_S,
-                              stdin=subprocess.DEVNULL)
+        cmd = [chromium(), *FLAGS, f"--user-data-dir={profile}", *args]
+        proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                stdin=subprocess.DEVNULL, start_new_session=True)
+        try:
+            out, err = proc.communicate(timeout=BROWSER_TIMEOUT_S)
+        finally:
+            try:  # renderer and helper processes too, whatever happened
+                os.killpg(proc.pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+            proc.wait()
+        return subprocess.CompletedProcess(cmd, proc.returncode, out, err)
 
 
 def dump_dom(url: str, budget_ms: int = 10_000) -> str:
