@@ -33,6 +33,7 @@ from wfdmpc.signals.frequency_block import reference_power_W
 MONITOR_ROLE = "recorder"  # the subscribe-only identity of wfdmpc.bus.security
 MONITOR_ID = "monitor"
 TRAFFIC_PERIOD_S = 1.0
+STATUS_PERIOD_S = 5.0  # a status line in the role log, so a long run is never silent
 POLL_S = 0.1
 
 
@@ -99,8 +100,9 @@ def run_monitor(ctx: RoleContext, port: int, address: str) -> int:
               f"{', '.join(ctx.bus.connect) or 'the local bus'}; serving {server.url}",
               flush=True)
         bus.announce()  # after the server listens: whoever sees the token can open the page
-        t0 = last = time.monotonic()
+        t0 = last = last_status = time.monotonic()
         seen = bus.counters().traffic
+        rate = 0.0
         try:
             while not stop:
                 event = bus.recv(timeout_s=POLL_S)
@@ -113,8 +115,15 @@ def run_monitor(ctx: RoleContext, port: int, address: str) -> int:
                 now = time.monotonic()
                 if now - last >= TRAFFIC_PERIOD_S:
                     total = bus.counters().traffic
-                    state.on_traffic(now - t0, (total - seen) / (now - last))
+                    rate = (total - seen) / (now - last)
+                    state.on_traffic(now - t0, rate)
                     seen, last = total, now
+                if now - last_status >= STATUS_PERIOD_S and state.step is not None:
+                    snap = state.snapshot()
+                    print(f"monitor: step {snap['step']}, {len(snap['live_agents'])}/"
+                          f"{state.layout.n} agents live, {rate:.0f} bus messages/s",
+                          flush=True)
+                    last_status = now
         finally:
             server.stop()
     return 0

@@ -109,6 +109,8 @@ def test_live_state_follows_the_run_and_its_faults(live_run):
     assert f"fault kill of WT{KILL + 1}'s agent" in log  # FAULT_EVENTs came over the bus
     assert f"fault freeze of WT{FREEZE + 1}'s agent" in log
     assert f"fault thaw of WT{FREEZE + 1}'s agent" in log
+    rates = [float(x) for x in re.findall(r"agents live, (\d+) bus messages/s", log)]
+    assert rates and max(rates) > 20  # every ADMM iterate and broadcast passes the monitor
 
 
 @pytest.fixture(scope="module")
