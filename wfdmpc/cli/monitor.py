@@ -12,14 +12,17 @@ from __future__ import annotations
 import argparse
 import threading
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from agents.monitor_role import run_monitor
 from wfdmpc.config import ScenarioError
-from wfdmpc.launch import MonitorPlan
 from wfdmpc.launch.role import StopFlag, add_role_arguments, role_context
-from wfdmpc.monitor.replay import RunFiles, layout_of, replay
 from wfdmpc.monitor.server import EXPOSED_WARNING, MonitorServer, is_loopback
-from wfdmpc.monitor.state import MonitorState
+
+if TYPE_CHECKING:
+    from wfdmpc.launch import MonitorPlan
+
+# The dispatcher imports every command module in every role process: the monitor's own
+# modules (scipy through the frequency block, netCDF4, the launcher) load only when used.
 
 DEFAULT_PORT = 5006
 
@@ -43,6 +46,8 @@ def add_monitor_arguments(p: argparse.ArgumentParser) -> None:
 
 def monitor_plan(args: argparse.Namespace) -> MonitorPlan | None:
     """The MonitorPlan of ``--monitor`` (None without it); a bad port is refused by name."""
+    from wfdmpc.launch import MonitorPlan
+
     if args.monitor is None:
         return None
     if not 0 < args.monitor < 65536:
@@ -70,12 +75,17 @@ def run(args: argparse.Namespace) -> int:
     if args.speed < 0:
         raise ScenarioError(f"--speed {args.speed} is out of range (allowed: ≥ 0 steps/s)")
     if args.replay_dir is None:
+        from agents.monitor_role import run_monitor
+
         return run_monitor(role_context(args), args.port, args.bind)
     return replay_run_dir(args.replay_dir, args.port, args.bind, args.speed)
 
 
 def replay_run_dir(run_dir: Path, port: int, address: str, speed: float) -> int:
     """Serve the replay of ``run_dir`` until Ctrl-C."""
+    from wfdmpc.monitor.replay import RunFiles, layout_of, replay
+    from wfdmpc.monitor.state import MonitorState
+
     files = RunFiles(run_dir)
     state = MonitorState(layout_of(files.scenario))
     server = MonitorServer(state, port, address, mode=f"replay of {run_dir}")
