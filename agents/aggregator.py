@@ -26,6 +26,7 @@ import numpy as np
 from agents.verifier import Verifier, VerifyResult, VerifyTask
 from wfdmpc.admm.coordinator import AdmmCoordinator
 from wfdmpc.admm.messages import Broadcast, LocalIterate
+from wfdmpc.admm.settings import AdmmSettings
 from wfdmpc.admm.wire import RESTART_STEP, broadcast_to_bus, iterate_from_bus
 from wfdmpc.bus.endpoint import Liveness, Received
 from wfdmpc.bus.schema import (
@@ -42,7 +43,6 @@ from wfdmpc.bus.schema import (
 )
 from wfdmpc.control.params import qp_parameters
 from wfdmpc.io.qp_steps import QPStepLog, qp_step_record
-from wfdmpc.launch.admm_settings import admm_settings
 from wfdmpc.launch.role import (
     RoleContext,
     StopFlag,
@@ -86,7 +86,8 @@ class Aggregator:
         self.params = qp_parameters(ctx.scenario)
         self.d = ctx.scenario.distributed
         self.n = ctx.n_turbines
-        self.coordinator = AdmmCoordinator(self.params, self.n, admm_settings(ctx.scenario))
+        self.coordinator = AdmmCoordinator(self.params, self.n,
+                                           AdmmSettings.of(self.d.admm))
         self.expected: set[int] = set(range(self.n))  # agents believed alive
         self.steps: dict[int, StepState] = {}
         self.active: int | None = None  # step whose ADMM is running
@@ -267,7 +268,7 @@ class Aggregator:
         if self.on_qp is not None and st.reference is not None \
                 and all(i in st.step_data for i in live):
             sd = [st.step_data[i] for i in live]
-            self.on_qp(qp_step_record(s, live, np.array([d.U_ms for d in sd]),
+            self.on_qp(qp_step_record(s, live, np.array([d.U_mps for d in sd]),
                                       np.array([d.ct_filtered for d in sd]),
                                       np.array([d.ct_prev for d in sd]),
                                       np.asarray(st.p_ref_live_W, dtype=float)))
@@ -277,7 +278,7 @@ class Aggregator:
                 and all(i in st.step_data for i in live) and st.reference is not None):
             sd = [st.step_data[i] for i in live]
             self.verifier.submit(VerifyTask(
-                step=s, live=tuple(live), U_ms=np.array([d.U_ms for d in sd]),
+                step=s, live=tuple(live), U_mps=np.array([d.U_mps for d in sd]),
                 ct_filtered=np.array([d.ct_filtered for d in sd]),
                 ct_prev=np.array([d.ct_prev for d in sd]),
                 p_ref_W=np.asarray(st.p_ref_live_W, dtype=float),

@@ -13,14 +13,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from wfdmpc.qp.clarabel_qp import ClarabelFarmQP
 from wfdmpc.qp.instance import QPParameters, QPStepData
+from wfdmpc.qp.prediction import objective_SI
 
 
 @dataclass(frozen=True)
 class VerifyTask:
     step: int
     live: tuple[int, ...]  # turbines in the ADMM set, rows of the arrays below
-    U_ms: np.ndarray
+    U_mps: np.ndarray
     ct_filtered: np.ndarray
     ct_prev: np.ndarray
     p_ref_W: np.ndarray
@@ -42,13 +44,10 @@ class VerifyResult:
 
 def verify(params: QPParameters, solvers: dict, task: VerifyTask) -> VerifyResult:
     """Solve the centralized QP over the live set and compare with the distributed answer."""
-    from wfdmpc.qp.clarabel_qp import ClarabelFarmQP
-    from wfdmpc.qp.prediction import objective_SI
-
     n = len(task.live)
     if n not in solvers:
         solvers[n] = ClarabelFarmQP(params, n)
-    data = QPStepData(U_ms=task.U_ms, ct_filtered=task.ct_filtered, ct_prev=task.ct_prev,
+    data = QPStepData(U_mps=task.U_mps, ct_filtered=task.ct_filtered, ct_prev=task.ct_prev,
                       p_ref_W=task.p_ref_W)
     t0 = time.perf_counter()
     sol = solvers[n].solve(data)

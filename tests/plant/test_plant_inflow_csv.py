@@ -23,7 +23,7 @@ def _plant(tmp_path, rows: str | None, **sets):
 
 def test_the_inflow_follows_the_measured_series_between_samples(tmp_path):
     farm = WindFarm(_plant(tmp_path, "time_s,u_mps\n0,8\n4,10\n10,10\n"))
-    seen = [farm.step_ct(2.0).u_inflow_ms for _ in range(6)]  # inflow at t = 1 … 6 s
+    seen = [farm.step_ct(2.0).u_inflow_mps for _ in range(6)]  # inflow at t = 1 … 6 s
     assert seen == pytest.approx([8.5, 9.0, 9.5, 10.0, 10.0, 10.0], abs=1e-12)
 
 
@@ -56,8 +56,8 @@ def test_power_scales_with_the_cube_of_the_measured_wind(tmp_path):
 def test_spin_up_holds_the_first_value(tmp_path):
     farm = WindFarm(_plant(tmp_path, "time_s,u_mps\n0,9\n5,11\n",
                            **{"plant.time.spinup_s": 3.0}))
-    before = [farm.step_ct(2.0).u_inflow_ms for _ in range(3)]  # spin-up: plant t = 1..3 s
-    after = farm.step_ct(2.0).u_inflow_ms  # controlled t = 1 s
+    before = [farm.step_ct(2.0).u_inflow_mps for _ in range(3)]  # spin-up: plant t = 1..3 s
+    after = farm.step_ct(2.0).u_inflow_mps  # controlled t = 1 s
     assert before == pytest.approx([9.0] * 3) and after == pytest.approx(9.4)
 
 

@@ -13,7 +13,9 @@ from pathlib import Path
 
 from wfdmpc.cli.monitor import add_monitor_arguments, monitor_plan
 from wfdmpc.cli.run import add_scenario_arguments, scenario_from_args
+from wfdmpc.closedloop import run_closed_loop
 from wfdmpc.io.summary import write_json_atomic
+from wfdmpc.launch import run_distributed
 from wfdmpc.metrics.compare_table import compare_markdown as markdown
 from wfdmpc.metrics.compare_table import compare_table
 
@@ -28,9 +30,6 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from wfdmpc.closedloop import run_closed_loop
-    from wfdmpc.launch import run_distributed
-
     out: Path = args.out
     plan = monitor_plan(args)
     cent = run_closed_loop(scenario_from_args(args, "centralized"), out / "centralized",

@@ -8,6 +8,9 @@ from pathlib import Path
 
 from wfdmpc.cli.monitor import add_monitor_arguments, monitor_plan
 from wfdmpc.config import ScenarioError
+from wfdmpc.launch import run_distributed
+from wfdmpc.launch.config import load_launch_config
+from wfdmpc.launch.faults import parse_faults
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -20,10 +23,6 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from wfdmpc.launch import run_distributed
-    from wfdmpc.launch.config import load_launch_config
-    from wfdmpc.launch.faults import parse_faults
-
     cfg, scenario = load_launch_config(args.config)
     try:
         faults = parse_faults(cfg.faults.kill, cfg.faults.freeze, cfg.faults.restart,

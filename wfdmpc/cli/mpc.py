@@ -52,7 +52,7 @@ def export_instance(run_dir: Path, step: int) -> tuple[dict, list[int]]:
     rows: the scenario's QP parameters with the recorded data of that step."""
     rec = read_qp_step(run_dir, step)
     params = qp_parameters(load_scenario(Path(run_dir) / "scenario.toml"))
-    data = QPStepData(U_ms=np.array(rec["U_mps"]), ct_filtered=np.array(rec["ct_filtered"]),
+    data = QPStepData(U_mps=np.array(rec["U_mps"]), ct_filtered=np.array(rec["ct_filtered"]),
                       ct_prev=np.array(rec["ct_prev"]), p_ref_W=np.array(rec["p_ref_W"]))
     return instance_to_dict(params, data), rec["turbines"]
 

@@ -14,9 +14,11 @@ from typing import Any
 
 from pydantic import model_validator
 
-from wfdmpc.config.base import ScenarioError, Section, build, field
+from wfdmpc.config.base import ScenarioError, Section, allowed_range, build, field
+from wfdmpc.config.builtin import BUILTIN_SCENARIOS, builtin_scenario_dict
 from wfdmpc.config.control import ControlConfig
 from wfdmpc.config.distributed import DistributedConfig
+from wfdmpc.config.migrate import migrate_keys, new_key
 from wfdmpc.config.plant import PlantConfig
 from wfdmpc.config.reference import ReferenceConfig
 from wfdmpc.config.run import RunConfig
@@ -74,17 +76,16 @@ class Scenario(Section):
 
 
 def scenario_from_dict(data: dict[str, Any], source: str = "scenario") -> Scenario:
-    """Validate a plain dict (as read from TOML) into a :class:`Scenario`."""
+    """Validate a plain dict (as read from TOML) into a :class:`Scenario` (old key names are
+    accepted: :mod:`wfdmpc.config.migrate`)."""
     try:
-        return build(Scenario, data)
+        return build(Scenario, migrate_keys(data, source))
     except ScenarioError as err:
         raise ScenarioError(f"{source} refused:\n{err}") from None
 
 
 def load_scenario(name_or_path: str | Path) -> Scenario:
     """A built-in scenario by name, or a TOML file by path."""
-    from wfdmpc.config.builtin import BUILTIN_SCENARIOS, builtin_scenario_dict
-
     text = str(name_or_path)
     if text in BUILTIN_SCENARIOS:
         return scenario_from_dict(builtin_scenario_dict(text), f"built-in scenario '{text}'")
@@ -127,7 +128,7 @@ def with_overrides(scenario: Scenario, assignments: list[str]) -> Scenario:
         if "=" not in item:
             raise ScenarioError(f"--set {item!r}: expected KEY=VALUE, e.g. --set w=1e3")
         key, _, raw = item.partition("=")
-        key = OVERRIDE_ALIASES.get(key.strip(), key.strip())
+        key = new_key(OVERRIDE_ALIASES.get(key.strip(), key.strip()))
         value = _parse_value(raw.strip())
         node = data
         parts = key.split(".")
@@ -161,8 +162,6 @@ def _toml_value(value: Any) -> str:
 
 def scenario_to_toml(scenario: Scenario) -> str:
     """The full scenario as TOML, every key with its description, unit and range as a comment."""
-    from wfdmpc.config.base import allowed_range
-
     lines: list[str] = []
 
     def emit(model: Section, path: str) -> None:

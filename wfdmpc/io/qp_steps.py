@@ -35,6 +35,7 @@ class QPStepLog:
 
     def __init__(self, run_dir: Path) -> None:
         self.path = Path(run_dir) / FILE_NAME
+        self.path.parent.mkdir(parents=True, exist_ok=True)
         self._fh: IO[str] | None = open(self.path, "w")
 
     def append(self, record: dict) -> None:

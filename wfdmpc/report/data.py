@@ -18,6 +18,8 @@ from typing import Any
 import numpy as np
 
 from wfdmpc.config import Scenario, ScenarioError, load_scenario
+from wfdmpc.io.run_summary import read_summary
+from wfdmpc.io.timeseries import read_timeseries
 
 COMPARE_FILE = "compare.json"
 COMPARE_MODES = ("centralized", "distributed")
@@ -59,15 +61,6 @@ class RunData:
         return self.series["time"]
 
 
-def read_timeseries(path: Path) -> dict[str, np.ndarray]:
-    """Every variable of a run's ``timeseries.nc`` as a numpy array (the file is closed again)."""
-    import netCDF4
-
-    with netCDF4.Dataset(path, "r") as ds:
-        ds.set_auto_mask(False)
-        return {name: np.array(var[:], dtype=float) for name, var in ds.variables.items()}
-
-
 def load_run(run_dir: Path, label: str | None = None, record: dict | None = None) -> RunData:
     """A run directory as :class:`RunData`; refuses one without a summary or time series."""
     run_dir = Path(run_dir)
@@ -76,7 +69,10 @@ def load_run(run_dir: Path, label: str | None = None, record: dict | None = None
         if not path.exists():
             raise ReportError(f"{run_dir}: no {path.name} (not a run directory, or the run has "
                               "not started)")
-    summary = json.loads(summary_path.read_text())
+    try:
+        summary = read_summary(summary_path).to_json_dict()
+    except ValueError as err:
+        raise ReportError(str(err)) from None
     scenario = None
     if (run_dir / "scenario.toml").exists():
         try:
