@@ -25,6 +25,7 @@ import argparse
 import json
 import time
 from collections import Counter
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -50,6 +51,7 @@ from wfdmpc.bus.schema import (
     Verification,
 )
 from wfdmpc.control.params import qp_parameters
+from wfdmpc.io.qp_steps import QPStepLog, qp_step_record
 from wfdmpc.launch.role import (
     RoleContext,
     StopFlag,
@@ -85,8 +87,12 @@ class StepState:
 class Aggregator:
     """Event-driven aggregator logic; ``publish(key, msg)`` is its only way out."""
 
-    def __init__(self, ctx: RoleContext, publish, verifier: Verifier | None) -> None:
+    def __init__(self, ctx: RoleContext, publish, verifier: Verifier | None,
+                 on_qp: Callable[[dict], None] | None = None,
+                 log: Callable[[str], None] | None = None) -> None:
         self.ctx, self.publish, self.verifier = ctx, publish, verifier
+        self.log = log or (lambda text: None)  # what a person reading the role log should see
+        self.on_qp = on_qp  # gets the exact QP data of every decided step (qp_steps.jsonl)
         self.params = qp_parameters(ctx.scenario)
         self.d = ctx.scenario.distributed
         self.n = ctx.n_turbines
@@ -182,14 +188,17 @@ class Aggregator:
             return
         self.expected.add(i)
         self.rejoined.append({"turbine": i, "step": step})
+        self.log(f"step {step}: turbine {i}'s agent rejoins the ADMM")
 
     def _drop(self, i: int, reason: str, now: float) -> None:
         if i not in self.expected:
             return
         self.expected.discard(i)
-        self.dropped.append({"turbine": i, "step": self.active if self.active is not None
-                             else self.last_done_step + 1, "reason": reason,
+        step = self.active if self.active is not None else self.last_done_step + 1
+        self.dropped.append({"turbine": i, "step": step, "reason": reason,
                              "wall_time": time.time()})
+        self.log(f"step {step}: dropped turbine {i}'s agent ({reason}); "
+                 f"{len(self.expected)} agents left, its power is taken off the shared reference")
         if self.active is not None and i in self.active_live:
             self._reopen(now)
 
@@ -302,6 +311,13 @@ class Aggregator:
         self.publish(self.ctx.keys.admm_done(), AdmmDone(
             step=s, iteration=stats.iterations, time_s=self._time_s(s),
             status=STATUS_CODES.index(stats.status.value), live=np.array(live, dtype=float)))
+        if self.on_qp is not None and st.reference is not None \
+                and all(i in st.step_data for i in live):
+            sd = [st.step_data[i] for i in live]
+            self.on_qp(qp_step_record(s, live, np.array([d.U_mps for d in sd]),
+                                      np.array([d.ct_filtered for d in sd]),
+                                      np.array([d.ct_prev for d in sd]),
+                                      np.asarray(st.p_ref_live_W, dtype=float)))
         sel = b.select_iteration
         chosen = st.iterates.get(sel, {})
         if (self.verifier is not None and sel >= 0 and all(i in chosen for i in live)
@@ -351,9 +367,12 @@ def run_aggregator(ctx: RoleContext) -> int:
     out_path = Path(ctx.run_dir) / "verification.jsonl" if ctx.run_dir else None
     log = open(out_path, "a") if out_path else None
     verifier = Verifier(qp_parameters(ctx.scenario)) if ctx.scenario.distributed.verify else None
+    qp_log = QPStepLog(Path(ctx.run_dir)) if ctx.run_dir else None
     try:
         with ctx.endpoint("aggregator", 0) as bus:
-            agg = Aggregator(ctx, bus.publish, verifier)
+            agg = Aggregator(ctx, bus.publish, verifier,
+                             None if qp_log is None else qp_log.append,
+                             log=lambda text: print(f"aggregator: {text}", flush=True))
 
             def flush(results: list[VerifyResult]) -> None:
                 for r in results:
@@ -363,6 +382,9 @@ def run_aggregator(ctx: RoleContext) -> int:
             for sel, kind in keys.subscriptions("aggregator"):
                 bus.subscribe(sel, kind)
             bus.announce()
+            print(f"aggregator: on the bus as farm '{keys.farm}'; ADMM over {agg.n} agents, "
+                  f"verification against the centralized QP "
+                  f"{'on' if verifier is not None else 'off'}", flush=True)
             written = 0
             while not stop:
                 event = bus.recv(timeout_s=POLL_S)
@@ -404,6 +426,8 @@ def run_aggregator(ctx: RoleContext) -> int:
             verifier.close(drain_s=0.0)
         if log is not None:
             log.close()
+        if qp_log is not None:
+            qp_log.close()
     return 0
 
 

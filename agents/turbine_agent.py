@@ -145,6 +145,8 @@ def _serve(ctx: RoleContext, agent: TurbineAgent, bus: Endpoint, stop: StopFlag,
     for sel, kind in keys.subscriptions("agent", (turbine,)):
         bus.subscribe(sel, kind)
     bus.announce()
+    print(f"agent WT{turbine + 1}: on the bus as farm '{keys.farm}'; waiting for its "
+          "measurements and the aggregator's broadcasts", flush=True)
     limit_s, last = stall_limit_s(ctx), time.monotonic()
     while not stop:
         event = bus.recv(timeout_s=POLL_S)
@@ -155,13 +157,16 @@ def _serve(ctx: RoleContext, agent: TurbineAgent, bus: Endpoint, stop: StopFlag,
         if event is None:
             continue
         if is_launcher_gone(event, ctx):
+            print(f"agent WT{turbine + 1}: the launcher left; stopping", flush=True)
             break
         if not isinstance(event, Received):
             continue
         msg = event.message
         if isinstance(msg, Control):
             if guard.admit(event.key, msg) and msg.command is Command.STOP:
-                break  # the run is over (plant/end) or aborted (control)
+                # the run is over (plant/end) or aborted (control)
+                print(f"agent WT{turbine + 1}: STOP after {agent.steps_done} steps", flush=True)
+                break
             continue
         try:
             if isinstance(msg, Measurement) and msg.turbine == turbine:

@@ -14,14 +14,14 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("numerics", ("wfdmpc.admm", "wfdmpc.estimator", "wfdmpc.signals", "wfdmpc.layout", "plant")),
     ("control", ("wfdmpc.control",)),
     ("loops and launch", ("wfdmpc.closedloop", "wfdmpc.launch")),
-    ("bus processes", ("agents",)),
+    ("bus processes", ("agents", "wfdmpc.monitor")),
     ("tools", ("wfdmpc.bench", "wfdmpc.sweep", "wfdmpc.report")),
-    ("command line", ("wfdmpc.cli", "wfdmpc.__main__")),
+    ("command line", ("wfdmpc.cli", "wfdmpc.api", "wfdmpc.__main__")),
     ("deployment tooling", ("deploy",)),
 )
 
-# modules every layer may import: the package root holds only the version string, this table
-# holds only data
+# modules every layer may import: the package root holds only the version string and the lazy
+# (PEP 562, by name) attributes of the Python API, this table holds only data
 SHARED: tuple[str, ...] = ("wfdmpc", "wfdmpc.layers")
 
 

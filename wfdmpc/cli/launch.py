@@ -6,6 +6,7 @@ import argparse
 import json
 from pathlib import Path
 
+from wfdmpc.cli.monitor import add_monitor_arguments, monitor_plan
 from wfdmpc.cli.run import add_out_arguments
 from wfdmpc.config import ScenarioError
 from wfdmpc.io.rundir import prepare_run_dir
@@ -21,6 +22,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("config", type=Path, help="launch TOML file")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     add_out_arguments(p, "launch")
+    add_monitor_arguments(p)
     p.set_defaults(func=run)
 
 
@@ -35,7 +37,7 @@ def run(args: argparse.Namespace) -> int:
     given = args.out if args.out is not None else (Path(cfg.out) if cfg.out else None)
     out = prepare_run_dir(given, force=args.force, name=f"{scenario.name}-launch")
     summary = run_distributed(scenario, out, progress=not args.quiet, faults=faults,
-                              farm=cfg.farm)
+                              farm=cfg.farm, monitor=monitor_plan(args))
     print(json.dumps({k: summary.get(k) for k in (
         "status", "steps", "agent_processes", "admm_iterations_mean", "max_ct_gap_vs_centralized",
         "step_wall_s_median", "agents_dropped", "agents_rejoined")}, indent=2))

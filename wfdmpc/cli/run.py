@@ -7,6 +7,7 @@ import json
 import re
 from pathlib import Path
 
+from wfdmpc.cli.monitor import add_monitor_arguments, monitor_plan
 from wfdmpc.closedloop import run_closed_loop
 from wfdmpc.config import DEFAULT_SCENARIO, Scenario, ScenarioError, load_scenario, with_overrides
 from wfdmpc.io.run_summary import HEADLINE_KEYS
@@ -47,6 +48,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     add_fault_arguments(p)
+    add_monitor_arguments(p)
     p.set_defaults(func=run)
 
 
@@ -94,8 +96,12 @@ def run(args: argparse.Namespace) -> int:
     out = prepare_run_dir(args.out, force=args.force, name=f"{scenario.name}-{mode}")
     if mode == "distributed":
         summary = run_distributed(scenario, out, progress=not (args.quiet or args.json),
-                                  faults=faults)
+                                  faults=faults, monitor=monitor_plan(args))
     else:
+        if args.monitor is not None:
+            raise ScenarioError("--monitor needs --mode distributed (the monitor watches a "
+                                "deployment's bus; replay a finished run with 'wfdmpc monitor "
+                                "RUN_DIR')")
         summary = run_closed_loop(scenario, out, progress=not (args.quiet or args.json))
     if args.json:
         print(json.dumps(summary, indent=2))

@@ -26,6 +26,8 @@ from wfdmpc.control.observer import Observer, make_observer
 from wfdmpc.control.params import qp_parameters
 from wfdmpc.control.proportional import ProportionalController
 from wfdmpc.control.sensors import Sensors
+from wfdmpc.io.progress import StepsBar
+from wfdmpc.io.qp_steps import QPStepLog, qp_step_record
 from wfdmpc.io.recorder import RunRecorder
 from wfdmpc.qp.instance import QPParameters
 from wfdmpc.signals import GridReference
@@ -50,7 +52,8 @@ def run_closed_loop(scenario: Scenario, out_dir: Path, *, mode: str | None = Non
     mode = mode or scenario.control.mode
     wall0 = time.perf_counter()
     params = qp_parameters(scenario)
-    farm, available_W = spun_up_with_available_power(scenario.plant)
+    farm, available_W = spun_up_with_available_power(
+        scenario.plant, on_progress=StepsBar(f"{scenario.name} spin-up", progress))
     n = farm.n_turbines
     h = scenario.plant.time.h
     steps = scenario.controlled_steps
@@ -66,6 +69,7 @@ def run_closed_loop(scenario: Scenario, out_dir: Path, *, mode: str | None = Non
     bar = _progress(steps, f"{scenario.name} {mode}", progress)
     meas = farm.measure()
     ct_prev = np.asarray(meas.ct_command, dtype=float).copy()
+    qp_log = QPStepLog(out_dir) if isinstance(controller, MpcController) else None
     try:
         with recorder:
             for t in range(steps):
@@ -74,6 +78,10 @@ def run_closed_loop(scenario: Scenario, out_dir: Path, *, mode: str | None = Non
                                         meas.ct_applied, meas.ct_command)
                 obs = observer.observe(t0_s, readings, ct_prev)
                 action = controller.compute(obs, reference.horizon(t0_s, params.horizon, h))
+                if isinstance(controller, MpcController) and qp_log is not None \
+                        and (d := controller.last_data) is not None:
+                    qp_log.append(qp_step_record(t, range(n), d.U_mps, d.ct_filtered,
+                                                 d.ct_prev, d.p_ref_W))
                 tp = time.perf_counter()
                 meas = farm.step_power(action.power_setpoint_W)
                 plant_s = time.perf_counter() - tp
@@ -93,6 +101,8 @@ def run_closed_loop(scenario: Scenario, out_dir: Path, *, mode: str | None = Non
                     on_step(t)
     finally:
         bar.close()
+        if qp_log is not None:
+            qp_log.close()
     return recorder.summary.to_json_dict()
 
 

@@ -40,8 +40,8 @@ def _cn_of(role: str, n_agents: int) -> str:
     if role.startswith("agent-"):
         number = role.removeprefix("agent-").split("-", 1)[0]
         cn = f"agent-{int(number) - 1}" if number.isdigit() else role
-    else:
-        cn = role
+    else:  # the web monitor joins as the recorder: a passive witness that only logs and a token
+        cn = "recorder" if role == "monitor" else role
     if cn not in role_cns(n_agents):
         raise ValueError(f"role {role!r} has no certificate (allowed: "
                          f"{', '.join(role_cns(n_agents))})")
