@@ -182,7 +182,7 @@ def compare(scenario: ScenarioLike, *, duration_s: float | None = None,
 
 def solve_qp(instance: str | Path | Mapping[str, Any] | tuple[QPParameters, QPStepData], *,
              method: str = "centralized") -> QPSolution:
-    """Solve one farm QP (DESIGN §4): ``instance`` is a JSON file or dict with the keys of
+    """Solve one farm QP (docs/design.md §4): ``instance`` is a JSON file or dict with the keys of
     :mod:`wfdmpc.qp.instance_json` (e.g. from ``wfdmpc mpc export``), or a
     ``(QPParameters, QPStepData)`` pair; ``method`` one of ``wfdmpc.qp.registry``'s
     (centralized, clarabel, cvxpy, admm). Returns commands ``ct`` (N, M), ``objective`` J (SI),

@@ -11,7 +11,6 @@ from datetime import UTC, datetime, timedelta
 
 import pytest
 
-from wfdmpc.cli.compare import DISTRIBUTED_ONLY, ROWS
 from wfdmpc.io.run_summary import (
     HEADLINE_KEYS,
     SCHEMA_VERSION,
@@ -21,6 +20,7 @@ from wfdmpc.io.run_summary import (
     summary_from_dict,
     write_summary,
 )
+from wfdmpc.metrics.compare_table import DISTRIBUTED_ONLY, ROWS
 from wfdmpc.sweep.records import RECORD_KEYS
 
 # a summary.json as the code before the typed model wrote it (schema version 1)

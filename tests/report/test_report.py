@@ -13,8 +13,8 @@ from pathlib import Path
 import pytest
 
 from wfdmpc.cli import main
-from wfdmpc.cli.compare import compare_table
 from wfdmpc.config import load_scenario, with_overrides
+from wfdmpc.metrics.compare_table import compare_table
 from wfdmpc.report import ReportError, build_report
 from wfdmpc.report.paper_table import load_equalisation_rows, write_paper_table
 from wfdmpc.sweep import GridPoint, plan_sweep, run_sweep
