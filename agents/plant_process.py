@@ -1,10 +1,13 @@
-"""The plant as a bus process: the wake model is the clock of a distributed run (DESIGN §6).
+"""The plant as a bus process, the clock of a distributed run (docs/design.md §6).
 
-Per step t: announce the step (Control STEP), publish every turbine's (noisy) measurement, wait
-for the setpoints of step t until ``step_timeout_s`` (a turbine with no fresh setpoint holds its
-last one: counted in ``steps_missed`` when its agent is alive), advance the flow by h, and append
-the step to ``timeseries.nc``; ``summary.json`` is refreshed as the run goes, so a killed run
-leaves readable results up to its last completed step.
+Per step t: announce the step (Control STEP on ``plant/step``), publish every turbine's (noisy)
+measurement, wait for the setpoints of step t until ``step_timeout_s`` (a turbine with no fresh
+setpoint holds its last one: counted in ``steps_missed`` when its agent is alive), advance the
+flow by h, and append the step to ``timeseries.nc``; ``summary.json`` is refreshed as the run
+goes, so a killed run leaves readable results up to its last completed step. Every setpoint
+passes the plant's guard (:mod:`agents.setpoint_guard`) before it is applied; a STOP on
+``control`` (launcher or operator, :mod:`wfdmpc.bus.control_guard`) aborts the run, which its
+summary says (``status = "aborted"``); the end of the run is announced on ``plant/end``.
 """
 
 from __future__ import annotations
@@ -15,9 +18,11 @@ from pathlib import Path
 
 import numpy as np
 
+from agents.setpoint_guard import SetpointGuard
 from plant import spun_up_with_available_power
+from wfdmpc.bus.control_guard import ControlGuard
 from wfdmpc.bus.endpoint import Endpoint, Liveness, Received
-from wfdmpc.bus.schema import AdmmDone, Command, Control, Kind, Measurement, Setpoint
+from wfdmpc.bus.schema import AdmmDone, Command, Control, Measurement, Setpoint
 from wfdmpc.closedloop.series import RUN_SERIES
 from wfdmpc.closedloop.summary import run_base
 from wfdmpc.control.params import qp_parameters
@@ -57,13 +62,33 @@ class PlantServer:
         self.agents_alive: set[int] = set(range(self.n))
         self.steps_missed = 0
         self.setpoints_clamped = 0
+        self.setpoint_bound_violations = 0  # setpoints whose P* implied C'_T out of bounds
+        self.setpoint_rate_violations = 0  # ... or a C'_T step beyond the rate limit
+        self.setpoints_outside_live_set = 0  # fresh setpoints of turbines not in the ADMM
+        self.applied_ct_step_max = 0.0  # largest |Δ C'_T| the plant commanded (guarded)
+        self.implied_ct_step_max = 0.0  # ... that the setpoints asked for (before the guard)
+        self.guard = SetpointGuard(self.params.ct_min, self.params.ct_max, self.params.dct_max,
+                                   self.params.kappa_P, sc.plant.turbines.rated_power_W)
+        self.control = ControlGuard(ctx.keys, sc.controlled_steps, self.h)
+        self.aborted = ""  # why the run was aborted ("" = it was not)
+        self.guarded: set[int] = set()  # turbines that have had a setpoint admitted
+        self.started = False
         self.fresh: dict[int, Setpoint] = {}
         self.decided: set[int] | None = None  # the ADMM live set of this step, once announced
 
-    def counters(self, history: History) -> dict[str, float | int]:
-        """The plant's own summary fields: missed and clamped setpoints, wall time per step."""
-        out: dict[str, float | int] = {"steps_missed": self.steps_missed,
-                                       "setpoints_clamped": self.setpoints_clamped}
+    def counters(self, history: History) -> dict[str, float | int | str]:
+        """The plant's own summary fields: missed and clamped setpoints, what its guard saw,
+        wall time per step; an aborted run's status and reason (they win over the recorder's
+        "interrupted": the run did not stop on its own)."""
+        out: dict[str, float | int | str] = {
+            "steps_missed": self.steps_missed, "setpoints_clamped": self.setpoints_clamped,
+            "setpoint_bound_violations": self.setpoint_bound_violations,
+            "setpoint_rate_violations": self.setpoint_rate_violations,
+            "implied_ct_step_max": self.implied_ct_step_max,
+            "applied_ct_step_max": self.applied_ct_step_max,
+            "setpoints_outside_live_set": self.setpoints_outside_live_set}
+        if self.aborted:
+            out.update(status="aborted", aborted=self.aborted)
         if history.steps:
             step_s = history.array("solve_s")
             out["step_wall_s_median"] = float(np.median(step_s))
@@ -85,8 +110,12 @@ class PlantServer:
                 self.fresh[m.turbine] = m
             elif isinstance(m, AdmmDone) and m.step == step:
                 self.decided = {int(i) for i in m.live if 0 <= int(i) < self.n}
-            elif isinstance(m, Control) and m.command is Command.STOP:
-                self.stop.set()
+            elif isinstance(m, Control) and self.control.admit(event.key, m):
+                if m.command is Command.STOP:
+                    self.aborted = f"STOP on control at step {max(step, 0)}"
+                    self.stop.set()
+                elif m.command is Command.START:
+                    self.started = True
 
     def _admit(self, sp: Setpoint) -> tuple[float, float]:
         """The plant's own guard: a command outside the C'_T bounds or the rate limit (against
@@ -96,14 +125,29 @@ class PlantServer:
         lo, hi = max(p.ct_min, prev - p.dct_max), min(p.ct_max, prev + p.dct_max)
         if lo - 1e-9 <= sp.ct_command <= hi + 1e-9:
             return sp.power_setpoint_W, sp.ct_command
-        self.setpoints_clamped += 1
         c = min(max(sp.ct_command, lo), hi)
         return sp.power_setpoint_W * c / max(sp.ct_command, 1e-12), c
+
+    def _apply(self, fresh: dict[int, Setpoint]) -> None:
+        """Admit the step's setpoints (claim, then the C'_T their P* implies) into ``p_star``."""
+        ct_prev = np.asarray(self.meas.ct_command, dtype=float)
+        U = self.farm.measure().U_disk_mps  # the speeds the turbines convert P* with now
+        for i, sp in fresh.items():
+            p_W, self.ct_cmd[i] = self._admit(sp)
+            a = self.guard.admit(p_W, float(U[i]), float(ct_prev[i]), first=i not in self.guarded)
+            self.guarded.add(i)
+            clamped = a.clamped or p_W != sp.power_setpoint_W
+            self.setpoints_clamped += int(clamped)
+            self.setpoint_bound_violations += int(a.bound_violation)
+            self.setpoint_rate_violations += int(a.rate_violation)
+            self.applied_ct_step_max = max(self.applied_ct_step_max, abs(a.ct - ct_prev[i]))
+            self.implied_ct_step_max = max(self.implied_ct_step_max, a.implied_step)
+            self.p_star[i] = a.power_W
 
     def step(self, t: int) -> dict:
         keys, bus = self.ctx.keys, self.bus
         t0_s = t * self.h
-        bus.publish(keys.control(), Control(step=t, time_s=t0_s, command=Command.STEP))
+        bus.publish(keys.plant_step(), Control(step=t, time_s=t0_s, command=Command.STEP))
         m = self.meas
         r = self.sensors.read(m.power_W, m.thrust_N, m.U_disk_mps, m.ct_applied, m.ct_command)
         for i in range(self.n):
@@ -131,8 +175,10 @@ class PlantServer:
         control_s = time.monotonic() - t_pub
         owed = self.agents_alive if self.decided is None else self.decided & self.agents_alive
         self.steps_missed += len(owed - set(self.fresh))
-        for i, sp in self.fresh.items():
-            self.p_star[i], self.ct_cmd[i] = self._admit(sp)
+        # a turbine outside the step's ADMM (dropped, or excluded for lying) holds its setpoint
+        live = {i: sp for i, sp in self.fresh.items() if self.decided is None or i in self.decided}
+        self.setpoints_outside_live_set += len(self.fresh) - len(live)
+        self._apply(live)
         tp = time.perf_counter()
         self.meas = self.farm.step_power(self.p_star)
         plant_s = time.perf_counter() - tp
@@ -159,17 +205,13 @@ def run_plant_server(ctx: RoleContext, start_now: bool = False) -> int:
     keys, sc = ctx.keys, ctx.scenario
     wall0 = time.perf_counter()
     with ctx.endpoint("plant", 0) as bus:
-        bus.subscribe(keys.setpoints(), Kind.SETPOINT)
-        bus.subscribe(keys.admm_done(), Kind.ADMM_DONE)
-        bus.subscribe(keys.control(), Kind.CONTROL)
+        for sel, kind in keys.subscriptions("plant"):
+            bus.subscribe(sel, kind)
         bus.announce()
         server = PlantServer(ctx, bus, stop)
         # wait for the launcher's START (or start at once when run by hand with --start-now)
-        while not (start_now or stop):
+        while not (start_now or stop or server.started):
             event = bus.recv(timeout_s=0.5)
-            if isinstance(event, Received) and isinstance(event.message, Control) \
-                    and event.message.command is Command.START:
-                break
             if event is not None:
                 server._handle(event, -1)
         for i in range(server.n):  # a measurement put before its agent subscribed is lost
@@ -186,11 +228,14 @@ def run_plant_server(ctx: RoleContext, start_now: bool = False) -> int:
                     recorder.record((t + 1) * server.h, server.step(t))
         finally:
             steps = recorder.history.steps
-            bus.publish(keys.control(), Control(step=max(steps - 1, 0), time_s=steps * server.h,
-                                                command=Command.STOP))
+            bus.publish(keys.plant_end(), Control(step=max(steps - 1, 0),
+                                                  time_s=max(steps - 1, 0) * server.h,
+                                                  command=Command.STOP))
             write_role_report(ctx, "plant", bus.counters(), steps=steps,
                               steps_missed=server.steps_missed,
-                              setpoints_clamped=server.setpoints_clamped)
+                              setpoints_clamped=server.setpoints_clamped,
+                              aborted=server.aborted, **server.control.report(),
+                              admm_done_received=bus.counters().received[keys.admm_done()])
     return 0 if recorder.status == "complete" else 1
 
 

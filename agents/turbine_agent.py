@@ -1,4 +1,4 @@
-"""The turbine agent: one OS process per turbine (DESIGN §5, §6).
+"""The turbine agent: one OS process per turbine (docs/design.md §5, §6).
 
 Per control step: its measurement arrives → its Kalman filter updates (U, ĉ(0)) → it publishes
 the QP data it will use (for the aggregator's verification) and its start-of-step ADMM state →
@@ -17,8 +17,9 @@ import numpy as np
 from wfdmpc.admm.agent import AdmmAgent
 from wfdmpc.admm.settings import AdmmSettings
 from wfdmpc.admm.wire import RESTART_STEP, broadcast_from_bus, iterate_to_bus
+from wfdmpc.bus.control_guard import ControlGuard
 from wfdmpc.bus.endpoint import Received
-from wfdmpc.bus.schema import AdmmBroadcast, Command, Control, Kind, Measurement, Setpoint, StepData
+from wfdmpc.bus.schema import AdmmBroadcast, Command, Control, Measurement, Setpoint, StepData
 from wfdmpc.control.observer import estimator_settings, readings_for
 from wfdmpc.control.params import qp_parameters
 from wfdmpc.control.setpoint import power_setpoint_W
@@ -113,18 +114,19 @@ def run_agent(ctx: RoleContext, turbine: int) -> int:
     session and rejoins at the next step, instead of staying deaf for the rest of the run."""
     agent = TurbineAgent(ctx, turbine)
     stop = StopFlag()
+    guard = ControlGuard(ctx.keys, ctx.scenario.controlled_steps, ctx.scenario.plant.time.h)
     errors = sessions = 0
     while True:
         sessions += 1
         with ctx.endpoint("agent", turbine) as bus:
-            stalled_s, errors = _serve(ctx, agent, bus, stop, errors)
+            stalled_s, errors = _serve(ctx, agent, bus, stop, guard, errors)
             if stalled_s is None:
                 write_role_report(ctx, agent_role_name(turbine), bus.counters(),
                                   turbine=turbine, steps=agent.steps_done,
                                   admm_local_solves=agent.iterations,
                                   estimates_rejected=agent.estimates_rejected,
                                   state_errors=errors, bus_sessions=sessions,
-                                  wall_clock_end=time.time())
+                                  **guard.report(), wall_clock_end=time.time())
                 return 0
         print(f"agent WT{turbine + 1}: stalled {stalled_s:.1f} s (frozen?): the router has "
               "dropped the session; rejoining with a new one", flush=True)
@@ -135,13 +137,12 @@ def stall_limit_s(ctx: RoleContext) -> float:
     return 3.0 * ctx.bus.lease_ms / 1000.0 + POLL_S
 
 
-def _serve(ctx: RoleContext, agent: TurbineAgent, bus, stop: StopFlag,
+def _serve(ctx: RoleContext, agent: TurbineAgent, bus, stop: StopFlag, guard: ControlGuard,
            errors: int) -> tuple[float | None, int]:
     """One bus session; returns (stall seconds, or None when the run is over; state errors)."""
     keys, turbine = ctx.keys, agent.turbine
-    bus.subscribe(keys.measurement(turbine), Kind.MEASUREMENT)
-    bus.subscribe(keys.admm_broadcast(), Kind.ADMM_BROADCAST)
-    bus.subscribe(keys.control(), Kind.CONTROL)
+    for sel, kind in keys.subscriptions("agent", (turbine,)):
+        bus.subscribe(sel, kind)
     bus.announce()
     limit_s, last = stall_limit_s(ctx), time.monotonic()
     while not stop:
@@ -157,10 +158,13 @@ def _serve(ctx: RoleContext, agent: TurbineAgent, bus, stop: StopFlag,
         if not isinstance(event, Received):
             continue
         msg = event.message
-        if isinstance(msg, Control) and msg.command is Command.STOP:
-            break
+        if isinstance(msg, Control):
+            if guard.admit(event.key, msg) and msg.command is Command.STOP:
+                break  # the run is over (plant/end) or aborted (control)
+            continue
         try:
             if isinstance(msg, Measurement) and msg.turbine == turbine:
+                guard.seen(msg.step)
                 out = agent.on_measurement(msg)
             elif isinstance(msg, AdmmBroadcast):
                 out = agent.on_broadcast(msg)

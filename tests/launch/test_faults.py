@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import os
 
 import pytest
 
@@ -52,10 +51,10 @@ def test_consistent_plans_are_accepted():
     assert len(f) == 7
 
 
-def test_deployment_survives_killed_frozen_and_restarted_agents(tmp_path):
+def test_deployment_survives_killed_frozen_and_restarted_agents(tmp_path, monkeypatch):
     from wfdmpc.launch import run_distributed
 
-    os.environ["WFDMPC_CACHE"] = str(tmp_path / "cache")
+    monkeypatch.setenv("WFDMPC_CACHE", str(tmp_path / "cache"))  # the roles inherit it
     steps = 60  # a restarted agent needs a few wall seconds to start: leave it room
     sc = with_overrides(load_scenario("wfsim-9turb"),
                         [f"run.duration_s={float(steps)}", "plant.time.spinup_s=150.0",

@@ -1,4 +1,4 @@
-"""The ADMM solver's settings: the scenario's ``[distributed.admm]`` section (DESIGN §5).
+"""The ADMM solver's settings: the scenario's ``[distributed.admm]`` section (docs/design.md §5).
 
 :class:`AdmmSettings` is :class:`wfdmpc.config.admm.AdmmConfig` (one definition, one validator)
 with errors that name ``AdmmSettings.<field>`` when it is built in code rather than read from a

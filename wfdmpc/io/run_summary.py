@@ -8,7 +8,8 @@ existed (``schema_version`` 1: status ``incomplete``, ``u_inf_ms``) and migrates
 Only the fields a writer set are written (``model_dump(exclude_unset=True)``), so a summary of a
 run with fewer than two steps has no metrics rather than nulls. Status, one of :data:`STATUSES`:
 ``running`` (being written), ``complete``, ``interrupted`` (SIGINT/SIGTERM or a STOP before the
-last step), ``failed`` (an error). A ``running`` summary whose writer is gone is told apart by
+last step), ``aborted`` (the launcher or an operator put STOP on ``control``: ``aborted`` says
+when), ``failed`` (an error). A ``running`` summary whose writer is gone is told apart by
 :func:`displayed_status` (the writer's pid on this host, or a stale heartbeat elsewhere).
 """
 
@@ -26,8 +27,8 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 from wfdmpc.io.summary import plain, write_json_atomic
 
 SCHEMA_VERSION = 2
-STATUSES = ("running", "complete", "interrupted", "failed")
-Status = Literal["running", "complete", "interrupted", "failed"]
+STATUSES = ("running", "complete", "interrupted", "aborted", "failed")
+Status = Literal["running", "complete", "interrupted", "aborted", "failed"]
 # a running summary is refreshed every 25 steps; older than this (and not checkable by pid) the
 # writer is taken for dead — far above the slowest 25 steps measured (64 turbines distributed)
 HEARTBEAT_STALE_S = 900.0
@@ -59,7 +60,8 @@ class RunSummary(BaseModel):
     scenario: str | None = _f("scenario name")
     mode: str | None = _f("centralized, proportional or distributed")
     status: Status = Field(default="running",
-                           description="running, complete, interrupted or failed")
+                           description="running, complete, interrupted, aborted or failed")
+    aborted: str | None = _f("why an aborted run stopped (e.g. 'STOP on control at step 4')")
     turbines: int | None = _f("number of turbines N")
     steps_planned: int | None = _f("control steps of the controlled window")
     steps: int | None = _f("control steps recorded so far")
@@ -103,6 +105,14 @@ class RunSummary(BaseModel):
     # --- the plant process (distributed)
     steps_missed: int | None = _f("(step, live turbine) pairs without a fresh setpoint")
     setpoints_clamped: int | None = _f("setpoints the plant clamped into the C'_T limits")
+    setpoint_bound_violations: int | None = _f(
+        "setpoints whose power implied a C'_T outside its bounds (clamped)")
+    setpoint_rate_violations: int | None = _f(
+        "setpoints whose power implied a C'_T step beyond the rate limit (clamped)")
+    implied_ct_step_max: float | None = _f("largest C'_T step a setpoint's power asked for")
+    applied_ct_step_max: float | None = _f("largest C'_T step the plant applied (guarded)")
+    setpoints_outside_live_set: int | None = _f(
+        "fresh setpoints of turbines outside the step's ADMM, not applied")
     step_wall_s_median: float | None = _f("wall time per distributed step, median", "s")
     step_wall_s_max: float | None = _f("wall time per distributed step, maximum", "s")
     # --- the launcher's merge of the role results (distributed)
@@ -123,6 +133,13 @@ class RunSummary(BaseModel):
     drop_detection_s_max: float | None = _f("longest wall time from a fault to its exclusion", "s")
     agents_rejoined: int | None = _f("agents that joined again after a drop")
     admm_steps_skipped: int | None = _f("steps without an ADMM solve (no live agent)")
+    control_messages_dropped: int | None = _f(
+        "control messages the roles refused (wrong key for the command, implausible step)")
+    aggregator_messages_dropped: int | None = _f(
+        "iterates the aggregator refused (implausible power, excluded agent, bad extras)")
+    agents_excluded_for_lying: list[int] | None = _f("agents excluded for implausible iterates")
+    verify_gap_steps: int | None = _f("verified steps farther than 1e-2 (C'_T) from central")
+    acl_denials: int | None = _f("messages the secure router denied (None: no ACL)")
     netns: dict[str, Any] | None = _f("network-namespace deployment: exit codes, placement, …")
 
     def to_json_dict(self) -> dict[str, Any]:
