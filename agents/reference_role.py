@@ -1,15 +1,13 @@
 """The reference role: the frequency block (paper eq. 5) on the bus.
 
 On every step announcement of the plant it publishes P_ref(k), k = 1..M, with the dispatch
-command and the measured frequency. The farm's available power comes from the same spun-up
-plant state the plant uses (the spin-up cache), so every role sees the same signal.
+command and the measured frequency. The farm's available power comes from the same starting
+state the plant uses (the spin-up and warm-up caches), so every role sees the same signal.
 """
 
 from __future__ import annotations
 
 import argparse
-
-import numpy as np
 
 from wfdmpc.bus.endpoint import Received
 from wfdmpc.bus.schema import Command, Control, Kind, Reference
@@ -24,12 +22,12 @@ from wfdmpc.launch.role import (
 
 
 def run_reference(ctx: RoleContext) -> int:
-    from plant import spun_up_farm
+    from wfdmpc.closedloop.warmup import starting_state
     from wfdmpc.signals import GridReference
 
     sc = ctx.scenario
     h, M = sc.plant.time.h, sc.control.horizon
-    available_W = float(np.sum(spun_up_farm(sc.plant).available_power_W()))
+    available_W = starting_state(sc).available_power_W
     reference = GridReference.for_scenario(sc, available_W)
     stop = StopFlag()
     published = 0

@@ -18,6 +18,7 @@ from wfdmpc.admm.agent import AdmmAgent
 from wfdmpc.admm.wire import RESTART_STEP, broadcast_from_bus, iterate_to_bus
 from wfdmpc.bus.endpoint import Received
 from wfdmpc.bus.schema import AdmmBroadcast, Command, Control, Kind, Measurement, Setpoint, StepData
+from wfdmpc.closedloop.warmup import restore_estimator
 from wfdmpc.control.observer import estimator_settings, readings_for
 from wfdmpc.control.params import qp_parameters
 from wfdmpc.control.setpoint import power_setpoint_W
@@ -61,6 +62,8 @@ class TurbineAgent:
         if self.estimator is None:
             self.estimator = TurbineEstimator(p, self.estimator_settings,
                                               U0=max(m.U_disk_ms, 0.5), ct0=m.ct_applied)
+            # the paper's protocol: continue from the common warm-up's filter state
+            restore_estimator(self.ctx.scenario, self.turbine, self.estimator)
             self.ct_prev = float(m.ct_command)
         est = self.estimator.step(m.ct_command, **readings_for(
             self.estimator_settings, m.power_W, m.thrust_N, m.ct_applied, m.U_disk_ms))

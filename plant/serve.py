@@ -40,19 +40,22 @@ class PlantServer:
     """Steps the farm with the setpoints that arrive; owns the run's time series."""
 
     def __init__(self, ctx: RoleContext, bus: Endpoint, stop: StopFlag) -> None:
-        from plant import spun_up_farm
+        from wfdmpc.closedloop.warmup import starting_state
         from wfdmpc.signals import GridReference
 
         self.ctx, self.bus, self.stop = ctx, bus, stop
         sc = ctx.scenario
         self.params = qp_parameters(sc)
-        self.farm = spun_up_farm(sc.plant)
+        start = starting_state(sc)  # the scenario's common start (spin-up, warm-up)
+        self.farm = start.farm
         self.n = self.farm.n_turbines
         self.h = sc.plant.time.h
         self.sensors = Sensors(sc.sensors)
+        if start.sensors_state is not None:
+            self.sensors.set_state(start.sensors_state)
         # The reference role publishes P_ref for control; the plant evaluates the same
         # deterministic signal only to record P_ref(t + h) beside the power it made.
-        self.available_W = float(np.sum(self.farm.available_power_W()))
+        self.available_W = start.available_power_W
         self.reference = GridReference.for_scenario(sc, self.available_W)
         meas = self.farm.measure()
         self.meas = meas

@@ -57,11 +57,16 @@ def _load(path: Path, farm: WindFarm, key: str) -> bool:
 
 
 def _save_atomic(path: Path, snap: dict[str, np.ndarray], key: str) -> None:
+    save_npz_atomic(path, {"cache_key": np.frombuffer(key.encode(), dtype=np.uint8), **snap})
+
+
+def save_npz_atomic(path: Path, arrays: dict[str, np.ndarray]) -> None:
+    """Write ``arrays`` to ``path`` (.npz) atomically: temporary file, fsync, rename."""
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.stem, suffix=".tmp")
     try:
         with os.fdopen(fd, "wb") as f:
-            np.savez(f, cache_key=np.frombuffer(key.encode(), dtype=np.uint8), **snap)
+            np.savez(f, **arrays)
             f.flush()
             os.fsync(f.fileno())
         os.replace(tmp, path)

@@ -102,13 +102,13 @@ def run_netns_deployment(scenario: Scenario, out_dir: str | Path, *, farm: str =
     ``timeout_s`` bounds the whole run (default: start-up allowance + 15 s per step); on
     expiry every process is stopped and the status says so. Needs root (see topology).
     """
-    from plant import spun_up_farm
+    from wfdmpc.closedloop.warmup import starting_state
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     (out / "verification.jsonl").unlink(missing_ok=True)
     (out / "scenario.toml").write_text(scenario_to_toml(scenario))
-    spun_up_farm(scenario.plant)  # fill the spin-up cache once, before the roles need it
+    starting_state(scenario)  # fill the spin-up and warm-up caches before the roles read them
     run_s = STEP_ALLOWANCE_S * scenario.controlled_steps
     commands = deployment_commands(scenario, out, farm, impairment, run_timeout_s=run_s)
     wall0 = time.perf_counter()

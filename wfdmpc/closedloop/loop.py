@@ -20,7 +20,7 @@ from wfdmpc.closedloop.summary import run_summary
 from wfdmpc.config import Scenario, scenario_to_toml
 from wfdmpc.control.base import FarmController
 from wfdmpc.control.mpc import MpcController
-from wfdmpc.control.observer import Observer, make_observer
+from wfdmpc.control.observer import KalmanObserver, Observer, make_observer
 from wfdmpc.control.params import qp_parameters
 from wfdmpc.control.proportional import ProportionalController
 from wfdmpc.control.sensors import Sensors
@@ -64,8 +64,9 @@ class History:
 def run_closed_loop(scenario: Scenario, out_dir: Path, *, mode: str | None = None,
                     observer: Observer | None = None, progress: bool = True,
                     on_step: Callable[[int], None] | None = None) -> dict:
-    """Run spin-up then the controlled window; write ``timeseries.nc`` and ``summary.json``."""
-    from plant import spun_up_farm
+    """Run spin-up (and the protocol's warm-up) then the controlled window; write
+    ``timeseries.nc`` and ``summary.json``."""
+    from wfdmpc.closedloop.warmup import starting_state
     from wfdmpc.signals import GridReference
 
     mode = mode or scenario.control.mode
@@ -74,19 +75,21 @@ def run_closed_loop(scenario: Scenario, out_dir: Path, *, mode: str | None = Non
     (out_dir / "scenario.toml").write_text(scenario_to_toml(scenario))  # what ran, exactly
     wall0 = time.perf_counter()
     params = qp_parameters(scenario)
-    farm = spun_up_farm(scenario.plant)
+    start = starting_state(scenario)  # spun up, warmed up: the scenario's common start
+    farm, available_W = start.farm, start.available_power_W
     n = farm.n_turbines
     h = scenario.plant.time.h
     steps = scenario.controlled_steps
-    available_W = float(np.sum(farm.available_power_W()))
     reference = GridReference.for_scenario(scenario, available_W)
     controller = make_controller(scenario, params, n, mode)
     observer = observer or make_observer(scenario, params)
     sensors = Sensors(scenario.sensors)
+    start.restore(observer, sensors)
 
     meta = {"scenario": scenario.name, "mode": mode, "turbines": n, "steps_planned": steps,
             "h_s": h, "w": scenario.control.w, "s": scenario.control.s,
-            "u_inf_ms": scenario.plant.site.u_inf, "available_power_W": available_W}
+            "u_inf_ms": scenario.plant.site.u_inf, "available_power_W": available_W,
+            "warmup_s": scenario.run.warmup_s}
     history = History()
     status = "incomplete"  # until the last step: what a killed run leaves on disk
     write_json_atomic(out_dir / "summary.json", {**meta, "status": status, "steps": 0})
@@ -122,8 +125,8 @@ def run_closed_loop(scenario: Scenario, out_dir: Path, *, mode: str | None = Non
             if on_step is not None:
                 on_step(t)
             if (t + 1) % SUMMARY_EVERY_STEPS == 0 and t + 1 < steps:
-                write_json_atomic(out_dir / "summary.json", run_summary(
-                    meta, history, params, time.perf_counter() - wall0, "incomplete"))
+                write_json_atomic(out_dir / "summary.json", _with_rejections(run_summary(
+                    meta, history, params, time.perf_counter() - wall0, "incomplete"), observer))
         status = "complete"
     except BaseException:
         status = "failed"
@@ -131,8 +134,17 @@ def run_closed_loop(scenario: Scenario, out_dir: Path, *, mode: str | None = Non
     finally:
         bar.close()
         writer.close()
-        summary = run_summary(meta, history, params, time.perf_counter() - wall0, status)
+        summary = _with_rejections(
+            run_summary(meta, history, params, time.perf_counter() - wall0, status), observer)
         write_json_atomic(out_dir / "summary.json", summary)
+    return summary
+
+
+def _with_rejections(summary: dict, observer: Observer) -> dict:
+    """Add the Kalman filters' gate rejections per turbine (measured window) to ``summary``."""
+    if isinstance(observer, KalmanObserver):
+        summary["estimator_rejections"] = observer.rejections
+        summary["estimator_rejections_total"] = int(sum(observer.rejections))
     return summary
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass
 
 import numpy as np
@@ -38,3 +39,12 @@ class Sensors:
             ct_applied=np.maximum(ct_applied + c.ct_noise * g.standard_normal(n), 0.0),
             ct_command=np.asarray(ct_command, dtype=float).copy(),
         )
+
+    def state(self) -> dict[str, np.ndarray]:
+        """The noise stream's position (for a snapshot)."""
+        text = json.dumps(self._rng.bit_generator.state).encode()
+        return {"rng": np.frombuffer(text, dtype=np.uint8).copy()}
+
+    def set_state(self, state: dict[str, np.ndarray]) -> None:
+        """Continue the noise stream from :meth:`state`."""
+        self._rng.bit_generator.state = json.loads(bytes(state["rng"]).decode())

@@ -86,7 +86,7 @@ def run_distributed(scenario: Scenario, out_dir: Path, *, progress: bool = True,
     starts (tests use it to put hostile messages on the roles' keys). ``bus_plan`` says how the
     processes connect (default: a plain router on loopback).
     """
-    from plant import spun_up_farm
+    from wfdmpc.closedloop.warmup import starting_state
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -94,7 +94,7 @@ def run_distributed(scenario: Scenario, out_dir: Path, *, progress: bool = True,
         (out_dir / stale).unlink(missing_ok=True)
     scenario_path = out_dir / "scenario.toml"
     scenario_path.write_text(scenario_to_toml(scenario))
-    spun_up_farm(scenario.plant)  # fill the spin-up cache once, before the roles need it
+    starting_state(scenario)  # fill the spin-up and warm-up caches before the roles read them
     n = scenario.plant.turbines.count
     plan = bus_plan or DeploymentBus.loopback()
     common = ["--scenario", str(scenario_path), "--connect", plan.connect, "--farm", farm,

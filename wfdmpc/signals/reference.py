@@ -13,6 +13,11 @@ value at ``t`` for every k = 1..M, because the future frequency is unknown. With
 ``horizon_preview = "oracle"`` it returns the true future ``P_ref(t + k·h)`` instead (non-causal,
 for comparisons with the paper's offline reference); times past the end of the window take the
 value at the end.
+
+With the paper's protocol (``run.warmup_s`` = W > 0) one signal covers warm-up and run: the
+warm-up reads it from t = 0, the run's measured window from t = W on (its own time 0 is the
+signal's W), and the generation-loss event lies ``event_time_s`` after the run starts, so every
+(w, s) run of a scenario, which starts from the same warmed-up state, sees the same reference.
 """
 
 from __future__ import annotations
@@ -55,8 +60,10 @@ class GridReference:
 
     def __init__(self, cfg: ReferenceConfig, *, duration_s: float, h_s: float,
                  pmu_f_Hz: NDArray[np.float64], p_cmd: TimeSeries | None,
-                 regd: NDArray[np.float64] | None, available_power_W: float) -> None:
+                 regd: NDArray[np.float64] | None, available_power_W: float,
+                 start_s: float = 0.0) -> None:
         fc = cfg.frequency
+        self.start_s = start_s  # signal time of the caller's t = 0 (the warm-up length in a run)
         self.cfg = cfg
         self.duration_s = duration_s
         self.h_s = h_s
@@ -69,13 +76,28 @@ class GridReference:
         self.available_power_W = available_power_W
 
     @classmethod
-    def for_scenario(cls, scenario, available_power_W: float) -> GridReference:
+    def for_scenario(cls, scenario, available_power_W: float,
+                     phase: str = "run") -> GridReference:
         """The reference of a scenario's controlled window, with the horizon's preview margin
-        (the one place every role — closed loop, plant, reference process — builds it)."""
+        (the one place every role — closed loop, plant, reference process — builds it).
+
+        ``phase``: "run" (time 0 = start of the measured window) or "warmup" (time 0 = start
+        of the warm-up, ``run.warmup_s`` before it); see the module doc.
+        """
+        if phase not in ("run", "warmup"):
+            raise ValueError(f"phase = {phase!r} is not allowed (allowed: 'run', 'warmup')")
         h = scenario.plant.time.h
-        return cls.from_config(scenario.reference, duration_s=scenario.run.duration_s, h_s=h,
-                               available_power_W=available_power_W,
-                               preview_s=(scenario.control.horizon + 1) * h)
+        warm_s = scenario.run.warmup_s
+        cfg = scenario.reference
+        if warm_s > 0:  # the event stays event_time_s into the measured window
+            freq = cfg.frequency.model_copy(
+                update={"event_time_s": cfg.frequency.event_time_s + warm_s})
+            cfg = cfg.model_copy(update={"frequency": freq})
+        ref = cls.from_config(cfg, duration_s=warm_s + scenario.run.duration_s, h_s=h,
+                              available_power_W=available_power_W,
+                              preview_s=(scenario.control.horizon + 1) * h)
+        ref.start_s = warm_s if phase == "run" else 0.0
+        return ref
 
     @classmethod
     def from_config(cls, cfg: ReferenceConfig, *, duration_s: float, h_s: float,
@@ -169,8 +191,8 @@ class GridReference:
     # ---- what the closed loop calls --------------------------------------------------------
 
     def at(self, t_s: float) -> ReferenceSample:
-        """The signals at ``t_s`` (0 ≤ t_s ≤ duration_s)."""
-        s = self.series(np.array([t_s]))
+        """The signals at the caller's ``t_s`` (signal time ``start_s + t_s`` ≤ duration_s)."""
+        s = self.series(np.array([t_s + self.start_s]))
         return ReferenceSample(float(t_s), float(s["p_ref_W"][0]), float(s["p_cmd_W"][0]),
                                float(s["f_meas_Hz"][0]), float(s["dfdt_Hz_per_s"][0]))
 
@@ -183,6 +205,7 @@ class GridReference:
             raise ValueError(f"h_s must be a finite number > 0; got {h_s}")
         if self.cfg.horizon_preview == "hold":
             return np.full(M, self.at(t_s).p_ref_W)
-        self._check_times(np.array([t_s]))
-        future = np.minimum(t_s + step * np.arange(1, M + 1), self.duration_s)
+        t_sig = t_s + self.start_s
+        self._check_times(np.array([t_sig]))
+        future = np.minimum(t_sig + step * np.arange(1, M + 1), self.duration_s)
         return self.series(future)["p_ref_W"]
