@@ -64,8 +64,13 @@ class Rotors:
     def _mean(self, values: np.ndarray) -> np.ndarray:
         return np.bincount(self.owner, weights=values, minlength=self.n) / self.cells_per_rotor
 
-    def sample(self, u: np.ndarray, v: np.ndarray) -> RotorSample:
+    def sample(self, u: np.ndarray, v: np.ndarray,
+               u_ambient_ms: np.ndarray | None = None) -> RotorSample:
+        """Rotor speeds from the flow; ``u_ambient_ms`` (n_cells,), if given, is an ambient
+        fluctuation superposed on u at each rotor cell (:mod:`plant.ambient`)."""
         uu = u[self.col, self.row]
+        if u_ambient_ms is not None:
+            uu = uu + u_ambient_ms
         vv = 0.5 * (v[self.col, self.row] + v[self.col, self.row + 1])
         U = np.sqrt(uu * uu + vv * vv)
         U2 = U * U

@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from plant.actuator import Rotors, RotorSample, ct_from_power, lag_coefficient, rated_cap_W
+from plant.ambient import AmbientTurbulence
 from plant.flow import FlowSolver, StepStats
 from plant.grid import Grid
 from plant.inflow import InflowTurbulence
@@ -78,7 +79,12 @@ class WindFarm:
                                outer_iterations=config.numerics.outer_iterations,
                                stencil=config.numerics.stress_stencil)
         self.inflow = None
-        if site.turbulence_intensity > 0:
+        self.ambient = None
+        if site.turbulence_intensity > 0 and site.turbulence_model == "ambient":
+            self.ambient = AmbientTurbulence(
+                self.grid.y_m, site.u_inf, site.turbulence_intensity, config.ambient,
+                site.turbulence_seed, tc.h, self.rotors.row, self.grid.x_m[self.rotors.col])
+        elif site.turbulence_intensity > 0:
             self.inflow = InflowTurbulence(self.grid.y_m, site.u_inf, site.turbulence_intensity,
                                            site.turbulence_time_s, site.turbulence_length_m,
                                            site.turbulence_seed, tc.h)
@@ -141,7 +147,8 @@ class WindFarm:
         return arr
 
     def _sample(self) -> RotorSample:
-        return self.rotors.sample(self.flow.u, self.flow.v)
+        du = None if self.ambient is None else self.ambient.at_cells(self.time_s)
+        return self.rotors.sample(self.flow.u, self.flow.v, du)
 
     def _u_inflow_ms(self) -> float:
         return float(np.mean(self.flow.u[1, 1:-1]))

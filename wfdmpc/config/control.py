@@ -32,6 +32,11 @@ class ControlConfig(Section):
         "(paper-9ms: -0.025 m/s, +0.75 MW tracking bias); power+ct_applied removes that below "
         "rated but learns nothing of U while the power is capped at rated (paper-12ms: RMS "
         "tracking 4.1 MW instead of 2.7 MW); see results/ablation/")
+    estimator_variant: Literal["adaptive", "fixed"] = field(
+        "adaptive", doc="the Kalman filter's process noise: 'adaptive' (innovation-based "
+        "covariance matching of the U random walk, gate recovery after 3 rejections in a row, "
+        "rated cap in the power model; does not drift) or 'fixed' (the first release's filter: "
+        "fixed random walk, no recovery, uncapped power model)")
     setpoint: Literal["command", "paper-eq12"] = field(
         "command", doc="power setpoint sent to a turbine: 'command' = κ_P U³ c(0), the power of "
         "the command, which the turbine's own C'_T lag turns into exactly the model's ĉ(1); "

@@ -10,6 +10,7 @@ from typing import Literal
 
 from pydantic import model_validator
 
+from wfdmpc.config.ambient import AmbientConfig
 from wfdmpc.config.base import Section, field
 
 
@@ -56,6 +57,11 @@ class SiteConfig(Section):
                            gt=0.0, le=1e5)
     turbulence_intensity: float = field(
         0.0, doc="inflow turbulence intensity sigma_u/u_inf (0 = steady inflow)", ge=0.0, le=0.5)
+    turbulence_model: Literal["inflow", "ambient"] = field(
+        "inflow", doc="where the turbulence enters: 'inflow' (fluctuating inflow boundary, "
+        "damped by the 2-D solver within a row or two) or 'ambient' (a frozen turbulent field "
+        "convected at u_inf through the farm, Taylor's hypothesis, superposed on the resolved "
+        "flow at every rotor; spectrum and coherence in [plant.ambient])")
     turbulence_seed: int = field(0, doc="seed of the inflow turbulence", ge=0, le=2**32 - 1)
     turbulence_time_s: float = field(
         30.0, doc="temporal correlation time of the inflow turbulence", unit="s", gt=0.0, le=3600.0)
@@ -131,6 +137,8 @@ class PlantConfig(Section):
     time: TimeConfig = field(default_factory=TimeConfig, doc="time stepping")
     numerics: NumericsConfig = field(default_factory=NumericsConfig,
                                      doc="flow-solver choices (defaults are the project's model)")
+    ambient: AmbientConfig = field(default_factory=AmbientConfig,
+                                   doc="the ambient turbulent field (turbulence_model = 'ambient')")
 
     @model_validator(mode="after")
     def _turbines_fit(self) -> PlantConfig:

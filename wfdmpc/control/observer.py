@@ -35,11 +35,14 @@ def estimator_settings(scenario: Scenario) -> EstimatorSettings:
     u = scenario.plant.site.u_inf
     p_typ = t.powerscale * 0.5 * scenario.plant.site.rho * area * u**3
     f_typ = 0.5 * scenario.plant.site.rho * area * u**2
+    adaptive = scenario.control.estimator_variant == "adaptive"
     return EstimatorSettings(
         measurements=tuple(scenario.control.estimator_measurements),
         power_noise_W=max(s.power_noise_rel * p_typ, 1e3),
         thrust_noise_N=max(s.thrust_noise_rel * f_typ, 1e2),
-        ct_noise=max(s.ct_noise, 0.005), U_noise_ms=max(s.speed_noise_ms, 0.05))
+        ct_noise=max(s.ct_noise, 0.005), U_noise_ms=max(s.speed_noise_ms, 0.05),
+        adaptive=adaptive, gate_recovery_steps=3 if adaptive else None,
+        rated_power_W=t.rated_power_W if adaptive and t.rated_power_W > 0 else None)
 
 
 def readings_for(settings: EstimatorSettings, power_W: float, thrust_N: float,
@@ -57,6 +60,23 @@ class KalmanObserver:
         self.params, self.settings = params, settings
         self.estimators: list[TurbineEstimator] | None = None
         self.rejected = 0
+        self._pending: dict[str, np.ndarray] | None = None  # a state to start from (set_state)
+
+    @property
+    def rejections(self) -> list[int]:
+        """Gate rejections per turbine since the filters started (or were restored)."""
+        return [e.n_rejected for e in self.estimators or []]
+
+    def state(self) -> dict[str, np.ndarray]:
+        """Every turbine's filter state stacked (arrays with a leading turbine axis)."""
+        if self.estimators is None:
+            raise ValueError("the observer has not started yet (no readings seen)")
+        states = [e.state() for e in self.estimators]
+        return {k: np.stack([st[k] for st in states]) for k in states[0]}
+
+    def set_state(self, state: dict[str, np.ndarray]) -> None:
+        """Start from :meth:`state` (applied when the first readings arrive)."""
+        self._pending = {k: np.asarray(v) for k, v in state.items()}
 
     def observe(self, time_s: float, readings: TurbineReadings,
                 ct_prev: np.ndarray) -> FarmObservation:
@@ -66,6 +86,13 @@ class KalmanObserver:
                 TurbineEstimator(self.params, self.settings,
                                  U0=max(float(readings.U_disk_ms[i]), 0.5),
                                  ct0=float(readings.ct_applied[i])) for i in range(n)]
+            if self._pending is not None:
+                if len(self._pending["x"]) != n:
+                    raise ValueError(f"observer state has {len(self._pending['x'])} turbines, "
+                                     f"the readings {n}")
+                for i, est in enumerate(self.estimators):
+                    est.set_state({k: v[i] for k, v in self._pending.items()})
+                self._pending = None
         U = np.empty(n)
         ct = np.empty(n)
         for i, est in enumerate(self.estimators):

@@ -23,6 +23,17 @@ class EstimatorSettings:
         gating (default 1e-3).
     sigma_alpha (in (0, 1], default 0.5), sigma_beta (≥ 0, default 2), sigma_kappa (default 0):
         Merwe scaled sigma points.
+    adaptive (default True): innovation-based adaptation of the U random walk (covariance
+        matching, Mohamed & Schwarz 1999): ``C_ν ← (1 − λ) C_ν + λ ν νᵀ``, ``Q_U = [K C_ν Kᵀ]_UU``
+        clipped to [U_walk_ms², U_walk_max_ms²]; False keeps Q fixed (the first release).
+    adapt_forgetting (in (0, 1], default 0.05): λ, about 1/λ steps of memory.
+    U_walk_max_ms (> 0, default 1.5): largest adapted random-walk standard deviation per step.
+    gate_recovery_steps (≥ 1, default 3, or None): after this many rejections in a row the
+        filter stops trusting its prior: it resets the U variance to U_var0 and takes the sample
+        (a filter whose prior has drifted would otherwise reject every sample after it).
+    rated_power_W (> 0 or None, default None): the turbine's rated cap in the power model
+        ``P = min(κ_P U³ ĉ, P_rated)``; a capped reading then says nothing of U, and the filter
+        learns U from the other measurements instead of biasing it (None: no cap in the model).
     """
 
     measurements: tuple[str, ...] = ("power", "thrust")
@@ -38,6 +49,11 @@ class EstimatorSettings:
     sigma_alpha: float = 0.5
     sigma_beta: float = 2.0
     sigma_kappa: float = 0.0
+    adaptive: bool = True
+    adapt_forgetting: float = 0.05
+    U_walk_max_ms: float = 1.5
+    gate_recovery_steps: int | None = 3
+    rated_power_W: float | None = None
 
     def __post_init__(self) -> None:
         meas = tuple(self.measurements)
@@ -46,7 +62,7 @@ class EstimatorSettings:
             raise ValueError(f"measurements = {meas!r} must be a non-empty set of distinct names "
                              f"from {MEASUREMENTS}")
         positive = ("power_noise_W", "thrust_noise_N", "ct_noise", "U_noise_ms", "U_walk_ms",
-                    "ct_process", "U_var0", "ct_var0")
+                    "ct_process", "U_var0", "ct_var0", "U_walk_max_ms")
         for name in positive:
             value = getattr(self, name)
             if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
@@ -59,6 +75,20 @@ class EstimatorSettings:
         if not 0 < self.sigma_alpha <= 1:
             raise ValueError(f"EstimatorSettings.sigma_alpha = {self.sigma_alpha!r} is out of "
                              "range (allowed: (0, 1])")
+        if not 0 < self.adapt_forgetting <= 1:
+            raise ValueError(f"EstimatorSettings.adapt_forgetting = {self.adapt_forgetting!r} is "
+                             "out of range (allowed: (0, 1])")
+        if self.U_walk_max_ms < self.U_walk_ms:
+            raise ValueError(f"EstimatorSettings.U_walk_max_ms = {self.U_walk_max_ms!r} is out of "
+                             f"range (allowed: ≥ U_walk_ms = {self.U_walk_ms})")
+        r = self.gate_recovery_steps
+        if r is not None and not (isinstance(r, int) and r >= 1):
+            raise ValueError(f"EstimatorSettings.gate_recovery_steps = {r!r} is out of range "
+                             "(allowed: an integer ≥ 1 or None)")
+        p = self.rated_power_W
+        if p is not None and not (math.isfinite(p) and p > 0):
+            raise ValueError(f"EstimatorSettings.rated_power_W = {p!r} is out of range "
+                             "(allowed: > 0 W or None)")
         if self.sigma_beta < 0:
             raise ValueError(f"EstimatorSettings.sigma_beta = {self.sigma_beta!r} is out of "
                              "range (allowed: ≥ 0)")

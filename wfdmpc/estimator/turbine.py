@@ -6,6 +6,13 @@ subset: P = κ_P U³ ĉ, F = κ_F U² ĉ, the applied C'_T ĉ and U itself. Powe
 handled in MW and MN inside the filter (SI outside) so the covariances stay well scaled.
 Innovation gating: a sample whose normalised innovation squared exceeds the χ² quantile of the
 chosen false-rejection probability is rejected (the filter only predicts) and counted.
+
+Not drifting (``EstimatorSettings.adaptive``, the default): the U random walk is adapted from the
+innovations by covariance matching (Mohamed & Schwarz, J. Geodesy 73, 1999, eq. 26: Q̂ = K C_ν Kᵀ
+with C_ν the recent innovation covariance), so a turbine in turbulence or under a wake that
+moves gets the process noise it needs; after ``gate_recovery_steps`` rejections in a row the
+filter resets its U variance and takes the sample, so a prior that has drifted away cannot
+lock itself out; and the power model carries the rated cap, so a capped reading does not pull U.
 """
 
 from __future__ import annotations
@@ -50,6 +57,7 @@ class TurbineEstimator:
         self.a = params.lag_a
         self.kP = params.kappa_P / _UNIT
         self.kF = params.kappa_F / _UNIT
+        self.P_cap = None if s.rated_power_W is None else s.rated_power_W / _UNIT
         self.meas = s.measurements
         sd = {"power": s.power_noise_W / _UNIT, "thrust": s.thrust_noise_N / _UNIT,
               "ct_applied": s.ct_noise, "U_disk": s.U_noise_ms}
@@ -70,7 +78,10 @@ class TurbineEstimator:
 
     def _hx(self, x: np.ndarray) -> np.ndarray:
         U, c = x
-        values = {"power": self.kP * U**3 * c, "thrust": self.kF * U**2 * c,
+        power = self.kP * U**3 * c
+        if self.P_cap is not None:
+            power = min(power, self.P_cap)
+        values = {"power": power, "thrust": self.kF * U**2 * c,
                   "ct_applied": c, "U_disk": U}
         return np.array([values[m] for m in self.meas])
 
@@ -85,8 +96,35 @@ class TurbineEstimator:
         s = self.settings
         self.ukf.x = np.array([float(U0), float(ct0)])
         self.ukf.P = np.diag([U_var or s.U_var0, ct_var or s.ct_var0])
-        self.ukf.Q = self.Q
+        self.ukf.Q = self.Q.copy()
         self.ukf.R = self.R
+        self.C_nu: np.ndarray | None = None  # recent innovation covariance (adaptive Q)
+        self.n_rejected = 0
+        self.n_consecutive = 0
+        self.n_steps = 0
+
+    def state(self) -> dict[str, np.ndarray]:
+        """The filter's full state (copies) for a snapshot; see :meth:`set_state`."""
+        nz = len(self.meas)
+        C = np.full((nz, nz), np.nan) if self.C_nu is None else self.C_nu.copy()
+        return {"x": self.ukf.x.copy(), "P": self.ukf.P.copy(), "Q": np.array(self.ukf.Q),
+                "C_nu": C, "consecutive": np.array(self.n_consecutive)}
+
+    def set_state(self, state: dict[str, np.ndarray]) -> None:
+        """Continue from :meth:`state` of a filter with the same settings; the rejection and
+        step counters start again from 0 (they count the window that follows)."""
+        nz = len(self.meas)
+        shapes = {"x": (2,), "P": (2, 2), "Q": (2, 2), "C_nu": (nz, nz)}
+        for key, shape in shapes.items():
+            if np.shape(state[key]) != shape:
+                raise ValueError(f"estimator state {key!r} has shape {np.shape(state[key])}, "
+                                 f"expected {shape} (a filter with other settings?)")
+        self.ukf.x = np.array(state["x"], dtype=float)
+        self.ukf.P = np.array(state["P"], dtype=float)
+        self.ukf.Q = np.array(state["Q"], dtype=float)
+        C = np.array(state["C_nu"], dtype=float)
+        self.C_nu = None if np.isnan(C).any() else C
+        self.n_consecutive = int(state["consecutive"])
         self.n_rejected = 0
         self.n_steps = 0
 
@@ -110,7 +148,7 @@ class TurbineEstimator:
             raise ValueError(f"ct_command = {ct_command!r} must be finite")
         scale = {"power": _UNIT, "thrust": _UNIT, "ct_applied": 1.0, "U_disk": 1.0}
         z = np.array([float(given[m]) / scale[m] for m in self.meas])
-        ukf = self.ukf
+        ukf, s = self.ukf, self.settings
         ukf.predict(ct_command=float(ct_command))
         sigmas_h = np.array([self._hx(s) for s in ukf.sigmas_f])
         zp, S = unscented_transform(sigmas_h, ukf.Wm, ukf.Wc, self.R)
@@ -119,13 +157,42 @@ class TurbineEstimator:
         rejected = self.gate is not None and nis > self.gate
         if rejected:
             self.n_rejected += 1
+            self.n_consecutive += 1
+        else:
+            self.n_consecutive = 0
+        recover = (rejected and s.gate_recovery_steps is not None
+                   and self.n_consecutive >= s.gate_recovery_steps)
+        if recover:  # the prior is what is wrong: widen it and take the sample
+            ukf.P[0, 0] = max(ukf.P[0, 0], s.U_var0)
+            ukf.sigmas_f = ukf.points_fn.sigma_points(ukf.x, ukf.P)
+            self.n_consecutive = 0
+        if rejected and not recover:
             # keep filterpy's posterior consistent with the prior we keep
             ukf.x_post, ukf.P_post = ukf.x.copy(), ukf.P.copy()
         else:
             ukf.update(z)
+            if s.adaptive:
+                self._adapt(innovation, S)
         ukf.P = 0.5 * (ukf.P + ukf.P.T)  # symmetric by construction, kept so numerically
         self.n_steps += 1
         return self._estimate(nis, rejected)
+
+    def _adapt(self, innovation: np.ndarray, S: np.ndarray) -> None:
+        """Covariance matching of the U random walk: Q_U = [K C_ν Kᵀ]_UU, clipped (see module
+        doc); ĉ's process noise stays as configured (its model is exact up to ct_process)."""
+        s = self.settings
+        lam = s.adapt_forgetting
+        outer = np.outer(innovation, innovation)
+        self.C_nu = S.copy() if self.C_nu is None else (1 - lam) * self.C_nu + lam * outer
+        K = self.ukf.K
+        q_U = float(K[0] @ self.C_nu @ K[0])
+        q_U = min(max(q_U, s.U_walk_ms**2), s.U_walk_max_ms**2)
+        self.ukf.Q = np.diag([q_U, s.ct_process**2])
+
+    @property
+    def U_walk_ms(self) -> float:
+        """The random-walk standard deviation of U per step now (m/s; adapted or fixed)."""
+        return float(np.sqrt(self.ukf.Q[0, 0]))
 
     def _estimate(self, nis: float, rejected: bool) -> Estimate:
         U, c = (float(v) for v in self.ukf.x)
