@@ -29,6 +29,12 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="controlled window in simulated seconds (default: the scenario's, 900)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override a scenario key in every run (w and s are set by the sweep)")
+    p.add_argument("--points", choices=("paper", "claims"), default="paper",
+                   help="'paper': the 8-point grid; 'claims': only w = 0, (1e3, 1), (1e3, 0.75), "
+                   "(1e3, 0.5), (1e4, 1), the points the paper's claims use (e.g. an ablation)")
+    p.add_argument("--seeds", type=int, default=1, metavar="K",
+                   help="also run the claim points with sweep seeds 1..K-1 (turbulence, "
+                   "reference and sensor seeds + k) into DIR/<scenario>/seed<k>/ (default 1)")
     p.add_argument("--out", type=Path, required=True, help="sweep directory")
     p.add_argument("--jobs", type=int, metavar="J",
                    help=f"runs at once (default: the number of cores, {os.cpu_count()})")
@@ -38,16 +44,22 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from wfdmpc.sweep import DEFAULT_SCENARIOS, SweepError, paper_grid, plan_sweep, run_sweep
+    from wfdmpc.sweep.grid import claim_grid
 
     if args.jobs is not None and args.jobs < 1:
         print(f"wfdmpc sweep: --jobs must be ≥ 1; got {args.jobs}", file=sys.stderr)
         return 2
+    if args.seeds < 1:
+        print(f"wfdmpc sweep: --seeds must be ≥ 1; got {args.seeds}", file=sys.stderr)
+        return 2
     bases = [scenario_from_args(argparse.Namespace(scenario=name, set=args.set,
                                                    duration=args.duration), args.mode)
              for name in (args.scenarios or list(DEFAULT_SCENARIOS))]
-    runs = plan_sweep(bases, args.out, paper_grid())
+    grid = claim_grid() if args.points == "claims" else paper_grid()
+    runs = plan_sweep(bases, args.out, grid, seeds=args.seeds)
     meta = {"command": sweep_command(args), "scenarios": [b.name for b in bases],
-            "mode": args.mode, "duration_s": bases[0].run.duration_s, "set": list(args.set)}
+            "mode": args.mode, "duration_s": bases[0].run.duration_s, "set": list(args.set),
+            "points": args.points, "seeds": args.seeds}
     try:
         result = run_sweep(runs, args.out, jobs=args.jobs, progress=not args.quiet, meta=meta)
     except SweepError as err:
@@ -68,5 +80,9 @@ def sweep_command(args: argparse.Namespace) -> str:
         parts += ["--duration", f"{args.duration:g}"]
     for item in args.set:
         parts += ["--set", item]
+    if getattr(args, "points", "paper") != "paper":
+        parts += ["--points", args.points]
+    if getattr(args, "seeds", 1) != 1:
+        parts += ["--seeds", str(args.seeds)]
     parts += ["--out", str(args.out)]
     return shlex.join(parts)

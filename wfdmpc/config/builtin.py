@@ -30,6 +30,7 @@ _WFSIM_9TURB: dict[str, Any] = {
 _PAPER_ROWS = 8
 _PAPER_X0_M, _PAPER_DX_M = 404.8, 632.0
 _PAPER_Y0_M, _PAPER_DY_M = 400.0, 379.2
+PAPER_WARMUP_S = 300.0  # the protocol's warm-up: 60 lag constants, ~2 farm transit times of wakes
 
 
 def _paper_layout() -> tuple[list[float], list[float]]:
@@ -46,15 +47,22 @@ def _paper(u_inf: float) -> dict[str, Any]:
     return {
         "name": f"paper-{u_inf:g}ms",
         "description": f"Zhong et al.: 64 turbines (8x8) at {u_inf:g} m/s mean inflow, "
-                       "turbulence intensity 0.1, 5 MW rated cap",
+                       "ambient (Taylor) turbulence of intensity 0.1, 5 MW rated cap; the "
+                       "paper's protocol: 300 s warm-up under w = 0 before the measured window, "
+                       "the known reference over the horizon",
         "plant": {
             "mesh": {"Lx": 5678.8, "Ly": 3454.4, "Nx": 225, "Ny": 92},
             "site": {"u_inf": u_inf, "v_inf": 0.0, "rho": 1.2, "lm_slope": 0.05,
-                     "d_lower": 140.0, "d_upper": 1000.0, "turbulence_intensity": 0.1},
+                     "d_lower": 140.0, "d_upper": 1000.0, "turbulence_intensity": 0.1,
+                     "turbulence_model": "ambient"},
             "turbines": {"x": xs, "y": ys, "diameter": 126.4, "powerscale": 0.99,
                          "forcescale": 1.9, "rated_power_W": 5e6},
             "time": {"h": 1.0},
         },
+        # The paper measures "900 s after the WF operation stabilization" and its MPC, like
+        # WFSim's, works on the known reference; causal: --set reference.horizon_preview=hold
+        "run": {"warmup_s": PAPER_WARMUP_S},
+        "reference": {"horizon_preview": "oracle"},
     }
 
 

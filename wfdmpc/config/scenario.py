@@ -41,10 +41,17 @@ class Scenario(Section):
     def _cross_checks(self) -> Scenario:
         h = self.plant.time.h
         for name, value in (("run.duration_s", self.run.duration_s),
+                            ("run.warmup_s", self.run.warmup_s),
                             ("plant.time.spinup_s", self.plant.time.spinup_s)):
             steps = value / h
             if abs(steps - round(steps)) > 1e-9 * max(1.0, steps):
                 raise ValueError(f"{name} = {value} s is not a whole number of steps h = {h} s")
+        if (self.reference.horizon_preview == "oracle" and self.control.mode == "distributed"
+                and self.distributed.min_step_wall_s > 0):
+            raise ValueError(
+                "reference.horizon_preview = 'oracle' needs the future reference, which a "
+                "real-time deployment (distributed.min_step_wall_s > 0) cannot know; set "
+                "reference.horizon_preview = 'hold' (causal) or distributed.min_step_wall_s = 0")
         return self
 
     @property

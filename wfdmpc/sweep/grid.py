@@ -13,6 +13,13 @@ S_SERIES: tuple[float, ...] = (1.0, 0.75, 0.5, 0.25, 0.0)  # split s at W_FOR_S 
 W_FOR_S: float = 1e3  # the fixed w of the s-series and of the paper's baseline (w = 1e3, s = 1)
 S_FOR_W: float = 1.0  # the fixed s of the w-series (the controller of Boersma et al. 2019)
 DEFAULT_SCENARIOS: tuple[str, ...] = ("paper-9ms", "paper-12ms")
+# The points the paper's claims rest on (issue 11): run with extra seeds, and in the ablation.
+CLAIM_POINTS: tuple[tuple[float, float], ...] = (
+    (0.0, 1.0), (1e3, 1.0), (1e3, 0.75), (1e3, 0.5), (1e4, 1.0))
+# Keys a sweep seed k adds k to: the turbulence field and the reference (and the sensor noise,
+# so that the realisations are independent).
+SEED_KEYS: tuple[str, ...] = ("plant.site.turbulence_seed", "reference.power_command.seed",
+                              "sensors.seed")
 
 
 @dataclass(frozen=True)
@@ -45,6 +52,11 @@ def format_weight(w: float) -> str:
     if abs(mantissa - round(mantissa, 6)) < 1e-9 and exponent >= 2:
         return f"{round(mantissa, 6):g}e{exponent}"
     return f"{w:g}"
+
+
+def claim_grid() -> list[GridPoint]:
+    """The 5 points of :data:`CLAIM_POINTS`, in that order."""
+    return [GridPoint(w, s) for w, s in CLAIM_POINTS]
 
 
 def paper_grid() -> list[GridPoint]:

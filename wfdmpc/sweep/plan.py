@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from wfdmpc.config import Scenario, ScenarioError, load_scenario, scenario_to_toml, with_overrides
-from wfdmpc.sweep.grid import GridPoint
+from wfdmpc.sweep.grid import SEED_KEYS, GridPoint, claim_grid
 
 SCENARIO_FILE = "scenario.toml"
 SUMMARY_FILE = "summary.json"
@@ -36,6 +36,7 @@ class SweepRun:
     point: GridPoint
     run_dir: Path
     rel_dir: str  # run_dir relative to the sweep directory, e.g. "paper-9ms/w1e3_s1"
+    seed: int = 0  # the sweep seed: 0 is the scenario as given, k > 0 adds k to SEED_KEYS
 
     @property
     def mode(self) -> str:
@@ -46,8 +47,27 @@ class SweepRun:
         return self.scenario.controlled_steps
 
 
-def plan_sweep(bases: list[Scenario], out_dir: Path, grid: list[GridPoint]) -> list[SweepRun]:
-    """The runs of ``grid`` for every base scenario, under ``out_dir/<scenario>/<point>``."""
+def seeded(scenario: Scenario, seed: int) -> Scenario:
+    """``scenario`` with ``seed`` added to every seed of :data:`SEED_KEYS` (0: unchanged)."""
+    if seed == 0:
+        return scenario
+    data = scenario.model_dump()
+    sets = []
+    for key in SEED_KEYS:
+        node = data
+        for part in key.split("."):
+            node = node[part]
+        sets.append(f"{key}={int(node) + seed}")
+    return with_overrides(scenario, sets)
+
+
+def plan_sweep(bases: list[Scenario], out_dir: Path, grid: list[GridPoint],
+               seeds: int = 1) -> list[SweepRun]:
+    """The runs of ``grid`` for every base scenario, under ``out_dir/<scenario>/<point>``;
+    with ``seeds`` = K > 1 the claim points (:func:`claim_grid`) of ``grid`` also run with
+    sweep seeds 1..K−1, under ``out_dir/<scenario>/seed<k>/<point>``."""
+    if seeds < 1:
+        raise ScenarioError(f"sweep: seeds = {seeds} is out of range (allowed: ≥ 1)")
     names = [b.name for b in bases]
     dupes = sorted({n for n in names if names.count(n) > 1})
     if dupes:
@@ -59,6 +79,13 @@ def plan_sweep(bases: list[Scenario], out_dir: Path, grid: list[GridPoint]) -> l
             scenario = with_overrides(base, [f"control.w={point.w!r}", f"control.s={point.s!r}"])
             rel = f"{base.name}/{point.name}"
             runs.append(SweepRun(scenario, point, Path(out_dir) / rel, rel))
+        claims = [p for p in claim_grid() if p in grid]
+        for k in range(1, seeds):
+            for point in claims:
+                scenario = seeded(with_overrides(
+                    base, [f"control.w={point.w!r}", f"control.s={point.s!r}"]), k)
+                rel = f"{base.name}/seed{k}/{point.name}"
+                runs.append(SweepRun(scenario, point, Path(out_dir) / rel, rel, k))
     return runs
 
 

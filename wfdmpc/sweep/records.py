@@ -12,7 +12,8 @@ from typing import Any
 # Keys of every record, in this order (the brief's table plus where the run lives).
 RECORD_KEYS: tuple[str, ...] = (
     "scenario", "u_inf", "w", "s", "mode", "rms_tracking_error_W", "dF_N", "eF_N", "dF_norm",
-    "eF_norm", "del_m4_N", "del_m10_N", "steps", "run_dir", "wall_s")
+    "eF_norm", "del_m4_N", "del_m10_N", "steps", "run_dir", "wall_s", "seed",
+    "u_estimate_rms_error_mps_max", "estimator_rejections_total")
 
 
 @dataclass(frozen=True)
@@ -26,6 +27,7 @@ class FinishedRun:
     mode: str
     run_dir: str  # relative to the sweep directory
     summary: dict[str, Any]
+    seed: int = 0  # the sweep seed (0: the scenario as given)
 
 
 def _ratio(value: float | None, base: float | None) -> float | None:
@@ -35,19 +37,19 @@ def _ratio(value: float | None, base: float | None) -> float | None:
 
 
 def sweep_records(runs: Iterable[FinishedRun]) -> list[dict[str, Any]]:
-    """One record per run; ``dF_norm = dF_N / dF_N(w = 0)`` of the same scenario and mode.
+    """One record per run; ``dF_norm = dF_N / dF_N(w = 0)`` of the same scenario, mode and seed.
 
     The w = 0 run's own ``dF_norm`` and ``eF_norm`` are exactly 1. Without a w = 0 run in the
     scenario, the normalised values are None (JSON null).
     """
     runs = list(runs)
-    base: dict[tuple[str, str], dict[str, Any]] = {}
+    base: dict[tuple[str, str, int], dict[str, Any]] = {}
     for run in runs:
         if run.w == 0:
-            base.setdefault((run.scenario, run.mode), run.summary)
+            base.setdefault((run.scenario, run.mode, run.seed), run.summary)
     records = []
     for run in runs:
-        ref = base.get((run.scenario, run.mode), {})
+        ref = base.get((run.scenario, run.mode, run.seed), {})
         sm = run.summary
         records.append({
             "scenario": run.scenario, "u_inf": run.u_inf_ms, "w": run.w, "s": run.s,
@@ -58,5 +60,8 @@ def sweep_records(runs: Iterable[FinishedRun]) -> list[dict[str, Any]]:
             "eF_norm": _ratio(sm.get("eF_N"), ref.get("eF_N")),
             "del_m4_N": sm.get("del_m4_N"), "del_m10_N": sm.get("del_m10_N"),
             "steps": sm.get("steps"), "run_dir": run.run_dir, "wall_s": sm.get("wall_s"),
+            "seed": run.seed,
+            "u_estimate_rms_error_mps_max": sm.get("u_estimate_rms_error_mps_max"),
+            "estimator_rejections_total": sm.get("estimator_rejections_total"),
         })
     return records

@@ -1,4 +1,4 @@
-"""Run a sweep: spin each distinct plant up once, then fan the runs out over J processes.
+"""Run a sweep: spin (and warm) each distinct plant up once, then fan the runs out over J processes.
 
 The runs go to a ``ProcessPoolExecutor`` of J ``spawn`` workers (:mod:`wfdmpc.sweep.worker`):
 each run loads ``RUN_DIR/scenario.toml`` and writes into ``RUN_DIR`` (its output to ``run.log``);
@@ -62,16 +62,19 @@ def check_mode_available(mode: str) -> None:
 
 
 def _pending_spinups(runs: list[SweepRun]) -> list[SweepRun]:
-    """One run per distinct plant configuration whose spin-up is not cached yet."""
+    """One run per distinct starting state (spin-up, and the protocol's warm-up when the
+    scenario has one) that is not cached yet."""
     from plant import cache_path
+    from wfdmpc.closedloop.warmup import warmup_cache_path
 
     seen, todo = set(), []
     for run in runs:
-        path = cache_path(run.scenario.plant)
+        sc = run.scenario
+        path = warmup_cache_path(sc) if sc.run.warmup_s > 0 else cache_path(sc.plant)
         if path in seen:
             continue
         seen.add(path)
-        if run.scenario.plant.time.spinup_s > 0 and not path.exists():
+        if (sc.plant.time.spinup_s > 0 or sc.run.warmup_s > 0) and not path.exists():
             todo.append(run)
     return todo
 
@@ -108,7 +111,7 @@ def run_sweep(runs: list[SweepRun], out_dir: Path, *, jobs: int | None = None,
     try:
         spin = _pending_spinups(todo)
         if spin:
-            bar.set_postfix_str(f"spinning up {len(spin)} plant(s)")
+            bar.set_postfix_str(f"spinning up / warming up {len(spin)} plant(s)")
             futures = {pool.submit(worker.spin_up, str(r.run_dir / SCENARIO_FILE)): r
                        for r in spin}
             for fut, run in futures.items():
@@ -151,7 +154,7 @@ def collect_records(runs: list[SweepRun], out_dir: Path) -> list[dict]:
             finished.append(FinishedRun(
                 scenario=run.scenario.name, u_inf_ms=run.scenario.plant.site.u_inf,
                 w=run.point.w, s=run.point.s, mode=run.mode, run_dir=run.rel_dir,
-                summary=summary))
+                summary=summary, seed=run.seed))
     records = sweep_records(finished)
     out = Path(out_dir) / SWEEP_FILE
     tmp = out.with_name(f".{out.name}.tmp{os.getpid()}")

@@ -13,12 +13,16 @@ from pathlib import Path
 
 
 def spin_up(scenario_path: str) -> str:
-    """Spin the scenario's plant up into the cache (no-op if cached); the cache file's path."""
-    from plant import cache_path, spun_up_farm
+    """Spin the scenario's plant up and run its warm-up into the caches (no-op if cached); the
+    path of the cache file the runs start from."""
+    from plant import cache_path
+    from wfdmpc.closedloop.warmup import starting_state, warmup_cache_path
     from wfdmpc.config import load_scenario
 
     scenario = load_scenario(scenario_path)
-    spun_up_farm(scenario.plant)
+    starting_state(scenario)
+    if scenario.run.warmup_s > 0:
+        return str(warmup_cache_path(scenario))
     return str(cache_path(scenario.plant))
 
 
