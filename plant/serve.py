@@ -17,6 +17,7 @@ import numpy as np
 
 from wfdmpc.bus.endpoint import Endpoint, Liveness, Received
 from wfdmpc.bus.schema import AdmmDone, Command, Control, Kind, Measurement, Setpoint
+from wfdmpc.closedloop.flowfile import write_end_flow
 from wfdmpc.closedloop.loop import SUMMARY_EVERY_STEPS, History
 from wfdmpc.closedloop.series import RUN_SERIES
 from wfdmpc.closedloop.summary import run_summary
@@ -191,6 +192,8 @@ def run_plant_server(ctx: RoleContext, start_now: bool = False) -> int:
                     write_json_atomic(run_dir / "summary.json", _summary(
                         meta, history, server, time.perf_counter() - wall0, "incomplete"))
             status = "complete" if history.steps == sc.controlled_steps else "incomplete"
+            if status == "complete":
+                write_end_flow(server.farm, run_dir)
         except BaseException:
             status = "failed"
             raise

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from wfdmpc.closedloop.flowfile import write_end_flow
 from wfdmpc.closedloop.series import RUN_SERIES
 from wfdmpc.closedloop.summary import run_summary
 from wfdmpc.config import Scenario, scenario_to_toml
@@ -128,6 +129,7 @@ def run_closed_loop(scenario: Scenario, out_dir: Path, *, mode: str | None = Non
                 write_json_atomic(out_dir / "summary.json", _with_rejections(run_summary(
                     meta, history, params, time.perf_counter() - wall0, "incomplete"), observer))
         status = "complete"
+        write_end_flow(farm, out_dir)  # the report's flow figure: the field the run ended in
     except BaseException:
         status = "failed"
         raise
