@@ -26,6 +26,7 @@ from plant.flow import FlowSolver, StepStats
 from plant.grid import Grid
 from plant.inflow import InflowTurbulence
 from plant.mixing import mixing_length_m
+from plant.rotor import RotorTurbines, greedy_ct_prime
 
 if TYPE_CHECKING:
     from wfdmpc.config import PlantConfig
@@ -88,6 +89,11 @@ class WindFarm:
             self.inflow = InflowTurbulence(self.grid.y_m, site.u_inf, site.turbulence_intensity,
                                            site.turbulence_time_s, site.turbulence_length_m,
                                            site.turbulence_seed, tc.h)
+        self.rotor = None  # the paper's turbine (plant.rotor) instead of the C'_T lag
+        if turb.model == "rotor":
+            self.rotor = RotorTurbines(turb.rotor, self.n_turbines, self.kappa_P,
+                                       turb.diameter / 2, turb.rated_power_W, tc.h)
+        self._rotor_power_W: np.ndarray | None = None  # the rotor's power over the last step
         self.time_s = 0.0
         self.unknowns = self.grid.unknowns
         self.ct_applied = np.full(self.n_turbines, turb.ct_initial)
@@ -153,8 +159,9 @@ class WindFarm:
     def _u_inflow_ms(self) -> float:
         return float(np.mean(self.flow.u[1, 1:-1]))
 
-    def _measurement(self, sample: RotorSample) -> PlantMeasurement:
-        power = self.rotors.power_W(sample, self.ct_applied)
+    def _measurement(self, sample: RotorSample,
+                     power_W: np.ndarray | None = None) -> PlantMeasurement:
+        power = self.rotors.power_W(sample, self.ct_applied) if power_W is None else power_W
         return PlantMeasurement(
             time_s=self.time_s,
             power_W=rated_cap_W(power, self.config.turbines.rated_power_W),
@@ -163,11 +170,26 @@ class WindFarm:
             U_disk_ms=sample.U_disk_ms, u_inflow_ms=self._u_inflow_ms())
 
     def step_ct(self, ct_command: np.ndarray | float) -> PlantMeasurement:
-        """One step of h with C'_T command(s) ``ct_command`` (dimensionless, ≥ 0)."""
+        """One step of h with C'_T command(s) ``ct_command`` (dimensionless, ≥ 0); a rotor
+        turbine is given the power of that command, ``κ_P c U_disk³``, as its setpoint."""
         c = self._vector(ct_command, "ct_command", "")
+        if self.rotor is not None:
+            return self._step_rotor(self.kappa_P * c * self._sample().mean_U3, c)
         self.ct_command = c.copy()
         self.ct_applied = self.lag_a * self.ct_applied + (1.0 - self.lag_a) * c
         sample = self._sample()
+        return self._advance(sample)
+
+    def _step_rotor(self, power_setpoint_W: np.ndarray, ct_command: np.ndarray) -> PlantMeasurement:
+        assert self.rotor is not None
+        sample = self._sample()
+        self.ct_command = ct_command.copy()
+        power, self.ct_applied = self.rotor.step(power_setpoint_W, sample.U_disk_ms)
+        return self._advance(sample, power)
+
+    def _advance(self, sample: RotorSample,
+                 power_W: np.ndarray | None = None) -> PlantMeasurement:
+        """Rotor forces from ``sample`` and the applied C'_T, then the flow over h."""
         force = self.rotors.force_field(sample, self.ct_applied)
         if self.inflow is not None:
             self.inflow.advance()
@@ -178,7 +200,9 @@ class WindFarm:
         relax = self.config.numerics.first_step_relaxation if self.time_s == 0.0 else 1.0
         self.last_stats = self.flow.step(force, u_in, self.config.site.v_inf, relax)
         self.time_s += self.h_s
-        return self._measurement(sample)  # the step's power: start-of-step speeds, applied ĉ
+        self._rotor_power_W = power_W
+        # the step's power: start-of-step speeds, applied ĉ (or the rotor's own power)
+        return self._measurement(sample, power_W)
 
     def ct_command_from_power(self, power_setpoint_W: np.ndarray | float) -> np.ndarray:
         """Turbine-level conversion of P* (W) into a C'_T command, with each rotor's own U_disk."""
@@ -189,16 +213,22 @@ class WindFarm:
 
     def step_power(self, power_setpoint_W: np.ndarray | float) -> PlantMeasurement:
         """One step with power setpoints P* (W) through the turbine-level controller."""
+        if self.rotor is not None:
+            P = self._vector(power_setpoint_W, "power_setpoint_W", "W")
+            return self._step_rotor(P, self.ct_command_from_power(P))
         return self.step_ct(self.ct_command_from_power(power_setpoint_W))
 
     def measure(self) -> PlantMeasurement:
-        """The current state as a measurement (power at the applied C'_T), no step."""
-        return self._measurement(self._sample())
+        """The current state as a measurement (power at the applied C'_T, or the rotor's power
+        over the last step), no step."""
+        return self._measurement(self._sample(), self._rotor_power_W)
 
     def available_power_W(self) -> np.ndarray:
-        """Greedy power now: ``κ_P U_disk³ ct_max``, rated-capped (W), shape (N,)."""
+        """Greedy power now: ``κ_P U_disk³ ct_max`` (a rotor turbine: its greedy C'_T instead
+        of ct_max), rated-capped (W), shape (N,)."""
         t = self.config.turbines
-        P = self.kappa_P * self._sample().mean_U3 * t.ct_max
+        ct = t.ct_max if self.rotor is None else min(t.ct_max, greedy_ct_prime())
+        P = self.kappa_P * self._sample().mean_U3 * ct
         return rated_cap_W(P, t.rated_power_W)
 
     # --- state -------------------------------------------------------------------------------
@@ -209,6 +239,10 @@ class WindFarm:
                 "ct_command": self.ct_command.copy()}
         if self.inflow is not None:
             snap.update(self.inflow.state())
+        if self.rotor is not None:
+            snap.update(self.rotor.state())
+            snap["rotor_power"] = (np.zeros(self.n_turbines) if self._rotor_power_W is None
+                                   else self._rotor_power_W.copy())
         return snap
 
     def restore(self, snap: dict[str, np.ndarray]) -> None:
@@ -228,3 +262,6 @@ class WindFarm:
         self.ct_command = np.array(snap["ct_command"], dtype=float)
         if self.inflow is not None:
             self.inflow.set_state(snap)
+        if self.rotor is not None:
+            self.rotor.set_state(snap)
+            self._rotor_power_W = np.array(snap["rotor_power"], dtype=float)

@@ -12,6 +12,7 @@ from pydantic import model_validator
 
 from wfdmpc.config.ambient import AmbientConfig
 from wfdmpc.config.base import Section, field
+from wfdmpc.config.rotor import RotorConfig
 
 
 def nearest_node(coord_m: float, spacing_m: float, count: int) -> int:
@@ -92,6 +93,13 @@ class TurbinesConfig(Section):
                               le=10.0)
     tau_s: float = field(5.0, doc="first-order lag of the applied C'_T behind the command",
                          unit="s", ge=0.0, le=600.0)
+    model: Literal["lag", "rotor"] = field(
+        "lag", doc="turbine-level model: 'lag' (P* turned into C'_T with the rotor's own speed, "
+        "applied through the first-order lag tau_s; the controller's own model) or 'rotor' (the "
+        "paper's Fig. 2: single-mass drive train, torque and pitch control, C'_T from (λ, β) "
+        "tables of the NREL 5-MW rotor; [plant.turbines.rotor])")
+    rotor: RotorConfig = field(default_factory=RotorConfig,
+                               doc="the rotor turbine model (model = 'rotor')")
 
     @model_validator(mode="after")
     def _consistent(self) -> TurbinesConfig:

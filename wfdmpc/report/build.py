@@ -78,11 +78,14 @@ class _Builder:
             self.note(f"No flow-field figure: {run.run_dir} has no scenario.toml to rebuild the "
                       "spun-up farm from.")
             return
+        from wfdmpc.closedloop.flowfile import read_end_flow
         from wfdmpc.report.fig_flow import flow_field_figure
 
-        self.figure(f"{stem}-flow", f"{run.scenario.name}: flow field after spin-up, turbines "
+        end = read_end_flow(run.run_dir)
+        when = (f"at the end of {run.label}" if end is not None else "after spin-up")
+        self.figure(f"{stem}-flow", f"{run.scenario.name}: flow field {when}, turbines "
                     "numbered WT1… (cf. paper Fig. 4)",
-                    lambda p: flow_field_figure(run.scenario, p))
+                    lambda p: flow_field_figure(run.scenario, p, end))
 
     def signals_figure(self, stem: str, run: RunData, name: str) -> None:
         self.figure(f"{stem}-signals", f"{name}: inflow speed, power command and reference, "

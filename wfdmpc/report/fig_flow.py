@@ -1,4 +1,4 @@
-"""The flow field of the spun-up farm with numbered rotors (paper Fig. 4)."""
+"""The flow field of a run (at its end, or the spun-up farm) with numbered rotors (Fig. 4)."""
 
 from __future__ import annotations
 
@@ -12,18 +12,27 @@ from wfdmpc.config import Scenario
 from wfdmpc.report.style import REPRESENTATIVE, save
 
 
-def flow_field_figure(scenario: Scenario, path: Path) -> Path:
-    """u (m/s) over the domain after the scenario's spin-up, rotors as lines, WT numbers.
+def flow_field_figure(scenario: Scenario, path: Path,
+                      end_flow: dict[str, np.ndarray] | None = None) -> Path:
+    """u (m/s) over the domain, rotors as lines, WT numbers.
 
-    The farm comes from :func:`plant.spun_up_farm`, i.e. from the spin-up cache when the run
-    (or its sweep) created it; otherwise the spin-up is computed here.
+    ``end_flow``: a run's ``flow_end.npz`` arrays (:mod:`wfdmpc.closedloop.flowfile`), the
+    field the run ended in; without it the farm comes from :func:`plant.spun_up_farm`, i.e.
+    from the spin-up cache when the run (or its sweep) created it, else computed here.
     """
-    from plant import spun_up_farm
-
-    farm = spun_up_farm(scenario.plant)
     turbines = scenario.plant.turbines
+    if end_flow is not None:
+        x_u, y_m, u_full = end_flow["x_u_m"], end_flow["y_u_m"], end_flow["u_ms"]
+        state = f"at t = {float(end_flow['time_s']):g} s, the end of the run"
+    else:
+        from plant import spun_up_farm
+
+        farm = spun_up_farm(scenario.plant)
+        x_u, y_m, u_full = farm.x_u, farm.y_u, farm.u_ms
+        state = (f"after {scenario.plant.time.spinup_s:g} s of spin-up at C'_T = "
+                 f"{turbines.ct_initial:g}")
     # column 0 of u is a dummy copy of the inflow column (see plant.grid); leave it out
-    x_m, y_m, u = farm.x_u[1:], farm.y_u, farm.u_ms[1:, :]
+    x_m, u = x_u[1:], u_full[1:, :]
     mesh = scenario.plant.mesh
     aspect = mesh.Ly / mesh.Lx
     width = 11.0
@@ -52,8 +61,7 @@ def flow_field_figure(scenario: Scenario, path: Path) -> Path:
     ax.set_xlabel("x along the flow (m)")
     ax.set_ylabel("y across the flow (m)")
     ax.grid(False)
-    ax.set_title(f"{scenario.name}: streamwise velocity u after {scenario.plant.time.spinup_s:g} s"
-                 f" of spin-up at C'_T = {turbines.ct_initial:g}\n{n} turbines (black: rotor "
+    ax.set_title(f"{scenario.name}: streamwise velocity u {state}\n{n} turbines (black: rotor "
                  f"discs, D = {turbines.diameter:g} m), inflow {scenario.plant.site.u_inf:g} m/s "
                  "from the left")
     return save(fig, path)
