@@ -101,8 +101,9 @@ def judge(records: list[dict]) -> list[dict[str, Any]]:
             row["c_holds"] = max(s1, key=lambda w: s1[w]) == 1e4
         errs = [r.get("u_estimate_rms_error_mps_max") for r in records
                 if (r["scenario"], r["mode"]) == (scenario, mode)]
-        if errs and all(e is not None for e in errs):
-            row["d_worst_u_error_mps"] = max(float(e) for e in errs)
+        known = [float(e) for e in errs if e is not None]
+        if errs and len(known) == len(errs):
+            row["d_worst_u_error_mps"] = max(known)
             row["d_holds"] = row["d_worst_u_error_mps"] <= U_ERROR_LIMIT_MPS
         out.append(row)
     return out

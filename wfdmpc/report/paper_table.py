@@ -13,6 +13,7 @@ import shlex
 from pathlib import Path
 from typing import Any
 
+from wfdmpc.report.claims import claims_markdown
 from wfdmpc.sweep.grid import W_FOR_S, format_weight
 
 # u_inf (m/s) -> s -> (eF change %, dF change %) against w = 1e3, s = 1 (the paper's numbers)
@@ -21,8 +22,9 @@ PAPER_CHANGES_PCT: dict[float, dict[float, tuple[float, float]]] = {
     12.0: {0.75: (-39.0, 2.0), 0.5: (-50.0, 5.0)},
 }
 PAPER_WINDOW_S = 900.0
-TABLE_KEYS = ("scenario", "u_inf", "w", "s", "mode", "rms_tracking_error_W", "dF_N", "eF_N",
-              "dF_norm", "eF_norm", "del_m4_N", "steps")
+TABLE_KEYS = ("scenario", "u_inf", "w", "s", "mode", "seed", "rms_tracking_error_W", "dF_N",
+              "eF_N", "dF_norm", "eF_norm", "del_m4_N", "steps", "u_estimate_rms_error_mps_max",
+              "estimator_rejections_total")
 SWEEP_JSON = "paper-sweep.json"
 COMPARISON_MD = "paper-comparison.md"
 
@@ -78,7 +80,10 @@ def load_equalisation_rows(records: list[dict]) -> list[dict[str, Any]]:
 
 def comparison_markdown(records: list[dict], sweep_dir: Path, results_dir: Path,
                         sweep_command: str | None) -> str:
-    """The Markdown text of ``paper-comparison.md`` (pure: from the records)."""
+    """The Markdown text of ``paper-comparison.md`` (pure: from the records).
+
+    The claims are judged on the means over the sweep's seeds; the two tables after them are
+    those of the scenario as given (sweep seed 0), one realisation per point."""
     report_cmd = shlex.join(["wfdmpc", "report", str(sweep_dir), "--paper-table",
                              str(results_dir)])
     lines = ["# wfdmpc against the paper (Zhong et al., load equalisation in waked farms)", ""]
@@ -91,7 +96,10 @@ def comparison_markdown(records: list[dict], sweep_dir: Path, results_dir: Path,
         lines += [f"**Note:** these runs have {', '.join(map(str, steps))} controlled steps; the "
                   f"paper's window is {PAPER_WINDOW_S:g} s. Short windows are smoke tests, not "
                   "the paper's experiment.", ""]
-    lines += ["## Load equalisation at w = 1e3: changes against s = 1", "",
+    lines += claims_markdown(records)
+    lines.append("")
+    records = [r for r in records if not r.get("seed")]  # seed 0: every point of the grid
+    lines += ["## Load equalisation at w = 1e3: changes against s = 1 (seed 0)", "",
               "Paper: eF −33 % / −41 % at 9 m/s and −39 % / −50 % at 12 m/s for s = 0.75 / 0.5, "
               "while dF rises by only +2 % / +5 %.", "",
               "| scenario | mode | u_inf (m/s) | s | eF change (ours) | eF change (paper) | "
@@ -102,7 +110,7 @@ def comparison_markdown(records: list[dict], sweep_dir: Path, results_dir: Path,
             f"| {row['scenario']} | {row['mode']} | {row['u_inf']:g} | {row['s']:g} | "
             f"{_fmt_pct(row['eF_change_pct'])} | {_fmt_pct(row['paper_eF_change_pct'])} | "
             f"{_fmt_pct(row['dF_change_pct'])} | {_fmt_pct(row['paper_dF_change_pct'])} |")
-    lines += ["", "## RMS power-tracking error per run", "",
+    lines += ["", "## RMS power-tracking error per run (seed 0)", "",
               "Paper: with s = 1, w ≤ 1e3 track alike and w = 1e4 gives a large tracking error; "
               "lowering s at w = 1e3 does not worsen tracking.", "",
               "| scenario | mode | w | s | RMS error (MW) | RMS / RMS(w = 1e3, s = 1) | "
