@@ -22,12 +22,12 @@ from wfdmpc.launch.role import (
 
 
 def run_reference(ctx: RoleContext) -> int:
-    from wfdmpc.closedloop.warmup import starting_state
+    from wfdmpc.closedloop.warmup import start_available_power_W
     from wfdmpc.signals import GridReference
 
     sc = ctx.scenario
     h, M = sc.plant.time.h, sc.control.horizon
-    available_W = starting_state(sc).available_power_W
+    available_W = start_available_power_W(sc)
     reference = GridReference.for_scenario(sc, available_W)
     stop = StopFlag()
     published = 0

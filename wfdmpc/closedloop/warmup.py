@@ -148,15 +148,36 @@ def starting_state(scenario: Scenario, cache_dir: Path | None = None) -> StartSt
     return start
 
 
+def _cached_arrays(scenario: Scenario, cache_dir: Path | None) -> dict[str, np.ndarray]:
+    """The warm-up cache's arrays (built first if missing), without building a farm from them:
+    what a role that needs only a part of the starting state reads."""
+    path = warmup_cache_path(scenario, cache_dir)
+    arrays = _read(path, warmup_key(scenario)) if path.exists() else None
+    if arrays is None:
+        starting_state(scenario, cache_dir)  # builds and caches it (the launcher normally has)
+        arrays = _read(path, warmup_key(scenario))
+    if arrays is None:
+        raise OSError(f"the warm-up cache {path} cannot be written or read")
+    return arrays
+
+
+def start_available_power_W(scenario: Scenario, cache_dir: Path | None = None) -> float:
+    """The available power the scenario's reference is built from (W), as :func:`starting_state`
+    gives it, but read from the warm-up cache without restoring a farm (the reference role)."""
+    if scenario.run.warmup_s == 0:
+        return starting_state(scenario, cache_dir).available_power_W
+    return float(_cached_arrays(scenario, cache_dir)["available_power_W"])
+
+
 def restore_estimator(scenario: Scenario, turbine: int, estimator: TurbineEstimator,
                       cache_dir: Path | None = None) -> bool:
     """A distributed agent's start-up: put turbine ``turbine``'s filter where the warm-up left
     it. False (filter untouched) when the scenario has no warm-up; the launcher builds the cache
-    before it starts the roles, so an agent only reads it."""
+    before it starts the roles, so an agent only reads its own filter's arrays."""
     if scenario.run.warmup_s == 0:
         return False
-    state = starting_state(scenario, cache_dir).observer_state
-    if state is None:
+    state = _prefixed(_cached_arrays(scenario, cache_dir), _OBSERVER)
+    if not state:
         return False
     estimator.set_state({k: v[turbine] for k, v in state.items()})
     return True
