@@ -54,3 +54,18 @@ def test_claims_are_judged_on_the_means_over_seeds() -> None:
     assert row["b_dF_change_pct"][0] == pytest.approx(100 * (9.5 / 9 - 1))
     assert row["b_holds"] and row["c_holds"]
     assert row["d_worst_u_error_mps"] == 0.25 and not row["d_holds"]
+
+
+def test_ablation_table_has_a_row_per_configuration_and_scenario() -> None:
+    from wfdmpc.report.ablation import ablation_markdown, ablation_rows
+
+    def recs(scale: float) -> list[dict]:
+        return sweep_records([_run(0.0, 1.0, 0, 10, 10, 1), _run(1e3, 1.0, 0, 9 * scale, 8, 1),
+                              _run(1e3, 0.5, 0, 9, 4 * scale, 1), _run(1e4, 1.0, 0, 8, 8, 2)])
+
+    rows = ablation_rows(recs(1.0), {"inflow": recs(1.5)})
+    assert [r["configuration"] for r in rows] == ["final", "inflow"]
+    assert rows[0]["claims"]["a_dF_change_pct"][0] == pytest.approx(-10.0)
+    assert rows[1]["claims"]["a_dF_change_pct"][0] == pytest.approx(35.0)
+    text = ablation_markdown(rows, {"inflow": "plant.site.turbulence_model=inflow"}, {})
+    assert "| p | final | -10.0 % |" in text and "| p | inflow | +35.0 % |" in text
