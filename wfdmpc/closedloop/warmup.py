@@ -37,7 +37,7 @@ from wfdmpc.estimator import TurbineEstimator
 from wfdmpc.signals import GridReference
 
 # Bump when the warm-up's controller or what it snapshots changes: it invalidates the caches.
-WARMUP_VERSION = "warmup-1"
+WARMUP_VERSION = "warmup-2"  # 2: adaptive filter with relative noise and the shape state
 _PLANT, _OBSERVER, _SENSORS = "plant.", "observer.", "sensors."
 
 

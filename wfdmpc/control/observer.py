@@ -19,6 +19,9 @@ from wfdmpc.estimator import EstimatorSettings, TurbineEstimator
 from wfdmpc.qp.instance import QPParameters
 
 OBSERVERS = ("kalman", "measured")
+# ρ (thrust's square-mean over power's cube-mean rotor speed) drifts as wakes move: ~1 % per
+# 100 steps
+SHAPE_WALK = 1e-3
 
 
 class Observer(Protocol):
@@ -36,13 +39,21 @@ def estimator_settings(scenario: Scenario) -> EstimatorSettings:
     p_typ = t.powerscale * 0.5 * scenario.plant.site.rho * area * u**3
     f_typ = 0.5 * scenario.plant.site.rho * area * u**2
     adaptive = scenario.control.estimator_variant == "adaptive"
-    return EstimatorSettings(
+    if adaptive:  # the sensors' noise is relative: so is the filter's (absolute floors only)
+        return EstimatorSettings(
+            measurements=tuple(scenario.control.estimator_measurements),
+            power_noise_W=max(1e-3 * s.power_noise_rel * p_typ, 1e3),
+            thrust_noise_N=max(1e-3 * s.thrust_noise_rel * f_typ, 1e2),
+            power_noise_rel=s.power_noise_rel, thrust_noise_rel=s.thrust_noise_rel,
+            ct_noise=max(s.ct_noise, 0.005), U_noise_ms=max(s.speed_noise_ms, 0.05),
+            adaptive=True, gate_recovery_steps=3, shape_walk=SHAPE_WALK,
+            rated_power_W=t.rated_power_W if t.rated_power_W > 0 else None)
+    return EstimatorSettings(  # the first release's filter
         measurements=tuple(scenario.control.estimator_measurements),
         power_noise_W=max(s.power_noise_rel * p_typ, 1e3),
         thrust_noise_N=max(s.thrust_noise_rel * f_typ, 1e2),
         ct_noise=max(s.ct_noise, 0.005), U_noise_ms=max(s.speed_noise_ms, 0.05),
-        adaptive=adaptive, gate_recovery_steps=3 if adaptive else None,
-        rated_power_W=t.rated_power_W if adaptive and t.rated_power_W > 0 else None)
+        adaptive=False, gate_recovery_steps=None, rated_power_W=None)
 
 
 def readings_for(settings: EstimatorSettings, power_W: float, thrust_N: float,

@@ -23,6 +23,16 @@ class EstimatorSettings:
         gating (default 1e-3).
     sigma_alpha (in (0, 1], default 0.5), sigma_beta (≥ 0, default 2), sigma_kappa (default 0):
         Merwe scaled sigma points.
+    power_noise_rel, thrust_noise_rel (≥ 0, default 0): noise proportional to the reading, as
+        the sensors make it; the standard deviation used is ``sqrt((rel·ẑ)² + absolute²)`` with
+        ẑ the predicted reading, so a derated turbine's small readings keep their weight (with
+        only an absolute level set from a typical reading, a turbine at C'_T = 0.2 learns U from
+        a sample ten times less than it could).
+    shape_walk (≥ 0, default 0): with > 0 a third state ρ, the ratio of the rotor's
+        square-mean speed (what thrust sees) to its cube-mean speed U (what power sees),
+        ``F = κ_F ĉ (ρ U)²``, a random walk of this standard deviation per step; power then
+        sets U and thrust ρ, so thrust no longer biases U across a wake's shear, and a capped
+        turbine keeps learning U from its thrust with the last ρ (0: no such state, ρ = 1).
     adaptive (default True): innovation-based adaptation of the U random walk (covariance
         matching, Mohamed & Schwarz 1999): ``C_ν ← (1 − λ) C_ν + λ ν νᵀ``, ``Q_U = [K C_ν Kᵀ]_UU``
         clipped to [U_walk_ms², U_walk_max_ms²]; False keeps Q fixed (the first release).
@@ -49,6 +59,9 @@ class EstimatorSettings:
     sigma_alpha: float = 0.5
     sigma_beta: float = 2.0
     sigma_kappa: float = 0.0
+    power_noise_rel: float = 0.0
+    thrust_noise_rel: float = 0.0
+    shape_walk: float = 0.0
     adaptive: bool = True
     adapt_forgetting: float = 0.05
     U_walk_max_ms: float = 1.5
@@ -75,6 +88,14 @@ class EstimatorSettings:
         if not 0 < self.sigma_alpha <= 1:
             raise ValueError(f"EstimatorSettings.sigma_alpha = {self.sigma_alpha!r} is out of "
                              "range (allowed: (0, 1])")
+        if not (math.isfinite(self.shape_walk) and 0 <= self.shape_walk <= 0.1):
+            raise ValueError(f"EstimatorSettings.shape_walk = {self.shape_walk!r} is out of "
+                             "range (allowed: [0, 0.1])")
+        for name in ("power_noise_rel", "thrust_noise_rel"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and 0 <= value < 1):
+                raise ValueError(f"EstimatorSettings.{name} = {value!r} is out of range "
+                                 "(allowed: [0, 1))")
         if not 0 < self.adapt_forgetting <= 1:
             raise ValueError(f"EstimatorSettings.adapt_forgetting = {self.adapt_forgetting!r} is "
                              "out of range (allowed: (0, 1])")

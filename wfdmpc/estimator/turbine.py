@@ -27,6 +27,7 @@ from wfdmpc.estimator.settings import EstimatorSettings
 from wfdmpc.qp.instance import QPParameters
 
 _UNIT = 1e6  # W -> MW and N -> MN inside the filter
+SHAPE_VAR0 = 1e-4  # initial variance of ρ (its spread across wakes is a few per cent)
 
 
 @dataclass(frozen=True)
@@ -62,26 +63,34 @@ class TurbineEstimator:
         sd = {"power": s.power_noise_W / _UNIT, "thrust": s.thrust_noise_N / _UNIT,
               "ct_applied": s.ct_noise, "U_disk": s.U_noise_ms}
         self.R = np.diag([sd[m] ** 2 for m in self.meas])
-        self.Q = np.diag([s.U_walk_ms**2, s.ct_process**2])
+        rel = {"power": s.power_noise_rel, "thrust": s.thrust_noise_rel}
+        self.R_rel = np.array([rel.get(m, 0.0) for m in self.meas])  # share of the reading
+        self.shape = s.shape_walk > 0  # third state ρ (see EstimatorSettings.shape_walk)
+        self.dim_x = 3 if self.shape else 2
+        self.Q = np.diag([s.U_walk_ms**2, s.ct_process**2] + ([s.shape_walk**2] if self.shape
+                                                               else []))
         self.gate = (None if s.gate_probability is None
                      else float(chi2.ppf(1.0 - s.gate_probability, df=len(self.meas))))
-        points = MerweScaledSigmaPoints(2, alpha=s.sigma_alpha, beta=s.sigma_beta,
+        points = MerweScaledSigmaPoints(self.dim_x, alpha=s.sigma_alpha, beta=s.sigma_beta,
                                         kappa=s.sigma_kappa)
-        self.ukf = UnscentedKalmanFilter(dim_x=2, dim_z=len(self.meas), dt=params.h_s,
+        self.ukf = UnscentedKalmanFilter(dim_x=self.dim_x, dim_z=len(self.meas), dt=params.h_s,
                                          hx=self._hx, fx=self._fx, points=points)
         self.reset(U0, ct0)
 
     # -- model ------------------------------------------------------------------------------
     def _fx(self, x: np.ndarray, dt: float, ct_command: float = 0.0) -> np.ndarray:
         del dt  # one step of h; the lag pole already holds h
-        return np.array([x[0], self.a * x[1] + (1.0 - self.a) * ct_command])
+        out = x.copy()
+        out[1] = self.a * x[1] + (1.0 - self.a) * ct_command
+        return out
 
     def _hx(self, x: np.ndarray) -> np.ndarray:
-        U, c = x
+        U, c = x[0], x[1]
+        rho = x[2] if self.shape else 1.0
         power = self.kP * U**3 * c
         if self.P_cap is not None:
             power = min(power, self.P_cap)
-        values = {"power": power, "thrust": self.kF * U**2 * c,
+        values = {"power": power, "thrust": self.kF * (rho * U) ** 2 * c,
                   "ct_applied": c, "U_disk": U}
         return np.array([values[m] for m in self.meas])
 
@@ -94,8 +103,9 @@ class TurbineEstimator:
         if not np.isfinite(ct0):
             raise ValueError(f"ct0 = {ct0!r} must be finite")
         s = self.settings
-        self.ukf.x = np.array([float(U0), float(ct0)])
-        self.ukf.P = np.diag([U_var or s.U_var0, ct_var or s.ct_var0])
+        self.ukf.x = np.array([float(U0), float(ct0)] + ([1.0] if self.shape else []))
+        self.ukf.P = np.diag([U_var or s.U_var0, ct_var or s.ct_var0]
+                             + ([SHAPE_VAR0] if self.shape else []))
         self.ukf.Q = self.Q.copy()
         self.ukf.R = self.R
         self.C_nu: np.ndarray | None = None  # recent innovation covariance (adaptive Q)
@@ -114,7 +124,8 @@ class TurbineEstimator:
         """Continue from :meth:`state` of a filter with the same settings; the rejection and
         step counters start again from 0 (they count the window that follows)."""
         nz = len(self.meas)
-        shapes = {"x": (2,), "P": (2, 2), "Q": (2, 2), "C_nu": (nz, nz)}
+        d = self.dim_x
+        shapes = {"x": (d,), "P": (d, d), "Q": (d, d), "C_nu": (nz, nz)}
         for key, shape in shapes.items():
             if np.shape(state[key]) != shape:
                 raise ValueError(f"estimator state {key!r} has shape {np.shape(state[key])}, "
@@ -151,7 +162,8 @@ class TurbineEstimator:
         ukf, s = self.ukf, self.settings
         ukf.predict(ct_command=float(ct_command))
         sigmas_h = np.array([self._hx(s) for s in ukf.sigmas_f])
-        zp, S = unscented_transform(sigmas_h, ukf.Wm, ukf.Wc, self.R)
+        R = self._R(np.dot(ukf.Wm, sigmas_h))
+        zp, S = unscented_transform(sigmas_h, ukf.Wm, ukf.Wc, R)
         innovation = z - zp
         nis = float(innovation @ np.linalg.solve(S, innovation))
         rejected = self.gate is not None and nis > self.gate
@@ -170,12 +182,18 @@ class TurbineEstimator:
             # keep filterpy's posterior consistent with the prior we keep
             ukf.x_post, ukf.P_post = ukf.x.copy(), ukf.P.copy()
         else:
-            ukf.update(z)
+            ukf.update(z, R=R)
             if s.adaptive:
                 self._adapt(innovation, S)
         ukf.P = 0.5 * (ukf.P + ukf.P.T)  # symmetric by construction, kept so numerically
         self.n_steps += 1
         return self._estimate(nis, rejected)
+
+    def _R(self, z_pred: np.ndarray) -> np.ndarray:
+        """Measurement covariance at predicted readings ``z_pred`` (filter units)."""
+        if not np.any(self.R_rel):
+            return self.R
+        return self.R + np.diag((self.R_rel * z_pred) ** 2)
 
     def _adapt(self, innovation: np.ndarray, S: np.ndarray) -> None:
         """Covariance matching of the U random walk: Q_U = [K C_ν Kᵀ]_UU, clipped (see module
@@ -187,7 +205,7 @@ class TurbineEstimator:
         K = self.ukf.K
         q_U = float(K[0] @ self.C_nu @ K[0])
         q_U = min(max(q_U, s.U_walk_ms**2), s.U_walk_max_ms**2)
-        self.ukf.Q = np.diag([q_U, s.ct_process**2])
+        self.ukf.Q = np.diag([q_U, s.ct_process**2] + ([s.shape_walk**2] if self.shape else []))
 
     @property
     def U_walk_ms(self) -> float:
@@ -195,16 +213,18 @@ class TurbineEstimator:
         return float(np.sqrt(self.ukf.Q[0, 0]))
 
     def _estimate(self, nis: float, rejected: bool) -> Estimate:
-        U, c = (float(v) for v in self.ukf.x)
-        P = self.ukf.P
+        U, c = float(self.ukf.x[0]), float(self.ukf.x[1])
+        rho = float(self.ukf.x[2]) if self.shape else 1.0
+        P = self.ukf.P[:2, :2]
         # power variance by linearisation: ∂P/∂U = 3 κ_P U² ĉ, ∂P/∂ĉ = κ_P U³
         grad = np.array([3.0 * self.kP * U**2 * c, self.kP * U**3]) * _UNIT
         return Estimate(U_ms=U, ct_filtered=c, U_var=float(P[0, 0]), ct_var=float(P[1, 1]),
-                        power_W=self.kP * U**3 * c * _UNIT, thrust_N=self.kF * U**2 * c * _UNIT,
+                        power_W=self.kP * U**3 * c * _UNIT,
+                        thrust_N=self.kF * (rho * U) ** 2 * c * _UNIT,
                         power_var_W2=float(grad @ P @ grad), nis=nis, rejected=bool(rejected),
                         n_rejected=self.n_rejected)
 
     @property
     def covariance(self) -> np.ndarray:
-        """Posterior covariance of [U (m/s), ĉ], shape (2, 2)."""
+        """Posterior covariance of [U (m/s), ĉ(, ρ)], shape (2, 2) or (3, 3)."""
         return self.ukf.P.copy()
