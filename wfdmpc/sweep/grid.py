@@ -13,9 +13,10 @@ S_SERIES: tuple[float, ...] = (1.0, 0.75, 0.5, 0.25, 0.0)  # split s at W_FOR_S 
 W_FOR_S: float = 1e3  # the fixed w of the s-series and of the paper's baseline (w = 1e3, s = 1)
 S_FOR_W: float = 1.0  # the fixed s of the w-series (the controller of Boersma et al. 2019)
 DEFAULT_SCENARIOS: tuple[str, ...] = ("paper-9ms", "paper-12ms")
-# The points the paper's claims rest on (issue 11): run with extra seeds, and in the ablation.
+# The points the paper's claims rest on (issue 11): run with extra seeds, and in the ablation;
+# in the order a short sweep needs them ((1e3, 0.75) is in no claim, only in the comparison).
 CLAIM_POINTS: tuple[tuple[float, float], ...] = (
-    (0.0, 1.0), (1e3, 1.0), (1e3, 0.75), (1e3, 0.5), (1e4, 1.0))
+    (0.0, 1.0), (1e3, 1.0), (1e3, 0.5), (1e4, 1.0), (1e3, 0.75))
 # Keys a sweep seed k adds k to: the turbulence field and the reference (and the sensor noise,
 # so that the realisations are independent).
 SEED_KEYS: tuple[str, ...] = ("plant.site.turbulence_seed", "reference.power_command.seed",
