@@ -94,8 +94,9 @@ def comparison_markdown(records: list[dict], sweep_dir: Path, results_dir: Path,
     steps = sorted({int(r.get("steps") or 0) for r in records})
     if any(st * 1.0 < PAPER_WINDOW_S for st in steps):
         lines += [f"**Note:** these runs have {', '.join(map(str, steps))} controlled steps; the "
-                  f"paper's window is {PAPER_WINDOW_S:g} s. Short windows are smoke tests, not "
-                  "the paper's experiment.", ""]
+                  f"paper's window is {PAPER_WINDOW_S:g} s. A shorter window measures the same "
+                  "trends with more spread between realisations (a few steps: a smoke test, "
+                  "not the paper's experiment).", ""]
     lines += claims_markdown(records)
     lines.append("")
     records = [r for r in records if not r.get("seed")]  # seed 0: every point of the grid
