@@ -11,6 +11,7 @@ import argparse
 
 from wfdmpc.bus.endpoint import Received
 from wfdmpc.bus.schema import Command, Control, Kind, Reference
+from wfdmpc.closedloop.warmup import start_available_power_W
 from wfdmpc.launch.role import (
     RoleContext,
     StopFlag,
@@ -19,12 +20,10 @@ from wfdmpc.launch.role import (
     role_context,
     write_role_report,
 )
+from wfdmpc.signals import GridReference
 
 
 def run_reference(ctx: RoleContext) -> int:
-    from wfdmpc.closedloop.warmup import start_available_power_W
-    from wfdmpc.signals import GridReference
-
     sc = ctx.scenario
     h, M = sc.plant.time.h, sc.control.horizon
     available_W = start_available_power_W(sc)

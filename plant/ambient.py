@@ -37,21 +37,21 @@ from wfdmpc.config.ambient import AmbientConfig
 COHERENCE_LENGTH_FACTOR = 0.12  # IEC 61400-1 Ed. 3, eq. B.14: the 0.12 Δy / L_c term
 
 
-def kaimal_spectrum(f_Hz: np.ndarray, sigma_ms: float, length_m: float,
-                    u_mean_ms: float) -> np.ndarray:
+def kaimal_spectrum(f_Hz: np.ndarray, sigma_mps: float, length_m: float,
+                    u_mean_mps: float) -> np.ndarray:
     """One-sided Kaimal spectrum S(f) ((m/s)²/Hz) of the longitudinal component (IEC B.12)."""
-    n = f_Hz * length_m / u_mean_ms
-    return sigma_ms**2 * (4.0 * length_m / u_mean_ms) / (1.0 + 6.0 * n) ** (5.0 / 3.0)
+    n = f_Hz * length_m / u_mean_mps
+    return sigma_mps**2 * (4.0 * length_m / u_mean_mps) / (1.0 + 6.0 * n) ** (5.0 / 3.0)
 
 
-def iec_coherence(dy_m: np.ndarray, f_Hz: float, u_mean_ms: float, decrement: float,
+def iec_coherence(dy_m: np.ndarray, f_Hz: float, u_mean_mps: float, decrement: float,
                   length_m: float) -> np.ndarray:
     """IEC exponential coherence (dimensionless) for separations ``dy_m`` at frequency f."""
-    return np.exp(-decrement * np.sqrt((f_Hz * dy_m / u_mean_ms) ** 2
+    return np.exp(-decrement * np.sqrt((f_Hz * dy_m / u_mean_mps) ** 2
                                        + (COHERENCE_LENGTH_FACTOR * dy_m / length_m) ** 2))
 
 
-def synthesise(y_m: np.ndarray, u_mean_ms: float, sigma_ms: float, cfg: AmbientConfig,
+def synthesise(y_m: np.ndarray, u_mean_mps: float, sigma_mps: float, cfg: AmbientConfig,
                h_s: float, seed: int) -> np.ndarray:
     """The periodic field ``g`` (m/s), shape (n_t, len(y_m)), n_t = round(period_s / h_s)."""
     n_t = max(round(cfg.period_s / h_s), 8)
@@ -59,14 +59,14 @@ def synthesise(y_m: np.ndarray, u_mean_ms: float, sigma_ms: float, cfg: AmbientC
     f = np.fft.rfftfreq(n_t, h_s)
     df = f[1]
     band = slice(1, n_t // 2)  # no mean, no Nyquist
-    S = kaimal_spectrum(f[band], sigma_ms, cfg.integral_length_m, u_mean_ms)
-    S *= sigma_ms**2 / (np.sum(S) * df)  # the resolved band carries σ²
+    S = kaimal_spectrum(f[band], sigma_mps, cfg.integral_length_m, u_mean_mps)
+    S *= sigma_mps**2 / (np.sum(S) * df)  # the resolved band carries σ²
     dy = np.abs(y_m[:, None] - y_m[None, :])
     rng = np.random.Generator(np.random.PCG64(seed))
     coeff = np.zeros((f.size, y_m.size), dtype=complex)
     jitter = 1e-10 * np.eye(y_m.size)  # coherence matrices are PSD; keep Cholesky defined
     for k, fk in enumerate(f[band], start=band.start):
-        chol = np.linalg.cholesky(iec_coherence(dy, fk, u_mean_ms, cfg.coherence_decrement,
+        chol = np.linalg.cholesky(iec_coherence(dy, fk, u_mean_mps, cfg.coherence_decrement,
                                                 cfg.coherence_length_m) + jitter)
         z = (rng.standard_normal(y_m.size) + 1j * rng.standard_normal(y_m.size)) / math.sqrt(2)
         # irfft(X)[t] = (1/n)(... + 2 Re X_k e^{iωt}); E|X_k/n|² = S_k df / 2 gives var S_k df
@@ -81,21 +81,21 @@ class AmbientTurbulence:
     their convection delays x / U_c. Stateless in time: the plant's clock says where we are.
     """
 
-    def __init__(self, y_m: np.ndarray, u_mean_ms: float, intensity: float, cfg: AmbientConfig,
+    def __init__(self, y_m: np.ndarray, u_mean_mps: float, intensity: float, cfg: AmbientConfig,
                  seed: int, h_s: float, rows: np.ndarray, x_cells_m: np.ndarray) -> None:
-        self.sigma_ms = intensity * u_mean_ms
+        self.sigma_mps = intensity * u_mean_mps
         self.h_s = h_s
-        self.field_ms = synthesise(np.asarray(y_m, dtype=float), u_mean_ms, self.sigma_ms, cfg,
+        self.field_mps = synthesise(np.asarray(y_m, dtype=float), u_mean_mps, self.sigma_mps, cfg,
                                    h_s, seed)
-        self.period_s = self.field_ms.shape[0] * h_s
+        self.period_s = self.field_mps.shape[0] * h_s
         self.rows = np.asarray(rows, dtype=np.int64)
-        self.delay_s = np.asarray(x_cells_m, dtype=float) / u_mean_ms
+        self.delay_s = np.asarray(x_cells_m, dtype=float) / u_mean_mps
 
     def at_cells(self, time_s: float) -> np.ndarray:
         """u' (m/s) at every rotor cell at plant time ``time_s``, shape (n_cells,)."""
-        n_t = self.field_ms.shape[0]
+        n_t = self.field_mps.shape[0]
         pos = ((time_s - self.delay_s) % self.period_s) / self.h_s
         k0 = np.floor(pos).astype(np.int64) % n_t
         frac = pos - np.floor(pos)
         k1 = (k0 + 1) % n_t
-        return (1.0 - frac) * self.field_ms[k0, self.rows] + frac * self.field_ms[k1, self.rows]
+        return (1.0 - frac) * self.field_mps[k0, self.rows] + frac * self.field_mps[k1, self.rows]

@@ -138,21 +138,21 @@ class RotorTurbines:
         self.beta_deg = np.zeros(n)
         self.pitch_int = np.zeros(n)  # integral of the generator-speed error (rad)
 
-    def coefficients(self, U_disk_ms: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(C'_P, C'_T) now at disk speeds ``U_disk_ms``."""
-        pts = np.column_stack([self.omega * self.R / np.maximum(U_disk_ms, 0.1), self.beta_deg])
+    def coefficients(self, U_disk_mps: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(C'_P, C'_T) now at disk speeds ``U_disk_mps``."""
+        pts = np.column_stack([self.omega * self.R / np.maximum(U_disk_mps, 0.1), self.beta_deg])
         return np.maximum(self.cpp(pts), 0.0), np.maximum(self.ctp(pts), 0.0)
 
     def step(self, power_setpoint_W: np.ndarray,
-             U_disk_ms: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+             U_disk_mps: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Advance h with setpoints P* (W) at disk speeds U_d (m/s); the step's mean electrical
         power (W) and mean C'_T, shapes (N,)."""
         c = self.cfg
         n_g = c.gearbox_ratio
-        U3 = np.maximum(U_disk_ms, 0.0) ** 3
+        U3 = np.maximum(U_disk_mps, 0.0) ** 3
         p_sum, ct_sum = np.zeros(self.n), np.zeros(self.n)
         for _ in range(c.substeps):
-            cp, ct = self.coefficients(U_disk_ms)
+            cp, ct = self.coefficients(U_disk_mps)
             w = np.maximum(self.omega, 0.05 * self.w_rated)
             w_g = n_g * w
             t_cmd = np.minimum(power_setpoint_W / (c.generator_efficiency * w_g),

@@ -33,6 +33,7 @@ from deploy.netns import hosts, topology
 from deploy.netns.hosts import Command
 from wfdmpc.bus.impairment import Impairment
 from wfdmpc.bus.zconfig import LEAN_ZENOH_RUNTIME
+from wfdmpc.closedloop.warmup import starting_state
 from wfdmpc.config import Scenario, scenario_to_toml
 from wfdmpc.io.summary import write_json_atomic
 from wfdmpc.launch.deployment import merge_results
@@ -102,8 +103,6 @@ def run_netns_deployment(scenario: Scenario, out_dir: str | Path, *, farm: str =
     ``timeout_s`` bounds the whole run (default: start-up allowance + 15 s per step); on
     expiry every process is stopped and the status says so. Needs root (see topology).
     """
-    from wfdmpc.closedloop.warmup import starting_state
-
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     (out / "verification.jsonl").unlink(missing_ok=True)
@@ -122,7 +121,7 @@ def run_netns_deployment(scenario: Scenario, out_dir: str | Path, *, farm: str =
     launcher = _last_json(out / "logs" / f"{PLACEMENT['launcher']}.launcher.log")
     status = launcher.get("status", "failed")
     summary = merge_results(out, scenario.plant.turbines.count, wall_s,
-                            status if status in ("complete", "incomplete") else "failed")
+                            status if status in ("complete", "interrupted") else "failed")
     summary["netns"] = {"exit_codes": codes, "launcher": launcher, "netem": netem,
                         "impairment": None if impairment is None else asdict(impairment),
                         "placement": PLACEMENT, "endpoint": ENDPOINT}

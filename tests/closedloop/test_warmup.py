@@ -29,7 +29,7 @@ def cache(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
 
 def _series(run_dir: Path) -> dict[str, np.ndarray]:
     with netCDF4.Dataset(run_dir / "timeseries.nc") as ds:
-        return {k: np.asarray(ds.variables[k][:]) for k in ("U_disk_ms", "U_est_ms")}
+        return {k: np.asarray(ds.variables[k][:]) for k in ("U_disk_mps", "U_est_mps")}
 
 
 def test_warmup_key_ignores_w_s_and_mode_but_not_the_plant() -> None:
@@ -51,13 +51,13 @@ def test_runs_start_from_the_same_warm_state(cache: Path, tmp_path: Path) -> Non
     assert path.stat().st_mtime_ns == stamp  # reused, not rebuilt
     ta, tb = _series(tmp_path / "a"), _series(tmp_path / "b")
     # the first step's rotor speeds are those of the snapshot, whatever the weights
-    np.testing.assert_array_equal(ta["U_disk_ms"][0], tb["U_disk_ms"][0])
+    np.testing.assert_array_equal(ta["U_disk_mps"][0], tb["U_disk_mps"][0])
     # the warm-up has taken the farm off greedy: the reference is 80 % of the available power
     start = starting_state(a)
     assert np.all(start.farm.ct_applied < 1.9)
     assert start.farm.time_s == pytest.approx(150.0)
     # the filters were restored: the first estimate already sits on the true speed
-    assert np.max(np.abs(ta["U_est_ms"][0] - ta["U_disk_ms"][0])) < 0.3
+    assert np.max(np.abs(ta["U_est_mps"][0] - ta["U_disk_mps"][0])) < 0.3
 
 
 def test_cached_and_fresh_warm_ups_give_the_same_run(cache: Path, tmp_path: Path) -> None:

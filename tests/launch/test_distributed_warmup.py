@@ -26,7 +26,7 @@ def test_distributed_run_starts_from_the_warm_up(tmp_path, monkeypatch):
     with netCDF4.Dataset(tmp_path / "centralized" / "timeseries.nc") as a, \
             netCDF4.Dataset(tmp_path / "distributed" / "timeseries.nc") as b:
         # same restored flow, sensors and filters: the same first step, to the ADMM tolerance
-        np.testing.assert_array_equal(a["U_disk_ms"][0], b["U_disk_ms"][0])
+        np.testing.assert_array_equal(a["U_disk_mps"][0], b["U_disk_mps"][0])
         np.testing.assert_allclose(a["ct_command"][:], b["ct_command"][:], atol=2e-3)
         np.testing.assert_array_equal(a["p_ref_W"][:], b["p_ref_W"][:])
     for key in ("rms_tracking_error_W", "dF_N", "eF_N"):

@@ -76,7 +76,7 @@ def _column_change_std(make_plant, model: str) -> np.ndarray:
     farm = WindFarm(cfg)
     U_disk = []
     for _ in range(400):
-        U_disk.append(farm.step_ct(1.5).U_disk_ms)
+        U_disk.append(farm.step_ct(1.5).U_disk_mps)
     return np.std(np.diff(np.asarray(U_disk)[150:], axis=0), axis=0)
 
 

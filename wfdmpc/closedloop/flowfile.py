@@ -20,7 +20,7 @@ FLOW_END_FILE = "flow_end.npz"
 def write_end_flow(farm: WindFarm, run_dir: Path) -> Path:
     """Save ``farm``'s flow now into ``run_dir/flow_end.npz``; its path."""
     path = Path(run_dir) / FLOW_END_FILE
-    save_npz_atomic(path, {"u_ms": farm.u_ms, "v_ms": farm.v_ms, "x_u_m": farm.x_u,
+    save_npz_atomic(path, {"u_mps": farm.u_mps, "v_mps": farm.v_mps, "x_u_m": farm.x_u,
                            "y_u_m": farm.y_u, "time_s": np.array(farm.time_s),
                            "ct_applied": farm.ct_applied.copy()})
     return path

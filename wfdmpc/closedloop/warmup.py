@@ -106,7 +106,7 @@ def _warm_up(scenario: Scenario, farm: WindFarm, available_W: float) -> StartSta
     meas = farm.measure()
     ct_prev = np.asarray(meas.ct_command, dtype=float).copy()
     for t in range(round(ws.run.warmup_s / h)):
-        readings = sensors.read(meas.power_W, meas.thrust_N, meas.U_disk_ms, meas.ct_applied,
+        readings = sensors.read(meas.power_W, meas.thrust_N, meas.U_disk_mps, meas.ct_applied,
                                 meas.ct_command)
         obs = observer.observe(t * h, readings, ct_prev)
         action = controller.compute(obs, reference.horizon(t * h, M, h))

@@ -15,7 +15,7 @@ def qp_parameters(scenario: Scenario) -> QPParameters:
     if p.turbines.model == "rotor":  # a real rotor cannot go beyond its greedy C'_T
         ct_max = min(ct_max, greedy_ct_prime())
     return QPParameters(
-        h_s=p.time.h, tau_s=p.turbines.tau_s, horizon=c.horizon, rho=p.site.rho,
+        h_s=p.time.h, tau_s=p.turbines.tau_s, horizon=c.horizon, rho_air_kgm3=p.site.rho_air_kgm3,
         diameter_m=p.turbines.diameter, powerscale=p.turbines.powerscale,
         ct_min=p.turbines.ct_min, ct_max=ct_max, dct_max=c.dct_max,
         p_rated_W=rated, q=c.q, r=c.r, w=c.w, s=c.s,

@@ -15,8 +15,8 @@ class EstimatorSettings:
     measurements: which signals the turbine reports, a non-empty subset of
         ("power", "thrust", "ct_applied", "U_disk") (default power and thrust).
     power_noise_W (> 0, default 5e4), thrust_noise_N (> 0, default 1e4), ct_noise (> 0, default
-        0.02), U_noise_ms (> 0, default 0.5): measurement noise standard deviations.
-    U_walk_ms (> 0, default 0.05): random-walk standard deviation of U per step.
+        0.02), U_noise_mps (> 0, default 0.5): measurement noise standard deviations.
+    U_walk_mps (> 0, default 0.05): random-walk standard deviation of U per step.
     ct_process (> 0, default 0.005): process noise of the filtered C'_T per step (model error).
     U_var0 (> 0, default 1.0 (m/s)²), ct_var0 (> 0, default 0.04): initial variances.
     gate_probability: false-rejection tail of the χ² innovation gate, in (0, 0.5), or None for no
@@ -37,7 +37,7 @@ class EstimatorSettings:
         matching, Mohamed & Schwarz 1999): ``C_ν ← (1 − λ) C_ν + λ ν νᵀ``, ``Q_U = [K C_ν Kᵀ]_UU``
         clipped to [U_walk_ms², U_walk_max_ms²]; False keeps Q fixed (the first release).
     adapt_forgetting (in (0, 1], default 0.05): λ, about 1/λ steps of memory.
-    U_walk_max_ms (> 0, default 1.5): largest adapted random-walk standard deviation per step.
+    U_walk_max_mps (> 0, default 1.5): largest adapted random-walk standard deviation per step.
     gate_recovery_steps (≥ 1, default 3, or None): after this many rejections in a row the
         filter stops trusting its prior: it resets the U variance to U_var0 and takes the sample
         (a filter whose prior has drifted would otherwise reject every sample after it).
@@ -50,8 +50,8 @@ class EstimatorSettings:
     power_noise_W: float = 5e4
     thrust_noise_N: float = 1e4
     ct_noise: float = 0.02
-    U_noise_ms: float = 0.5
-    U_walk_ms: float = 0.05
+    U_noise_mps: float = 0.5
+    U_walk_mps: float = 0.05
     ct_process: float = 0.005
     U_var0: float = 1.0
     ct_var0: float = 0.04
@@ -64,7 +64,7 @@ class EstimatorSettings:
     shape_walk: float = 0.0
     adaptive: bool = True
     adapt_forgetting: float = 0.05
-    U_walk_max_ms: float = 1.5
+    U_walk_max_mps: float = 1.5
     gate_recovery_steps: int | None = 3
     rated_power_W: float | None = None
 
@@ -74,8 +74,8 @@ class EstimatorSettings:
         if not meas or len(set(meas)) != len(meas) or not set(meas) <= set(MEASUREMENTS):
             raise ValueError(f"measurements = {meas!r} must be a non-empty set of distinct names "
                              f"from {MEASUREMENTS}")
-        positive = ("power_noise_W", "thrust_noise_N", "ct_noise", "U_noise_ms", "U_walk_ms",
-                    "ct_process", "U_var0", "ct_var0", "U_walk_max_ms")
+        positive = ("power_noise_W", "thrust_noise_N", "ct_noise", "U_noise_mps", "U_walk_mps",
+                    "ct_process", "U_var0", "ct_var0", "U_walk_max_mps")
         for name in positive:
             value = getattr(self, name)
             if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
@@ -99,9 +99,9 @@ class EstimatorSettings:
         if not 0 < self.adapt_forgetting <= 1:
             raise ValueError(f"EstimatorSettings.adapt_forgetting = {self.adapt_forgetting!r} is "
                              "out of range (allowed: (0, 1])")
-        if self.U_walk_max_ms < self.U_walk_ms:
-            raise ValueError(f"EstimatorSettings.U_walk_max_ms = {self.U_walk_max_ms!r} is out of "
-                             f"range (allowed: ≥ U_walk_ms = {self.U_walk_ms})")
+        if self.U_walk_max_mps < self.U_walk_mps:
+            raise ValueError(f"EstimatorSettings.U_walk_max_mps = {self.U_walk_max_mps!r} is out "
+                             f"of range (allowed: ≥ U_walk_mps = {self.U_walk_mps})")
         r = self.gate_recovery_steps
         if r is not None and not (isinstance(r, int) and r >= 1):
             raise ValueError(f"EstimatorSettings.gate_recovery_steps = {r!r} is out of range "

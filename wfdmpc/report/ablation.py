@@ -35,7 +35,7 @@ def column_table(run_dir: Path, columns: int = COLUMNS) -> dict[str, list[float]
     change of the rotor speed U_disk (m/s, mean over the column's turbines) and the column's
     share of the farm's dF (%), from a run's ``timeseries.nc``."""
     with netCDF4.Dataset(Path(run_dir) / "timeseries.nc") as ds:
-        U = np.asarray(ds["U_disk_ms"][:])
+        U = np.asarray(ds["U_disk_mps"][:])
         F = np.asarray(ds["thrust_N"][:])
     dU = np.std(np.diff(U, axis=0), axis=0)
     dF_i = np.sqrt(np.mean(np.diff(F, axis=0) ** 2, axis=0))

@@ -22,13 +22,13 @@ def flow_field_figure(scenario: Scenario, path: Path,
     """
     turbines = scenario.plant.turbines
     if end_flow is not None:
-        x_u, y_m, u_full = end_flow["x_u_m"], end_flow["y_u_m"], end_flow["u_ms"]
+        x_u, y_m, u_full = end_flow["x_u_m"], end_flow["y_u_m"], end_flow["u_mps"]
         state = f"at t = {float(end_flow['time_s']):g} s, the end of the run"
     else:
         from plant import spun_up_farm
 
         farm = spun_up_farm(scenario.plant)
-        x_u, y_m, u_full = farm.x_u, farm.y_u, farm.u_ms
+        x_u, y_m, u_full = farm.x_u, farm.y_u, farm.u_mps
         state = (f"after {scenario.plant.time.spinup_s:g} s of spin-up at C'_T = "
                  f"{turbines.ct_initial:g}")
     # column 0 of u is a dummy copy of the inflow column (see plant.grid); leave it out

@@ -1,4 +1,4 @@
-"""Run a sweep: spin (and warm) each distinct plant up once, then fan the runs out over J processes.
+"""Run a sweep: spin each distinct plant up once, then fan the runs out over J processes.
 
 The runs go to a ``ProcessPoolExecutor`` of J ``spawn`` workers (:mod:`wfdmpc.sweep.worker`):
 each run loads ``RUN_DIR/scenario.toml`` and writes into ``RUN_DIR`` (its output to ``run.log``);
@@ -18,6 +18,10 @@ from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wai
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from tqdm import tqdm
+
+from plant import cache_path
+from wfdmpc.closedloop.warmup import warmup_cache_path
 from wfdmpc.io.summary import write_json_atomic
 from wfdmpc.sweep import worker
 from wfdmpc.sweep.plan import (
@@ -64,9 +68,6 @@ def check_mode_available(mode: str) -> None:
 def _pending_spinups(runs: list[SweepRun]) -> list[SweepRun]:
     """One run per distinct starting state (spin-up, and the protocol's warm-up when the
     scenario has one) that is not cached yet."""
-    from plant import cache_path
-    from wfdmpc.closedloop.warmup import warmup_cache_path
-
     seen, todo = set(), []
     for run in runs:
         sc = run.scenario
@@ -86,8 +87,6 @@ def run_sweep(runs: list[SweepRun], out_dir: Path, *, jobs: int | None = None,
     ``jobs``: runs at once (default ``os.cpu_count()``). ``meta`` (e.g. the command line) goes to
     ``out_dir/sweep-meta.json``.
     """
-    from tqdm import tqdm
-
     wall0 = time.perf_counter()
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -152,7 +151,7 @@ def collect_records(runs: list[SweepRun], out_dir: Path) -> list[dict]:
         summary = read_summary(run.run_dir)
         if summary and summary.get("status") == "complete" and is_finished(run):
             finished.append(FinishedRun(
-                scenario=run.scenario.name, u_inf_ms=run.scenario.plant.site.u_inf,
+                scenario=run.scenario.name, u_inf_mps=run.scenario.plant.site.u_inf,
                 w=run.point.w, s=run.point.s, mode=run.mode, run_dir=run.rel_dir,
                 summary=summary, seed=run.seed))
     records = sweep_records(finished)

@@ -11,14 +11,14 @@ import contextlib
 import traceback
 from pathlib import Path
 
+from plant import cache_path
+from wfdmpc.closedloop.warmup import starting_state, warmup_cache_path
+from wfdmpc.config import load_scenario
+
 
 def spin_up(scenario_path: str) -> str:
     """Spin the scenario's plant up and run its warm-up into the caches (no-op if cached); the
     path of the cache file the runs start from."""
-    from plant import cache_path
-    from wfdmpc.closedloop.warmup import starting_state, warmup_cache_path
-    from wfdmpc.config import load_scenario
-
     scenario = load_scenario(scenario_path)
     starting_state(scenario)
     if scenario.run.warmup_s > 0:
@@ -32,8 +32,6 @@ def execute(scenario_path: str, run_dir: str, farm: str) -> str:
     ``farm`` names the bus prefix of a distributed run, distinct per run so that parallel
     deployments never hear each other.
     """
-    from wfdmpc.config import load_scenario
-
     scenario = load_scenario(scenario_path)
     out = Path(run_dir)
     with open(out / "run.log", "a") as log, contextlib.redirect_stdout(log), \
