@@ -34,7 +34,8 @@ OLD_SUMMARY = {"scenario": "wfsim-9turb", "mode": "centralized", "turbines": 9,
 def test_every_key_the_readers_name_is_a_field_of_the_model() -> None:
     fields = set(RunSummary.model_fields)
     named = {*HEADLINE_KEYS, *(r[0] for r in ROWS), *DISTRIBUTED_ONLY}
-    named |= {k for k in RECORD_KEYS if k not in ("u_inf", "dF_norm", "eF_norm", "run_dir")}
+    named |= {k for k in RECORD_KEYS  # seed: the sweep's, not the run's
+              if k not in ("u_inf", "dF_norm", "eF_norm", "run_dir", "seed")}
     assert named <= fields, named - fields
 
 
