@@ -14,7 +14,7 @@ import os
 import tempfile
 import zipfile
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -60,7 +60,8 @@ def _save_atomic(path: Path, snap: dict[str, np.ndarray], key: str) -> None:
     save_npz_atomic(path, {"cache_key": np.frombuffer(key.encode(), dtype=np.uint8), **snap})
 
 
-def save_npz_atomic(path: Path, arrays: dict[str, np.ndarray]) -> None:
+def save_npz_atomic(path: Path, arrays: dict[str, Any]) -> None:
+    # Any: numpy's stub matches unpacked **arrays against savez's allow_pickle flag
     """Write ``arrays`` to ``path`` (.npz) atomically: temporary file, fsync, rename."""
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.stem, suffix=".tmp")

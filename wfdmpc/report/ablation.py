@@ -152,7 +152,7 @@ def main(argv: list[str] | None = None) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "ablation.json").write_text(json.dumps(
         {"rows": rows, "columns": columns, "factors": settings}, indent=2, default=str) + "\n")
-    steps = [r.get("steps") for r in _load(args.final) if r.get("steps")]
+    steps = [int(r["steps"]) for r in _load(args.final) if r.get("steps")]
     window_s = float(max(steps)) if steps else 900.0  # h = 1 s in the paper scenarios
     (args.out / "ablation.md").write_text(ablation_markdown(rows, settings, columns, window_s))
     print(f"wrote {args.out / 'ablation.md'} and {args.out / 'ablation.json'}")
