@@ -3,9 +3,9 @@
 The paper (Zhong et al.) adds turbulence of intensity σ = 0.1 and speaks of Taylor turbulence.
 Fed in at the inflow boundary only, the fluctuations are damped by the 2-D solver within one or
 two rows (docs/design.md §2), so here the ambient field is superposed on the resolved flow at
-each rotor instead, as dynamic-wake-meandering and FAST.Farm-style ambient inflow do: the resolved wake
-deficits still come from the solver, the ambient eddies are convected unchanged (Taylor's frozen
-turbulence hypothesis, convection speed U_c = u_inf).
+each rotor instead, as dynamic-wake-meandering and FAST.Farm-style ambient inflow do: the
+resolved wake deficits still come from the solver, the ambient eddies are convected unchanged
+(Taylor's frozen turbulence hypothesis, convection speed U_c = u_inf).
 
 Field: ``u'(y, x, t) = g(y, t − x / U_c)``, ``g`` a stationary Gaussian process on the lateral
 grid nodes, synthesised once per seed by the spectral method (Veers, Sandia SAND88-0152, 1988):
