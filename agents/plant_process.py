@@ -19,12 +19,13 @@ from pathlib import Path
 import numpy as np
 
 from agents.setpoint_guard import SetpointGuard
-from plant import spun_up_with_available_power
 from wfdmpc.bus.control_guard import ControlGuard
 from wfdmpc.bus.endpoint import Endpoint, Liveness, Received
 from wfdmpc.bus.schema import AdmmDone, Command, Control, Measurement, Setpoint
+from wfdmpc.closedloop.flowfile import write_end_flow
 from wfdmpc.closedloop.series import RUN_SERIES
 from wfdmpc.closedloop.summary import run_base
+from wfdmpc.closedloop.warmup import starting_state
 from wfdmpc.control.params import qp_parameters
 from wfdmpc.control.sensors import Sensors
 from wfdmpc.io.recorder import History, RunRecorder
@@ -48,10 +49,13 @@ class PlantServer:
         self.ctx, self.bus, self.stop = ctx, bus, stop
         sc = ctx.scenario
         self.params = qp_parameters(sc)
-        self.farm, self.available_W = spun_up_with_available_power(sc.plant)
+        start = starting_state(sc)  # the scenario's common start (spin-up, warm-up)
+        self.farm, self.available_W = start.farm, start.available_power_W
         self.n = self.farm.n_turbines
         self.h = sc.plant.time.h
         self.sensors = Sensors(sc.sensors)
+        if start.sensors_state is not None:
+            self.sensors.set_state(start.sensors_state)
         # The reference role publishes P_ref for control; the plant evaluates the same
         # deterministic signal only to record P_ref(t + h) beside the power it made.
         self.reference = GridReference.for_scenario(sc, self.available_W)
@@ -234,6 +238,8 @@ def run_plant_server(ctx: RoleContext, start_now: bool = False) -> int:
                     if stop:
                         break
                     recorder.record((t + 1) * server.h, server.step(t))
+            if recorder.status == "complete":
+                write_end_flow(server.farm, run_dir)
         finally:
             steps = recorder.history.steps
             bus.publish(keys.plant_end(), Control(step=max(steps - 1, 0),

@@ -3,18 +3,18 @@
 On every step announcement of the plant (``plant/step``, checked by
 :mod:`wfdmpc.bus.control_guard`: a step out of order or out of the run is dropped and counted)
 it publishes P_ref(k), k = 1..M, with the dispatch command and the measured frequency. The
-farm's available power comes from the same spun-up plant state the plant uses (the spin-up
-cache), so every role sees the same signal.
+farm's available power comes from the same starting state the plant uses (the spin-up and
+warm-up caches), so every role sees the same signal.
 """
 
 from __future__ import annotations
 
 import argparse
 
-from plant import spun_up_with_available_power
 from wfdmpc.bus.control_guard import ControlGuard
 from wfdmpc.bus.endpoint import Received
 from wfdmpc.bus.schema import Command, Control, Reference
+from wfdmpc.closedloop.warmup import start_available_power_W
 from wfdmpc.launch.role import (
     RoleContext,
     StopFlag,
@@ -29,7 +29,7 @@ from wfdmpc.signals import GridReference
 def run_reference(ctx: RoleContext) -> int:
     sc = ctx.scenario
     h, M = sc.plant.time.h, sc.control.horizon
-    _, available_W = spun_up_with_available_power(sc.plant)
+    available_W = start_available_power_W(sc)
     reference = GridReference.for_scenario(sc, available_W)
     stop = StopFlag()
     published = 0

@@ -61,13 +61,16 @@ def _load(path: Path, farm: WindFarm, key: str) -> bool:
 
 
 def _save_atomic(path: Path, snap: dict[str, np.ndarray], key: str) -> None:
+    save_npz_atomic(path, {"cache_key": np.frombuffer(key.encode(), dtype=np.uint8), **snap})
+
+
+def save_npz_atomic(path: Path, arrays: dict[str, Any]) -> None:
+    # Any: numpy's stub matches unpacked **arrays against savez's allow_pickle flag
+    """Write ``arrays`` to ``path`` (.npz) atomically: temporary file, fsync, rename."""
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.stem, suffix=".tmp")
     try:
         with os.fdopen(fd, "wb") as f:
-            # Any: numpy's stub matches unpacked **arrays against savez's allow_pickle flag
-            arrays: dict[str, Any] = {"cache_key": np.frombuffer(key.encode(), dtype=np.uint8),
-                                      **snap}
             np.savez(f, **arrays)
             f.flush()
             os.fsync(f.fileno())

@@ -31,9 +31,9 @@ from typing import Any
 
 from deploy.netns import hosts, topology
 from deploy.netns.hosts import Command
-from plant import spun_up_farm
 from wfdmpc.bus.impairment import Impairment
 from wfdmpc.bus.zconfig import LEAN_ZENOH_RUNTIME
+from wfdmpc.closedloop.warmup import starting_state
 from wfdmpc.config import Scenario, scenario_to_toml
 from wfdmpc.io.summary import write_json_atomic
 from wfdmpc.launch.deployment import merge_results
@@ -107,7 +107,7 @@ def run_netns_deployment(scenario: Scenario, out_dir: str | Path, *, farm: str =
     out.mkdir(parents=True, exist_ok=True)
     (out / "verification.jsonl").unlink(missing_ok=True)
     (out / "scenario.toml").write_text(scenario_to_toml(scenario))
-    spun_up_farm(scenario.plant)  # fill the spin-up cache once, before the roles need it
+    starting_state(scenario)  # fill the spin-up and warm-up caches before the roles read them
     run_s = STEP_ALLOWANCE_S * scenario.controlled_steps
     commands = deployment_commands(scenario, out, farm, impairment, run_timeout_s=run_s)
     wall0 = time.perf_counter()

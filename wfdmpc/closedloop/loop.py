@@ -16,19 +16,20 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from plant import spun_up_with_available_power
+from wfdmpc.closedloop.flowfile import write_end_flow
 from wfdmpc.closedloop.series import RUN_SERIES
-from wfdmpc.closedloop.summary import run_base
+from wfdmpc.closedloop.summary import estimate_errors, run_base
+from wfdmpc.closedloop.warmup import starting_state
 from wfdmpc.config import Scenario, scenario_to_toml
 from wfdmpc.control.base import FarmController
 from wfdmpc.control.mpc import MpcController
-from wfdmpc.control.observer import Observer, make_observer
+from wfdmpc.control.observer import KalmanObserver, Observer, make_observer
 from wfdmpc.control.params import qp_parameters
 from wfdmpc.control.proportional import ProportionalController
 from wfdmpc.control.sensors import Sensors
 from wfdmpc.io.progress import StepsBar
 from wfdmpc.io.qp_steps import QPStepLog, qp_step_record
-from wfdmpc.io.recorder import RunRecorder
+from wfdmpc.io.recorder import History, RunRecorder
 from wfdmpc.qp.instance import QPParameters
 from wfdmpc.signals import GridReference
 
@@ -48,12 +49,14 @@ def make_controller(scenario: Scenario, params: QPParameters, n_turbines: int,
 def run_closed_loop(scenario: Scenario, out_dir: Path, *, mode: str | None = None,
                     observer: Observer | None = None, progress: bool = True,
                     on_step: Callable[[int], None] | None = None) -> dict:
-    """Run spin-up then the controlled window; write ``timeseries.nc`` and ``summary.json``."""
+    """Run spin-up (and the protocol's warm-up) then the controlled window; write
+    ``timeseries.nc``, ``summary.json`` and, once complete, ``flow_end.npz``."""
     mode = mode or scenario.control.mode
     wall0 = time.perf_counter()
     params = qp_parameters(scenario)
-    farm, available_W = spun_up_with_available_power(
-        scenario.plant, on_progress=StepsBar(f"{scenario.name} spin-up", progress))
+    # spun up, warmed up: the scenario's common start
+    start = starting_state(scenario, on_progress=StepsBar(f"{scenario.name} spin-up", progress))
+    farm, available_W = start.farm, start.available_power_W
     n = farm.n_turbines
     h = scenario.plant.time.h
     steps = scenario.controlled_steps
@@ -61,11 +64,20 @@ def run_closed_loop(scenario: Scenario, out_dir: Path, *, mode: str | None = Non
     controller = make_controller(scenario, params, n, mode)
     observer = observer or make_observer(scenario, params)
     sensors = Sensors(scenario.sensors)
+    start.restore(observer, sensors)
     base = run_base(scenario, mode, n, available_W)
+
+    def estimator_fields(history: History) -> dict:
+        out = estimate_errors(history.array("U_est_mps"), history.array("U_disk_mps"))
+        if isinstance(observer, KalmanObserver):  # gate rejections per turbine, this window
+            out["estimator_rejections"] = observer.rejections
+            out["estimator_rejections_total"] = int(sum(observer.rejections))
+        return out
+
     recorder = RunRecorder(Path(out_dir), RUN_SERIES, n, params, base,
                            scenario_toml=scenario_to_toml(scenario), handle_sigterm=True,
                            wall0_s=wall0, x_m=scenario.plant.turbines.x,
-                           y_m=scenario.plant.turbines.y)
+                           y_m=scenario.plant.turbines.y, extra=estimator_fields)
     bar = _progress(steps, f"{scenario.name} {mode}", progress)
     meas = farm.measure()
     ct_prev = np.asarray(meas.ct_command, dtype=float).copy()
@@ -99,6 +111,7 @@ def run_closed_loop(scenario: Scenario, out_dir: Path, *, mode: str | None = Non
                 bar.update(1)
                 if on_step is not None:
                     on_step(t)
+            write_end_flow(farm, Path(out_dir))  # the report's flow figure: the final field
     finally:
         bar.close()
         if qp_log is not None:

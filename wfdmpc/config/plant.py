@@ -10,7 +10,9 @@ from typing import Literal
 
 from pydantic import field_validator, model_validator
 
+from wfdmpc.config.ambient import AmbientConfig
 from wfdmpc.config.base import Section, field
+from wfdmpc.config.rotor import RotorConfig
 
 # Smallest hub-to-hub distance between two turbines, in rotor diameters. Below one diameter the
 # rotors physically overlap. Between one and two the downstream (or neighbouring) disk stands in
@@ -66,6 +68,11 @@ class SiteConfig(Section):
                            gt=0.0, le=1e5)
     turbulence_intensity: float = field(
         0.0, doc="inflow turbulence intensity sigma_u/u_inf (0 = steady inflow)", ge=0.0, le=0.5)
+    turbulence_model: Literal["inflow", "ambient"] = field(
+        "inflow", doc="where the turbulence enters: 'inflow' (fluctuating inflow boundary, "
+        "damped by the 2-D solver within a row or two) or 'ambient' (a frozen turbulent field "
+        "convected at u_inf through the farm, Taylor's hypothesis, superposed on the resolved "
+        "flow at every rotor; spectrum and coherence in [plant.ambient])")
     turbulence_seed: int = field(0, doc="seed of the inflow turbulence", ge=0, le=2**32 - 1)
     turbulence_time_s: float = field(
         30.0, doc="temporal correlation time of the inflow turbulence", unit="s", gt=0.0, le=3600.0)
@@ -109,6 +116,13 @@ class TurbinesConfig(Section):
                               le=10.0)
     tau_s: float = field(5.0, doc="first-order lag of the applied C'_T behind the command",
                          unit="s", ge=0.0, le=600.0)
+    model: Literal["lag", "rotor"] = field(
+        "lag", doc="turbine-level model: 'lag' (P* turned into C'_T with the rotor's own speed, "
+        "applied through the first-order lag tau_s; the controller's own model) or 'rotor' (the "
+        "paper's Fig. 2: single-mass drive train, torque and pitch control, C'_T from (λ, β) "
+        "tables of the NREL 5-MW rotor; [plant.turbines.rotor])")
+    rotor: RotorConfig = field(default_factory=RotorConfig,
+                               doc="the rotor turbine model (model = 'rotor')")
 
     @model_validator(mode="after")
     def _consistent(self) -> TurbinesConfig:
@@ -180,6 +194,8 @@ class PlantConfig(Section):
     time: TimeConfig = field(default_factory=TimeConfig, doc="time stepping")
     numerics: NumericsConfig = field(default_factory=NumericsConfig,
                                      doc="flow-solver choices (defaults are the project's model)")
+    ambient: AmbientConfig = field(default_factory=AmbientConfig,
+                                   doc="the ambient turbulent field (turbulence_model = 'ambient')")
 
     def _check_rated_reachable(self) -> None:
         """Refuse a rated power the turbines exceed even at ct_min in the free stream: the

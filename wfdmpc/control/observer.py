@@ -19,6 +19,9 @@ from wfdmpc.estimator import EstimatorSettings, TurbineEstimator
 from wfdmpc.qp.instance import QPParameters
 
 OBSERVERS = ("kalman", "measured")
+# ρ (thrust's square-mean over power's cube-mean rotor speed) drifts as wakes move: ~1 % per
+# 100 steps
+SHAPE_WALK = 1e-3
 
 
 class Observer(Protocol):
@@ -35,11 +38,22 @@ def estimator_settings(scenario: Scenario) -> EstimatorSettings:
     u = scenario.plant.site.u_inf
     p_typ = t.powerscale * 0.5 * scenario.plant.site.rho_air_kgm3 * area * u**3
     f_typ = 0.5 * scenario.plant.site.rho_air_kgm3 * area * u**2
-    return EstimatorSettings(
+    adaptive = scenario.control.estimator_variant == "adaptive"
+    if adaptive:  # the sensors' noise is relative: so is the filter's (absolute floors only)
+        return EstimatorSettings(
+            measurements=tuple(scenario.control.estimator_measurements),
+            power_noise_W=max(1e-3 * s.power_noise_rel * p_typ, 1e3),
+            thrust_noise_N=max(1e-3 * s.thrust_noise_rel * f_typ, 1e2),
+            power_noise_rel=s.power_noise_rel, thrust_noise_rel=s.thrust_noise_rel,
+            ct_noise=max(s.ct_noise, 0.005), U_noise_mps=max(s.speed_noise_mps, 0.05),
+            adaptive=True, gate_recovery_steps=3, shape_walk=SHAPE_WALK,
+            rated_power_W=t.rated_power_W if t.rated_power_W > 0 else None)
+    return EstimatorSettings(  # the first release's filter
         measurements=tuple(scenario.control.estimator_measurements),
         power_noise_W=max(s.power_noise_rel * p_typ, 1e3),
         thrust_noise_N=max(s.thrust_noise_rel * f_typ, 1e2),
-        ct_noise=max(s.ct_noise, 0.005), U_noise_mps=max(s.speed_noise_mps, 0.05))
+        ct_noise=max(s.ct_noise, 0.005), U_noise_mps=max(s.speed_noise_mps, 0.05),
+        adaptive=False, gate_recovery_steps=None, rated_power_W=None)
 
 
 def readings_for(settings: EstimatorSettings, power_W: float, thrust_N: float,
@@ -57,6 +71,23 @@ class KalmanObserver:
         self.params, self.settings = params, settings
         self.estimators: list[TurbineEstimator] | None = None
         self.rejected = 0
+        self._pending: dict[str, np.ndarray] | None = None  # a state to start from (set_state)
+
+    @property
+    def rejections(self) -> list[int]:
+        """Gate rejections per turbine since the filters started (or were restored)."""
+        return [e.n_rejected for e in self.estimators or []]
+
+    def state(self) -> dict[str, np.ndarray]:
+        """Every turbine's filter state stacked (arrays with a leading turbine axis)."""
+        if self.estimators is None:
+            raise ValueError("the observer has not started yet (no readings seen)")
+        states = [e.state() for e in self.estimators]
+        return {k: np.stack([st[k] for st in states]) for k in states[0]}
+
+    def set_state(self, state: dict[str, np.ndarray]) -> None:
+        """Start from :meth:`state` (applied when the first readings arrive)."""
+        self._pending = {k: np.asarray(v) for k, v in state.items()}
 
     def observe(self, time_s: float, readings: TurbineReadings,
                 ct_prev: np.ndarray) -> FarmObservation:
@@ -66,6 +97,13 @@ class KalmanObserver:
                 TurbineEstimator(self.params, self.settings,
                                  U0=max(float(readings.U_disk_mps[i]), 0.5),
                                  ct0=float(readings.ct_applied[i])) for i in range(n)]
+            if self._pending is not None:
+                if len(self._pending["x"]) != n:
+                    raise ValueError(f"observer state has {len(self._pending['x'])} turbines, "
+                                     f"the readings {n}")
+                for i, est in enumerate(self.estimators):
+                    est.set_state({k: v[i] for k, v in self._pending.items()})
+                self._pending = None
         U = np.empty(n)
         ct = np.empty(n)
         for i, est in enumerate(self.estimators):

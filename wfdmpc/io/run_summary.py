@@ -71,6 +71,7 @@ class RunSummary(BaseModel):
     u_inf_mps: float | None = _f("free-stream wind speed", "m/s")
     available_power_W: float | None = _f("available (greedy) farm power after the spin-up", "W")
     wall_s: float | None = _f("wall time of the run so far", "s")
+    warmup_s: float | None = _f("the protocol's warm-up before the measured window", "s")
     # --- provenance
     wfdmpc_version: str | None = _f("wfdmpc version that wrote the run")
     git_commit: str | None = _f("git commit of the wfdmpc source, when it is a git checkout")
@@ -102,6 +103,15 @@ class RunSummary(BaseModel):
     plant_step_s_median: float | None = _f("plant wall time per step, median", "s")
     farm_power_mean_W: float | None = _f("mean farm power", "W")
     p_ref_mean_W: float | None = _f("mean farm power reference", "W")
+    # --- the wind-speed estimators (closed loop; wfdmpc.closedloop.summary.estimate_errors)
+    estimator_rejections: list[int] | None = _f("Kalman gate rejections per turbine")
+    estimator_rejections_total: int | None = _f("Kalman gate rejections, all turbines")
+    u_estimate_rms_error_mps: list[float] | None = _f(
+        "RMS of U_est − U_disk per turbine (U_disk: resolved flow plus ambient field)", "m/s")
+    u_estimate_rms_error_mps_max: float | None = _f("the worst turbine's RMS U error", "m/s")
+    u_estimate_rms_error_mps_worst_turbine: int | None = _f("index of that turbine (0-based)")
+    u_estimate_rms_error_ahead_mps_max: float | None = _f(
+        "the worst turbine's RMS of U_est against the speed of the step it is used in", "m/s")
     # --- the plant process (distributed)
     steps_missed: int | None = _f("(step, live turbine) pairs without a fresh setpoint")
     setpoints_clamped: int | None = _f("setpoints the plant clamped into the C'_T limits")

@@ -19,13 +19,13 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from plant import spun_up_farm
 from wfdmpc.bus.codec import Limits
 from wfdmpc.bus.control_guard import ControlGuard
 from wfdmpc.bus.endpoint import Endpoint, Received
 from wfdmpc.bus.keys import FarmKeys
 from wfdmpc.bus.schema import FAULT_CODES, Command, Control, FaultEvent
 from wfdmpc.bus.zconfig import BusSettings, free_loopback_port
+from wfdmpc.closedloop.warmup import starting_state
 from wfdmpc.config import Scenario, scenario_to_toml
 from wfdmpc.io.progress import StepsBar
 from wfdmpc.io.provenance import provenance
@@ -116,8 +116,8 @@ def run_distributed(scenario: Scenario, out_dir: Path, *, progress: bool = True,
         (out_dir / stale).unlink(missing_ok=True)
     scenario_path = out_dir / "scenario.toml"
     scenario_path.write_text(scenario_to_toml(scenario))
-    # fill the spin-up cache once, before the roles need it
-    spun_up_farm(scenario.plant, on_progress=StepsBar(f"{scenario.name} spin-up", progress))
+    # fill the spin-up and warm-up caches once, before the roles read them
+    starting_state(scenario, on_progress=StepsBar(f"{scenario.name} spin-up", progress))
     n = scenario.plant.turbines.count
     plan = bus_plan or DeploymentBus.loopback()
     common = ["--scenario", str(scenario_path), "--connect", plan.connect, "--farm", farm,

@@ -6,6 +6,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from wfdmpc.closedloop.flowfile import read_end_flow
 from wfdmpc.io.run_summary import HEADLINE_KEYS, displayed_status
 from wfdmpc.report import fig_loads, fig_series
 from wfdmpc.report.data import (
@@ -81,9 +82,11 @@ class _Builder:
                       "spun-up farm from.")
             return
 
-        self.figure(f"{stem}-flow", f"{run.scenario.name}: flow field after spin-up, turbines "
+        end = read_end_flow(run.run_dir)
+        when = f"at the end of {run.label}" if end is not None else "after spin-up"
+        self.figure(f"{stem}-flow", f"{run.scenario.name}: flow field {when}, turbines "
                     "numbered WT1… (cf. paper Fig. 4)",
-                    lambda p: flow_field_figure(run.scenario, p))
+                    lambda p: flow_field_figure(run.scenario, p, end))
 
     def signals_figure(self, stem: str, run: RunData, name: str) -> None:
         self.figure(f"{stem}-signals", f"{name}: inflow speed, power command and reference, "
