@@ -19,7 +19,15 @@ from wfdmpc.admm.settings import AdmmSettings
 from wfdmpc.admm.wire import RESTART_STEP, broadcast_from_bus, iterate_to_bus
 from wfdmpc.bus.control_guard import ControlGuard
 from wfdmpc.bus.endpoint import Endpoint, Received
-from wfdmpc.bus.schema import AdmmBroadcast, Command, Control, Measurement, Setpoint, StepData
+from wfdmpc.bus.schema import (
+    AdmmBroadcast,
+    Command,
+    Control,
+    Measurement,
+    Message,
+    Setpoint,
+    StepData,
+)
 from wfdmpc.closedloop.warmup import restore_estimator
 from wfdmpc.control.observer import estimator_settings, readings_for
 from wfdmpc.control.params import qp_parameters
@@ -60,7 +68,7 @@ class TurbineAgent:
         self.iterations = 0
         self.estimates_rejected = 0
 
-    def on_measurement(self, m: Measurement) -> list[tuple[str, object]]:
+    def on_measurement(self, m: Measurement) -> list[tuple[str, Message]]:
         """Filter the new readings and open the step's ADMM; returns messages to publish."""
         keys, p = self.ctx.keys, self.params
         if self.estimator is None:
@@ -83,7 +91,7 @@ class TurbineAgent:
             (keys.admm_iterate(self.turbine), iterate_to_bus(first, m.time_s, None)),
         ]
 
-    def on_broadcast(self, msg: AdmmBroadcast) -> list[tuple[str, object]]:
+    def on_broadcast(self, msg: AdmmBroadcast) -> list[tuple[str, Message]]:
         if self.step is None or msg.step != self.step:
             return []  # a broadcast of a step this agent is not in (late join, stale)
         keys, b = self.ctx.keys, broadcast_from_bus(msg)

@@ -120,7 +120,9 @@ class RunRecorder:
         attrs = {k: v for k, v in self.base.to_json_dict().items()
                  if k in _ATTR_FIELDS and v is not None}
         self._writer = TimeSeriesWriter(self.out_dir / "timeseries.nc", self.series, self.n,
-                                        attrs=attrs, x_m=self._xy_m[0], y_m=self._xy_m[1])
+                                        attrs=attrs,
+                                        x_m=None if self._xy_m[0] is None else list(self._xy_m[0]),
+                                        y_m=None if self._xy_m[1] is None else list(self._xy_m[1]))
         if self.handle_sigterm and threading.current_thread() is threading.main_thread():
             self._old_sigterm = signal.signal(signal.SIGTERM, _raise_sigterm)
         return self

@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from pydantic import BaseModel
 
 from wfdmpc.config.base import UsageError, allowed_range
 from wfdmpc.config.control import ControlConfig
@@ -42,7 +43,7 @@ ALL_KEYS = (*PARAMETER_KEYS, *STEP_KEYS)
 RENAMED_KEYS = {"rho": "rho_air_kgm3"}  # old instance key -> new
 # JSON key -> (schema section, field) whose range the key shares: an instance accepts what a
 # scenario accepts, no more (U: each entry within the inflow speed's range).
-SCHEMA_FIELDS = {
+SCHEMA_FIELDS: dict[str, tuple[type[BaseModel], str]] = {
     "h": (TimeConfig, "h"), "tau": (TurbinesConfig, "tau_s"), "M": (ControlConfig, "horizon"),
     "rho_air_kgm3": (SiteConfig, "rho_air_kgm3"), "diameter": (TurbinesConfig, "diameter"),
     "powerscale": (TurbinesConfig, "powerscale"), "ct_min": (TurbinesConfig, "ct_min"),

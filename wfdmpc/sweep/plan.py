@@ -13,6 +13,7 @@ import hashlib
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from wfdmpc.config import Scenario, ScenarioError, load_scenario, scenario_to_toml, with_overrides
 from wfdmpc.io import run_summary
@@ -54,7 +55,7 @@ def seeded(scenario: Scenario, seed: int) -> Scenario:
     data = scenario.model_dump()
     sets = []
     for key in SEED_KEYS:
-        node = data
+        node: Any = data
         for part in key.split("."):
             node = node[part]
         sets.append(f"{key}={int(node) + seed}")
