@@ -2,9 +2,8 @@
 
 It subscribes to the step clock (CONTROL), every MEASUREMENT, the REFERENCE, ADMM_DONE,
 VERIFICATION and FAULT_EVENT, watches the agents' liveliness tokens, and counts (without
-decoding) every sample of the farm for the messages-per-second plot. It publishes nothing: its
-only declaration is its liveliness token, as the subscribe-only ``recorder`` identity of a secure
-deployment (``alive/recorder/monitor``).
+decoding) every sample of the farm for the messages-per-second plot. It publishes nothing, not
+even a liveliness token: the ``monitor`` identity of :mod:`wfdmpc.bus.topics` subscribes only.
 """
 
 from __future__ import annotations
@@ -30,7 +29,7 @@ from wfdmpc.monitor.server import EXPOSED_WARNING, MonitorServer, is_loopback
 from wfdmpc.monitor.state import MonitorState
 from wfdmpc.signals.frequency_block import reference_power_W
 
-MONITOR_ROLE = "recorder"  # the subscribe-only identity of wfdmpc.bus.security
+MONITOR_ROLE = "monitor"  # the subscribe-only identity of wfdmpc.bus.topics / security
 MONITOR_ID = "monitor"
 TRAFFIC_PERIOD_S = 1.0
 STATUS_PERIOD_S = 5.0  # a status line in the role log, so a long run is never silent
@@ -89,7 +88,8 @@ def run_monitor(ctx: RoleContext, port: int, address: str) -> int:
     keys = ctx.keys
     fc = ctx.scenario.reference.frequency
     with ctx.endpoint(MONITOR_ROLE, MONITOR_ID) as bus:
-        for sel, kind in ((keys.control(), Kind.CONTROL), (keys.measurements(), Kind.MEASUREMENT),
+        for sel, kind in ((keys.control(), Kind.CONTROL), (keys.plant_step(), Kind.CONTROL),
+                          (keys.plant_end(), Kind.CONTROL), (keys.measurements(), Kind.MEASUREMENT),
                           (keys.reference(), Kind.REFERENCE), (keys.admm_done(), Kind.ADMM_DONE),
                           (keys.verification(), Kind.VERIFICATION),
                           (keys.fault_event(), Kind.FAULT_EVENT)):
@@ -99,7 +99,6 @@ def run_monitor(ctx: RoleContext, port: int, address: str) -> int:
         print(f"monitor: farm '{keys.farm}' ({state.layout.n} turbines) from "
               f"{', '.join(ctx.bus.connect) or 'the local bus'}; serving {server.url}",
               flush=True)
-        bus.announce()  # after the server listens: whoever sees the token can open the page
         t0 = last = last_status = time.monotonic()
         seen = bus.counters().traffic
         rate = 0.0

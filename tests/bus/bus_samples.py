@@ -45,7 +45,7 @@ def sample_messages() -> dict[schema.Kind, schema.Message]:
         schema.Kind.CONTROL: schema.Control(
             step=8, time_s=8.0, command=schema.Command.STEP),
         schema.Kind.FAULT_EVENT: schema.FaultEvent(
-            step=120, time_s=120.0, turbine=2, fault=1, duration_s=30.5),
+            step=9, time_s=9.0, turbine=2, fault=1, duration_s=12.5),
     }
 
 

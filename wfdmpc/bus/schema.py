@@ -56,10 +56,10 @@ class Kind(enum.IntEnum):
 class Command(enum.IntEnum):
     """Lifecycle commands carried by :class:`Control`."""
 
-    START = 1  # deployment configured: roles may initialise
-    STEP = 2  # barrier: everyone proceeds with step ``step``
-    STOP = 3  # orderly shutdown
-    READY = 4  # a role reports it is ready for step ``step`` (turbine id or −1)
+    START = 1  # launcher/operator on ``control``: deployment configured, the plant may start
+    STEP = 2  # plant on ``plant/step``: step ``step`` begins
+    STOP = 3  # on ``control``: abort the run (launcher/operator); on ``plant/end``: it is over
+    # 4 was READY (a role ready for a step): nothing needed it; never reuse the code
 
 
 # ---- message types (immutable; arrays are read-only float64 views after decoding) -------------
@@ -172,7 +172,9 @@ class Verification:
 
 @dataclass(frozen=True, eq=False)
 class Control:
-    """Launcher/plant → all (or a role → launcher for READY): lifecycle and step barrier."""
+    """Lifecycle: START/abort from the launcher or an operator, STEP and the end of the run
+    from the plant (which command may travel on which key:
+    :data:`wfdmpc.bus.topics.CONTROL_COMMANDS`)."""
 
     KIND: ClassVar[Kind] = Kind.CONTROL
     step: int

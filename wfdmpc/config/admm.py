@@ -1,4 +1,4 @@
-"""Scenario section ``[distributed.admm]``: how ADMM iterates and when it stops (DESIGN §5).
+"""Scenario section ``[distributed.admm]``: how ADMM iterates, when it stops (docs/design.md §5).
 
 This section is the one definition (and the one validator) of the ADMM settings:
 :class:`wfdmpc.admm.settings.AdmmSettings` is this model. All penalties are in solver units

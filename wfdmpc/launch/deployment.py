@@ -21,9 +21,10 @@ from tqdm import tqdm
 
 from plant import spun_up_farm
 from wfdmpc.bus.codec import Limits
+from wfdmpc.bus.control_guard import ControlGuard
 from wfdmpc.bus.endpoint import Endpoint, Received
 from wfdmpc.bus.keys import FarmKeys
-from wfdmpc.bus.schema import FAULT_CODES, Command, Control, FaultEvent, Kind
+from wfdmpc.bus.schema import FAULT_CODES, Command, Control, FaultEvent
 from wfdmpc.bus.zconfig import BusSettings, free_loopback_port
 from wfdmpc.config import Scenario, scenario_to_toml
 from wfdmpc.io.progress import StepsBar
@@ -34,9 +35,9 @@ from wfdmpc.launch.faults import Fault
 from wfdmpc.launch.role import DEFAULT_FARM, LAUNCHER_ID
 from wfdmpc.launch.supervisor import ProcessGroup
 
-ROUTER_WAIT_S = 20.0
+ROUTER_WAIT_S = 60.0  # a secure router on a loaded 2-core machine took over 20 s to listen
+ACL_DENIAL_LOG = "acl-denials.jsonl"  # under DIR/logs/: what the secure router refused
 SHUTDOWN_WAIT_S = 30.0
-MONITOR_TOKEN = ("recorder", "monitor")  # agents.monitor_role's identity on the bus
 
 
 @dataclass(frozen=True)
@@ -72,6 +73,7 @@ class DeploymentBus:
     connect: str
     launcher: BusSettings
     role_args: Callable[[str], list[str]] = field(default=lambda name: [])
+    acl: bool = False  # the router enforces an ACL: it logs denials to DIR/logs/
 
     @classmethod
     def loopback(cls) -> DeploymentBus:
@@ -128,7 +130,8 @@ def run_distributed(scenario: Scenario, out_dir: Path, *, progress: bool = True,
     started_utc = utc_now()
     status = "failed"
     with ProcessGroup(out_dir / "logs") as group:
-        group.start("router", list(plan.router_args))
+        deny_log = ["--deny-log", str(out_dir / "logs" / ACL_DENIAL_LOG)] if plan.acl else []
+        group.start("router", [*plan.router_args, *deny_log])
         _wait_port(plan.port, ROUTER_WAIT_S, group)
         bus = _launcher_endpoint(scenario, plan.launcher, farm)
         try:
@@ -140,9 +143,9 @@ def run_distributed(scenario: Scenario, out_dir: Path, *, progress: bool = True,
             if monitor is not None:
                 group.start("monitor", args_of("monitor", [
                     "monitor", "--port", str(monitor.port), "--bind", monitor.bind]))
-            _wait_tokens(bus, group, n, scenario.distributed.startup_timeout_s,
-                         monitor is not None, progress)
-            if monitor is not None:
+            _wait_tokens(bus, group, n, scenario.distributed.startup_timeout_s, progress)
+            if monitor is not None:  # it holds no token (it publishes nothing): its port says
+                _wait_port(monitor.port, scenario.distributed.startup_timeout_s, group)
                 print(f"monitor: {monitor.url}", flush=True)
             status = _drive(bus, group, scenario, faults, args_of, progress, on_start)
         finally:
@@ -158,16 +161,15 @@ def _launcher_endpoint(scenario: Scenario, settings: BusSettings, farm: str):
     keys = FarmKeys(farm)
     bus = Endpoint(settings, keys, "launcher",
                    LAUNCHER_ID, Limits(scenario.plant.turbines.count, scenario.control.horizon))
-    bus.subscribe(keys.control(), Kind.CONTROL)
+    for sel, kind in keys.subscriptions("launcher"):
+        bus.subscribe(sel, kind)
     return bus
 
 
-def _wait_tokens(bus, group: ProcessGroup, n: int, timeout_s: float, with_monitor: bool = False,
+def _wait_tokens(bus, group: ProcessGroup, n: int, timeout_s: float,
                  progress: bool = False) -> None:
     need = {("plant", "0"), ("reference", "0"), ("aggregator", "0")}
     need |= {("agent", str(i)) for i in range(n)}
-    if with_monitor:
-        need.add(MONITOR_TOKEN)
     deadline = time.monotonic() + timeout_s
     shown = None
     while not need <= bus.alive_peers():
@@ -201,6 +203,7 @@ def _drive(bus, group: ProcessGroup, scenario: Scenario, faults: list[Fault],
            args_of: Callable[[str, list[str]], list[str]], progress: bool, on_start) -> str:
     """Start the run, follow the plant's steps, inject faults; returns the run status."""
     keys = bus.keys
+    guard = ControlGuard(keys, scenario.controlled_steps, scenario.plant.time.h)
     bus.publish(keys.control(), Control(step=0, time_s=0.0, command=Command.START))
     if on_start is not None:
         on_start(bus)
@@ -223,10 +226,13 @@ def _drive(bus, group: ProcessGroup, scenario: Scenario, faults: list[Fault],
             if not (isinstance(event, Received) and isinstance(event.message, Control)):
                 continue
             msg = event.message
-            if msg.command is Command.STOP:
+            if not guard.admit(event.key, msg):
+                continue  # counted; an implausible step must not trigger a planned fault
+            topic = keys.parse(event.key).topic
+            if topic == "plant_end" and msg.command is Command.STOP:
                 group.wait(["plant"], SHUTDOWN_WAIT_S)
                 return "complete" if msg.step + 1 >= steps else "interrupted"
-            if msg.command is not Command.STEP:
+            if topic != "plant_step" or msg.command is not Command.STEP:
                 continue
             bar.update(msg.step + 1 - done_steps)
             done_steps = msg.step + 1
@@ -244,6 +250,11 @@ def _drive(bus, group: ProcessGroup, scenario: Scenario, faults: list[Fault],
                 _publish_fault(bus, f.kind, f.turbine, msg.step, t_s, f.duration_s)
                 if progress:
                     bar.write(f"fault: step {msg.step}: {f.kind} turbine {f.turbine}'s agent")
+    except BaseException:
+        # a crashed role or Ctrl-C: abort the run so that the others end in order
+        bus.publish(keys.control(), Control(step=done_steps, time_s=done_steps * h,
+                                            command=Command.STOP))
+        raise
     finally:
         bar.close()
 
@@ -301,12 +312,21 @@ def _drop_detection_s_max(out_dir: Path, dropped: list[dict]) -> float | None:
     return max(delays) if delays else None
 
 
+def _acl_denials(out_dir: Path) -> int | None:
+    """Denials the secure router logged (``logs/acl-denials.jsonl``); None: no ACL log."""
+    path = Path(out_dir) / "logs" / ACL_DENIAL_LOG
+    if not path.exists():
+        return None
+    return sum(int(json.loads(line).get("count", 1)) for line in path.read_text().splitlines()
+               if line.strip())
+
+
 def merge_results(out_dir: Path, n_turbines: int, wall_s: float, status: str, *,
                   started_utc: str | None = None) -> dict:
     """The plant's summary plus the distributed-only numbers from the other roles' files.
 
-    ``status`` is the launcher's (complete, interrupted or failed); a plant that failed keeps
-    ``failed``. The provenance becomes the launcher's (this process): it owns the run.
+    ``status`` is the launcher's (complete, interrupted or failed); a plant that failed or was
+    aborted keeps its status. The provenance becomes the launcher's (this process): it owns the run.
     """
     out_dir = Path(out_dir)
     summary_path = out_dir / "summary.json"
@@ -336,7 +356,8 @@ def merge_results(out_dir: Path, n_turbines: int, wall_s: float, status: str, *,
     merged = plant.updated(**provenance(), **{
         "started_utc": started_utc or plant.started_utc, "ended_utc": now, "heartbeat_utc": now,
         "mode": "distributed",
-        "status": status if plant.status != "failed" else "failed",
+        # the plant's word wins for a failed or an aborted run
+        "status": plant.status if plant.status in ("failed", "aborted") else status,
         "wall_s": wall_s,
         "agent_processes": len({r["pid"] for r in agents}),
         "admm_iterations_mean": float(its.mean()) if its.size else None,
@@ -351,6 +372,14 @@ def merge_results(out_dir: Path, n_turbines: int, wall_s: float, status: str, *,
         "messages_total": int(sum(r.get("messages_sent", 0) for r in roles.values())),
         "bad_messages_dropped": int(sum(r.get("bad_messages_dropped", 0)
                                         for r in roles.values())),
+        # control messages a role refused (wrong key for the command, implausible step)
+        "control_messages_dropped": int(sum(r.get("control_dropped", 0)
+                                            for r in roles.values())),
+        # iterates the aggregator refused (implausible power, excluded agent, bad extras)
+        "aggregator_messages_dropped": int(agg.get("messages_dropped", 0)),
+        "agents_excluded_for_lying": agg.get("excluded_liars", []),
+        "verify_gap_steps": len(agg.get("verify_gap_steps", [])),
+        "acl_denials": _acl_denials(out_dir),
         "rss_MB_per_agent": float(np.median([r["peak_rss_MB"] for r in agents]))
         if agents else None,
         "pss_MB_per_agent": float(np.median([r["pss_MB"] for r in agents]))
