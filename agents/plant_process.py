@@ -226,7 +226,8 @@ def run_plant_server(ctx: RoleContext, start_now: bool = False) -> int:
         print(f"plant: stepping {sc.controlled_steps} steps of {server.h:g} s", flush=True)
         base = run_base(sc, "distributed", server.n, server.available_W)
         recorder = RunRecorder(run_dir, RUN_SERIES, server.n, server.params, base,
-                               extra=server.counters, wall0_s=wall0)
+                               extra=server.counters, wall0_s=wall0,
+                               x_m=sc.plant.turbines.x, y_m=sc.plant.turbines.y)
         try:
             with recorder:  # stopped early (STOP, SIGTERM/SIGINT via the StopFlag): interrupted
                 for t in range(sc.controlled_steps):

@@ -18,7 +18,7 @@ from wfdmpc.admm.agent import AdmmAgent
 from wfdmpc.admm.settings import AdmmSettings
 from wfdmpc.admm.wire import RESTART_STEP, broadcast_from_bus, iterate_to_bus
 from wfdmpc.bus.control_guard import ControlGuard
-from wfdmpc.bus.endpoint import Received
+from wfdmpc.bus.endpoint import Endpoint, Received
 from wfdmpc.bus.schema import AdmmBroadcast, Command, Control, Measurement, Setpoint, StepData
 from wfdmpc.control.observer import estimator_settings, readings_for
 from wfdmpc.control.params import qp_parameters
@@ -28,8 +28,10 @@ from wfdmpc.launch.role import (
     RoleContext,
     StopFlag,
     add_role_arguments,
+    agent_role_name,
     is_launcher_gone,
     role_context,
+    turbine_index,
     write_role_report,
 )
 
@@ -42,7 +44,7 @@ class TurbineAgent:
     def __init__(self, ctx: RoleContext, turbine: int) -> None:
         n = ctx.n_turbines
         if not 0 <= turbine < n:
-            raise ValueError(f"--turbine {turbine} is out of range (allowed: 0..{n - 1})")
+            raise ValueError(f"turbine index {turbine} is out of range (allowed: 0..{n - 1})")
         self.ctx, self.turbine = ctx, turbine
         self.params = qp_parameters(ctx.scenario)
         self.estimator_settings = estimator_settings(ctx.scenario)
@@ -107,56 +109,91 @@ class TurbineAgent:
 
 
 def run_agent(ctx: RoleContext, turbine: int) -> int:
+    """Serve the agent until STOP; after a stall longer than :func:`stall_limit_s` (the process
+    was frozen: the router has dropped its session for good after the lease) it opens a new
+    session and rejoins at the next step, instead of staying deaf for the rest of the run."""
     agent = TurbineAgent(ctx, turbine)
     stop = StopFlag()
     keys = ctx.keys
     guard = ControlGuard(keys, ctx.scenario.controlled_steps, ctx.scenario.plant.time.h)
-    with ctx.endpoint("agent", turbine) as bus:
-        for sel, kind in keys.subscriptions("agent", (turbine,)):
-            bus.subscribe(sel, kind)
-        bus.announce()
-        print(f"agent {turbine}: on the bus as farm '{keys.farm}' (WT{turbine + 1}); waiting "
-              "for its measurements and the aggregator's broadcasts", flush=True)
-        errors = 0
-        while not stop:
-            event = bus.recv(timeout_s=POLL_S)
-            if event is None:
-                continue
-            if is_launcher_gone(event, ctx):
-                print(f"agent {turbine}: the launcher left; stopping", flush=True)
+    errors = sessions = 0
+    while True:
+        sessions += 1
+        with ctx.endpoint("agent", turbine) as bus:
+            stalled_s, errors = _serve(ctx, agent, bus, stop, guard, errors)
+            if stalled_s is None:
+                write_role_report(ctx, agent_role_name(turbine), bus.counters(),
+                                  turbine=turbine, steps=agent.steps_done,
+                                  admm_local_solves=agent.iterations,
+                                  estimates_rejected=agent.estimates_rejected,
+                                  state_errors=errors, bus_sessions=sessions,
+                                  **guard.report(), wall_clock_end=time.time())
+                return 0
+        print(f"agent WT{turbine + 1}: stalled {stalled_s:.1f} s (frozen?): the router has "
+              "dropped the session; rejoining with a new one", flush=True)
+
+
+def stall_limit_s(ctx: RoleContext) -> float:
+    """A loop iteration longer than this means the process was stopped past its bus lease."""
+    return 3.0 * ctx.bus.lease_ms / 1000.0 + POLL_S
+
+
+def _serve(ctx: RoleContext, agent: TurbineAgent, bus: Endpoint, stop: StopFlag,
+           guard: ControlGuard, errors: int) -> tuple[float | None, int]:
+    """One bus session; returns (stall seconds, or None when the run is over; state errors)."""
+    keys, turbine = ctx.keys, agent.turbine
+    for sel, kind in keys.subscriptions("agent", (turbine,)):
+        bus.subscribe(sel, kind)
+    bus.announce()
+    print(f"agent WT{turbine + 1}: on the bus as farm '{keys.farm}'; waiting for its "
+          "measurements and the aggregator's broadcasts", flush=True)
+    limit_s, last = stall_limit_s(ctx), time.monotonic()
+    while not stop:
+        event = bus.recv(timeout_s=POLL_S)
+        now = time.monotonic()
+        if now - last > limit_s:
+            return now - last, errors
+        last = now
+        if event is None:
+            continue
+        if is_launcher_gone(event, ctx):
+            print(f"agent WT{turbine + 1}: the launcher left; stopping", flush=True)
+            break
+        if not isinstance(event, Received):
+            continue
+        msg = event.message
+        if isinstance(msg, Control):
+            if guard.admit(event.key, msg) and msg.command is Command.STOP:
+                # the run is over (plant/end) or aborted (control)
+                print(f"agent WT{turbine + 1}: STOP after {agent.steps_done} steps", flush=True)
                 break
-            if not isinstance(event, Received):
+            continue
+        try:
+            if isinstance(msg, Measurement) and msg.turbine == turbine:
+                guard.seen(msg.step)
+                out = agent.on_measurement(msg)
+            elif isinstance(msg, AdmmBroadcast):
+                out = agent.on_broadcast(msg)
+            else:
                 continue
-            msg = event.message
-            if isinstance(msg, Control):
-                if guard.admit(event.key, msg) and msg.command is Command.STOP:
-                    print(f"agent {turbine}: STOP after {agent.steps_done} steps", flush=True)
-                    break  # the run is over (plant/end) or aborted (control)
-                continue
-            try:
-                if isinstance(msg, Measurement) and msg.turbine == turbine:
-                    guard.seen(msg.step)
-                    out = agent.on_measurement(msg)
-                elif isinstance(msg, AdmmBroadcast):
-                    out = agent.on_broadcast(msg)
-                else:
-                    continue
-            except ValueError as exc:  # a message that does not fit this agent's state
-                errors += 1
-                print(f"agent {turbine}: dropped {type(msg).__name__}: {exc}", flush=True)
-                continue
-            for key, message in out:
-                bus.publish(key, message)
-        write_role_report(ctx, f"agent-{turbine}", bus.counters(), turbine=turbine,
-                          steps=agent.steps_done, admm_local_solves=agent.iterations,
-                          estimates_rejected=agent.estimates_rejected, state_errors=errors,
-                          **guard.report(),
-                          wall_clock_end=time.time())
-    return 0
+        except ValueError as exc:  # a message that does not fit this agent's state
+            errors += 1
+            print(f"agent WT{turbine + 1}: dropped {type(msg).__name__}: {exc}", flush=True)
+            continue
+        for key, message in out:
+            bus.publish(key, message)
+    return None, errors
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("agent", help="run one turbine agent (Kalman filter + ADMM) on the bus")
-    p.add_argument("--turbine", type=int, required=True, help="turbine index, 0-based (WT1 = 0)")
+    p.add_argument("--turbine", type=int, required=True, metavar="NUMBER",
+                   help="the turbine this agent controls, counted from 1 as in the paper "
+                   "(WT1 = 1)")
     add_role_arguments(p)
-    p.set_defaults(func=lambda args: run_agent(role_context(args), args.turbine))
+    p.set_defaults(func=_run_from_args)
+
+
+def _run_from_args(args: argparse.Namespace) -> int:
+    ctx = role_context(args)
+    return run_agent(ctx, turbine_index(args.turbine, ctx.n_turbines))

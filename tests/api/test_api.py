@@ -73,7 +73,7 @@ def test_run_without_out_lives_in_a_temporary_dir_as_long_as_the_result(monkeypa
 @pytest.mark.parametrize(("kwargs", "needle"), [
     ({"faults": ["kill:4@5"]}, "need mode='distributed'"),
     ({"mode": "distributed", "faults": ["zap:4@5"]}, "KIND one of kill, freeze, restart"),
-    ({"mode": "distributed", "faults": ["kill:42@5"]}, "turbine 42 out of range"),
+    ({"mode": "distributed", "faults": ["kill:42@5"]}, "no turbine 42"),
     ({"mode": "warp"}, "mode = 'warp' is unknown"),
     ({"set": {"control.nope": 1}}, "unknown key 'control.nope'"),
 ])

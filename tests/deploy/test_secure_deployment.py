@@ -434,7 +434,7 @@ def test_roles_drop_and_count_control_they_must_not_obey(runs) -> None:
     n = sc.plant.turbines.count
     roles = _roles(base / "secure")
     keys = FarmKeys(FARM)
-    for name in ("plant", "aggregator", "reference", *(f"agent-{i}" for i in range(n))):
+    for name in ("plant", "aggregator", "reference", *(f"agent-{i + 1}" for i in range(n))):
         assert roles[name]["control_dropped"] == stolen.launcher_bad_control, name
         assert roles[name]["bad_messages_dropped"] == stolen.launcher_malformed, name
         off_control = {k for k in roles[name]["bad_by_reason"]

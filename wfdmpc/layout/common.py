@@ -9,6 +9,8 @@ from pathlib import Path
 from typing import Any
 
 from wfdmpc.config import ScenarioError
+from wfdmpc.config.base import UsageError
+from wfdmpc.config.files import read_user_text
 
 
 class LayoutError(ScenarioError):
@@ -31,6 +33,8 @@ class ImportedFarm:
     y_m: list[float]
     diameter_m: float | None = None
     rated_power_W: float | None = None
+    hub_height_m: float | None = None
+    turbine_name: str | None = None
     u_inf_mps: float | None = None
     turbulence_intensity: float | None = None
     rho_kg_m3: float | None = None
@@ -64,7 +68,11 @@ class _IncludeLoader:
 
         Loader.add_constructor("!include", include)
         try:
-            return yaml.load(path.read_text(), Loader=Loader)  # a SafeLoader subclass
+            text = read_user_text(path, "layout file (YAML)")
+        except UsageError as err:
+            raise LayoutError(str(err)) from None
+        try:
+            return yaml.load(text, Loader=Loader)  # a SafeLoader subclass
         except yaml.YAMLError as err:
             raise LayoutError(f"{path}: not valid YAML: {err}") from None
 
