@@ -89,7 +89,8 @@ def _resolve(scenario: ScenarioLike, *, mode: str | None, duration_s: float | No
 
 def parse_faults(faults: Sequence[str | Fault] | None, scenario: Scenario) -> list[Fault]:
     """Faults as the CLI writes them, ``"kill:12@120"``, ``"freeze:5@300:30"``,
-    ``"restart:12@400"`` (turbines 0-based, times in simulated s), or :class:`Fault` objects."""
+    ``"restart:12@400"`` (turbine numbers WT1 = 1 as on the command line, times in simulated
+    s), or :class:`Fault` objects."""
     out: list[Fault] = []
     for f in faults or []:
         if isinstance(f, Fault):

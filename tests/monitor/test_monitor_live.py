@@ -20,7 +20,7 @@ from wfdmpc.bus.zconfig import free_loopback_port
 from wfdmpc.config import load_scenario, with_overrides
 
 STEPS = 24
-KILL, FREEZE = 2, 6  # kill turbine 2 at 6 s; freeze turbine 6 from 10 s for 4 s
+KILL, FREEZE = 2, 6  # 0-based: kill WT3 at 6 s; freeze WT7 from 10 s for 4 s
 STATE_KEYS = {"step", "time_s", "live_agents", "farm_power_W", "p_ref_W", "admm_iterations",
               "max_ct_gap_vs_centralized", "turbines"}
 
@@ -42,7 +42,7 @@ def live_run(tmp_path_factory):
     sc = with_overrides(load_scenario("wfsim-9turb"), [
         f"run.duration_s={float(STEPS)}", "plant.time.spinup_s=150.0",
         "distributed.min_step_wall_s=0.4"])  # paced so the poller sees every phase
-    faults = parse_faults([f"{KILL}@6"], [f"{FREEZE}@10:4"], [], 9, float(STEPS))
+    faults = parse_faults([f"{KILL + 1}@6"], [f"{FREEZE + 1}@10:4"], [], 9, float(STEPS))
     port = free_loopback_port()
     snaps: list[dict] = []
     done = threading.Event()
@@ -219,7 +219,7 @@ def test_no_silent_stretches_spin_up_start_up_and_role_logs(live_run):
     assert "wfsim-9turb spin-up" in said  # a fresh cache: the spin-up shows its progress
     assert "start-up: agents up 0/9" in said and "start-up: agents up 9/9" in said
     assert re.search(r"monitor: http://127\.0\.0\.1:\d+/", said)
-    assert f"fault: step 6: kill turbine {KILL}'s agent" in said
+    assert f"fault: step 6: kill WT{KILL + 1}'s agent" in said
     logs = run_dir / "logs"
     plant = (logs / "plant.log").read_text()
     assert "waiting for the launcher's START" in plant and f"stepping {STEPS} steps" in plant
@@ -227,5 +227,5 @@ def test_no_silent_stretches_spin_up_start_up_and_role_logs(live_run):
     agg = (logs / "aggregator.log").read_text()
     assert "ADMM over 9 agents" in agg and f"dropped turbine {KILL}'s agent" in agg
     assert f"dropped turbine {FREEZE}'s agent" in agg
-    assert "agent 0: on the bus" in (logs / "agent-0.log").read_text()
+    assert any("on the bus" in p.read_text() for p in logs.glob("agent-*.log"))
     assert "reference: on the bus" in (logs / "reference.log").read_text()

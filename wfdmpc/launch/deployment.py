@@ -38,7 +38,6 @@ from wfdmpc.launch.supervisor import ProcessGroup
 ROUTER_WAIT_S = 60.0  # a secure router on a loaded 2-core machine took over 20 s to listen
 ACL_DENIAL_LOG = "acl-denials.jsonl"  # under DIR/logs/: what the secure router refused
 SHUTDOWN_WAIT_S = 30.0
-MONITOR_TOKEN = ("recorder", "monitor")  # agents.monitor_role's identity on the bus
 
 
 @dataclass(frozen=True)
@@ -145,9 +144,9 @@ def run_distributed(scenario: Scenario, out_dir: Path, *, progress: bool = True,
             if monitor is not None:
                 group.start("monitor", args_of("monitor", [
                     "monitor", "--port", str(monitor.port), "--bind", monitor.bind]))
-            _wait_tokens(bus, group, n, scenario.distributed.startup_timeout_s,
-                         monitor is not None, progress)
-            if monitor is not None:
+            _wait_tokens(bus, group, n, scenario.distributed.startup_timeout_s, progress)
+            if monitor is not None:  # it holds no token (it publishes nothing): its port says
+                _wait_port(monitor.port, scenario.distributed.startup_timeout_s, group)
                 print(f"monitor: {monitor.url}", flush=True)
             status = _drive(bus, group, scenario, faults, args_of, progress, on_start)
         finally:
@@ -168,12 +167,10 @@ def _launcher_endpoint(scenario: Scenario, settings: BusSettings, farm: str):
     return bus
 
 
-def _wait_tokens(bus, group: ProcessGroup, n: int, timeout_s: float, with_monitor: bool = False,
+def _wait_tokens(bus, group: ProcessGroup, n: int, timeout_s: float,
                  progress: bool = False) -> None:
     need = {("plant", "0"), ("reference", "0"), ("aggregator", "0")}
     need |= {("agent", str(i)) for i in range(n)}
-    if with_monitor:
-        need.add(MONITOR_TOKEN)
     deadline = time.monotonic() + timeout_s
     shown = None
     while not need <= bus.alive_peers():
