@@ -159,4 +159,4 @@ def test_committed_scenario_reference_is_up_to_date() -> None:
     for section in ("[plant.mesh]", "[plant.turbines]", "[control]", "[reference.frequency]",
                     "[run]"):
         assert f"## {section}" in text
-    assert "| `w` | float | `1000` | — | ≥ 0 and ≤ 1e+08 |" in text
+    assert "| `w` | float | `1000` | — | ≥ 0 and ≤ 10000 |" in text
