@@ -25,7 +25,12 @@ import numpy as np
 from agents.verifier import Verifier, VerifyResult, VerifyTask
 from wfdmpc.admm.coordinator import AdmmCoordinator
 from wfdmpc.admm.messages import Broadcast, LocalIterate
-from wfdmpc.admm.wire import RESTART_STEP, broadcast_to_bus, iterate_from_bus
+from wfdmpc.admm.wire import (
+    RESTART_STEP,
+    broadcast_to_bus,
+    iterate_from_bus,
+    iterates_from_host,
+)
 from wfdmpc.bus.endpoint import Liveness, Received
 from wfdmpc.bus.schema import (
     STATUS_CODES,
@@ -33,6 +38,7 @@ from wfdmpc.bus.schema import (
     AdmmIterate,
     Command,
     Control,
+    HostIterates,
     Kind,
     Measurement,
     Reference,
@@ -41,6 +47,7 @@ from wfdmpc.bus.schema import (
 )
 from wfdmpc.control.params import qp_parameters
 from wfdmpc.launch.admm_settings import admm_settings
+from wfdmpc.launch.plan import host_turbines
 from wfdmpc.launch.role import (
     RoleContext,
     StopFlag,
@@ -72,6 +79,39 @@ class StepState:
     stale: set[int] = field(default_factory=set)
 
 
+class IterationClock:
+    """Where an ADMM iteration's wall time goes, seen from the aggregator (monotonic clock,
+    shared by the processes of one machine): ``round`` = broadcast k published → last answer
+    to k received (bus both ways, the agents' work, their wait for a core), ``aggregator`` =
+    that last answer → broadcast k+1 published (dequeue, z-update, stopping test, publish)."""
+
+    def __init__(self) -> None:
+        self.published: dict[tuple[int, int], float] = {}
+        self.last_answer: dict[tuple[int, int], float] = {}
+        self.round_s = self.aggregator_s = 0.0
+        self.samples = 0
+
+    def on_iterate(self, step: int, iteration: int, t_recv_s: float) -> None:
+        key = (step, iteration)
+        if key in self.published:
+            self.last_answer[key] = max(self.last_answer.get(key, 0.0), t_recv_s)
+
+    def on_broadcast(self, step: int, iteration: int, now: float) -> None:
+        prev = (step, iteration - 1)
+        if prev in self.published and prev in self.last_answer:
+            self.round_s += self.last_answer[prev] - self.published[prev]
+            self.aggregator_s += now - self.last_answer[prev]
+            self.samples += 1
+        self.published.pop(prev, None)
+        self.last_answer.pop(prev, None)
+        self.published[(step, iteration)] = now
+
+    def report(self) -> dict:
+        n = max(self.samples, 1)
+        return {"iterations": self.samples, "round_ms": 1e3 * self.round_s / n,
+                "aggregator_ms": 1e3 * self.aggregator_s / n}
+
+
 class Aggregator:
     """Event-driven aggregator logic; ``publish(key, msg)`` is its only way out."""
 
@@ -94,6 +134,7 @@ class Aggregator:
         self.rejoined: list[dict] = []
         self.skipped_steps: list[int] = []  # steps whose reference never arrived
         self.kill_seen_s: dict[int, float] = {}
+        self.clock = IterationClock()
 
     # -- arrivals -----------------------------------------------------------------------
     def _state(self, step: int) -> StepState | None:
@@ -112,18 +153,23 @@ class Aggregator:
             if (st := self._state(msg.step)) is not None:
                 st.measured_power_W[msg.turbine] = msg.power_W
         elif isinstance(msg, AdmmIterate):
-            if (st := self._state(msg.step)) is None:
+            if self._state(msg.step) is None:
                 return
-            it, ct = iterate_from_bus(msg)
-            if it.turbine in st.stale:
-                if it.evaluated:
-                    return
-                st.stale.discard(it.turbine)
-            if it.turbine not in self.expected:
-                if it.evaluated:
-                    return
-                self._rejoin(it.turbine, msg.step)
-            st.iterates.setdefault(it.iteration, {})[it.turbine] = (it, ct)
+            self.on_iterate(msg.step, *iterate_from_bus(msg))
+
+    def on_iterate(self, step: int, it: LocalIterate, ct: np.ndarray | None) -> None:
+        """One agent's iterate of ``step`` (from its own key or out of its host's batch)."""
+        if (st := self._state(step)) is None:
+            return
+        if it.turbine in st.stale:
+            if it.evaluated:
+                return
+            st.stale.discard(it.turbine)
+        if it.turbine not in self.expected:
+            if it.evaluated:
+                return
+            self._rejoin(it.turbine, step)
+        st.iterates.setdefault(it.iteration, {})[it.turbine] = (it, ct)
 
     def on_liveness(self, ev: Liveness, now: float) -> None:
         if ev.role != "agent":
@@ -140,7 +186,7 @@ class Aggregator:
 
     def _rejoin(self, i: int, step: int) -> None:
         self.expected.add(i)
-        self.rejoined.append({"turbine": i, "step": step})
+        self.rejoined.append({"turbine": i, "step": step, "wall_time": time.time()})
 
     def _drop(self, i: int, reason: str, now: float) -> None:
         if i not in self.expected:
@@ -186,6 +232,7 @@ class Aggregator:
             self.skipped_steps.append(s)
             self.last_done_step = s
             del self.steps[s]
+            self._announce_skip(s)
             return True
         first = st.iterates.get(-1, {})
         arrived = set(first) & self.expected
@@ -212,6 +259,13 @@ class Aggregator:
         self._send(b, now)
         return True
 
+    def _announce_skip(self, s: int) -> None:
+        """Tell the plant nobody owes it a setpoint for skipped step ``s`` (it waits for the
+        step's end in simulation)."""
+        self.publish(self.ctx.keys.admm_done(), AdmmDone(
+            step=s, iteration=0, time_s=0.0, status=STATUS_CODES.index("error"),
+            live=np.zeros(0)))
+
     def _advance(self, now: float) -> bool:
         s = self.active
         st = self.steps[s]
@@ -229,6 +283,7 @@ class Aggregator:
     def _send(self, b, now: float) -> None:
         time_s = self._time_s(self.active)
         self.publish(self.ctx.keys.admm_broadcast(), broadcast_to_bus(b, time_s))
+        self.clock.on_broadcast(b.step, b.iteration, time.monotonic())
         if b.done:
             self._finish(b, now, published=True)
         else:
@@ -290,6 +345,25 @@ class Aggregator:
             admm_wall_s=rec["admm_wall_s"], central_wall_s=r.central_wall_s)
 
 
+class HostBatches:
+    """Opens agent hosts' batched iterates: a host may speak only for its own turbines (the
+    packing every role derives from the scenario file; the router's ACL guards the key)."""
+
+    def __init__(self, ctx: RoleContext) -> None:
+        self.turbines = host_turbines(ctx.scenario)
+        self.horizon = ctx.scenario.control.horizon
+
+    def iterates(self, msg: HostIterates) -> list[tuple[LocalIterate, np.ndarray | None]]:
+        own = self.turbines.get(msg.turbine)
+        if own is None:
+            raise ValueError(f"host {msg.turbine} is not a host of this deployment")
+        items = iterates_from_host(msg, self.horizon)
+        if stray := sorted(it.turbine for it, _ in items if it.turbine not in own):
+            raise ValueError(f"host {msg.turbine} sent iterates of turbines {stray[:5]}, which "
+                             "are not its own")
+        return items
+
+
 def _finite(x: float) -> float:
     return float(x) if np.isfinite(x) else 0.0
 
@@ -303,6 +377,7 @@ def run_aggregator(ctx: RoleContext) -> int:
     try:
         with ctx.endpoint("aggregator", 0) as bus:
             agg = Aggregator(ctx, bus.publish, verifier)
+            hosts = HostBatches(ctx)
 
             def flush(results: list[VerifyResult]) -> None:
                 for r in results:
@@ -311,6 +386,7 @@ def run_aggregator(ctx: RoleContext) -> int:
             for sel, kind in ((keys.reference(), Kind.REFERENCE),
                               (keys.step_data_all(), Kind.STEP_DATA),
                               (keys.admm_iterates(), Kind.ADMM_ITERATE),
+                              (keys.host_iterates_all(), Kind.HOST_ITERATES),
                               (keys.measurements(), Kind.MEASUREMENT),
                               (keys.control(), Kind.CONTROL)):
                 bus.subscribe(sel, kind)
@@ -326,7 +402,18 @@ def run_aggregator(ctx: RoleContext) -> int:
                         agg.on_liveness(ev, now)
                     elif isinstance(ev, Received):
                         m = ev.message
-                        if isinstance(m, Control) and m.command is Command.STOP:
+                        if isinstance(m, AdmmIterate):
+                            agg.clock.on_iterate(m.step, m.iteration, ev.t_recv_s)
+                        if isinstance(m, HostIterates):
+                            agg.clock.on_iterate(m.step, m.iteration, ev.t_recv_s)
+                            try:
+                                batch = hosts.iterates(m)
+                            except ValueError as exc:  # a batch that does not fit: drop it
+                                batch = []
+                                print(f"aggregator: dropped HostIterates: {exc}", flush=True)
+                            for it, ct in batch:
+                                agg.on_iterate(m.step, it, ct)
+                        elif isinstance(m, Control) and m.command is Command.STOP:
                             stop.set()  # the run is over: agents leaving now are not faults
                         else:
                             try:
@@ -344,6 +431,7 @@ def run_aggregator(ctx: RoleContext) -> int:
             _append(log, agg.records, written)
             write_role_report(ctx, "aggregator", bus.counters(), dropped=agg.dropped,
                               rejoined=agg.rejoined, steps=len(agg.records),
+                              iteration_timing=agg.clock.report(),
                               skipped_steps=agg.skipped_steps)
     finally:
         if verifier is not None:

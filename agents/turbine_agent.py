@@ -1,4 +1,5 @@
-"""The turbine agent: one OS process per turbine (DESIGN §5, §6).
+"""The turbine agent's logic (DESIGN §5, §6); the process that runs it is ``agents.agent_host``
+(one agent per process, or many per host).
 
 Per control step: its measurement arrives → its Kalman filter updates (U, ĉ(0)) → it publishes
 the QP data it will use (for the aggregator's verification) and its start-of-step ADMM state →
@@ -9,30 +10,17 @@ between iterations.
 
 from __future__ import annotations
 
-import argparse
-import time
-
 import numpy as np
 
 from wfdmpc.admm.agent import AdmmAgent
 from wfdmpc.admm.wire import RESTART_STEP, broadcast_from_bus, iterate_to_bus
-from wfdmpc.bus.endpoint import Received
-from wfdmpc.bus.schema import AdmmBroadcast, Command, Control, Kind, Measurement, Setpoint, StepData
+from wfdmpc.bus.schema import AdmmBroadcast, Measurement, Setpoint, StepData
 from wfdmpc.control.observer import estimator_settings, readings_for
 from wfdmpc.control.params import qp_parameters
 from wfdmpc.control.setpoint import power_setpoint_W
 from wfdmpc.estimator import TurbineEstimator
 from wfdmpc.launch.admm_settings import admm_settings
-from wfdmpc.launch.role import (
-    RoleContext,
-    StopFlag,
-    add_role_arguments,
-    is_launcher_gone,
-    role_context,
-    write_role_report,
-)
-
-POLL_S = 0.5
+from wfdmpc.launch.role import RoleContext
 
 
 class TurbineAgent:
@@ -102,51 +90,3 @@ class TurbineAgent:
         self.iterations += 1
         return [(keys.admm_iterate(self.turbine),
                  iterate_to_bus(it, self.time_s, self.admm.iteration_commands(b.iteration)))]
-
-
-def run_agent(ctx: RoleContext, turbine: int) -> int:
-    agent = TurbineAgent(ctx, turbine)
-    stop = StopFlag()
-    keys = ctx.keys
-    with ctx.endpoint("agent", turbine) as bus:
-        bus.subscribe(keys.measurement(turbine), Kind.MEASUREMENT)
-        bus.subscribe(keys.admm_broadcast(), Kind.ADMM_BROADCAST)
-        bus.subscribe(keys.control(), Kind.CONTROL)
-        bus.announce()
-        errors = 0
-        while not stop:
-            event = bus.recv(timeout_s=POLL_S)
-            if event is None:
-                continue
-            if is_launcher_gone(event, ctx):
-                break
-            if not isinstance(event, Received):
-                continue
-            msg = event.message
-            if isinstance(msg, Control) and msg.command is Command.STOP:
-                break
-            try:
-                if isinstance(msg, Measurement) and msg.turbine == turbine:
-                    out = agent.on_measurement(msg)
-                elif isinstance(msg, AdmmBroadcast):
-                    out = agent.on_broadcast(msg)
-                else:
-                    continue
-            except ValueError as exc:  # a message that does not fit this agent's state
-                errors += 1
-                print(f"agent {turbine}: dropped {type(msg).__name__}: {exc}", flush=True)
-                continue
-            for key, message in out:
-                bus.publish(key, message)
-        write_role_report(ctx, f"agent-{turbine}", bus.counters(), turbine=turbine,
-                          steps=agent.steps_done, admm_local_solves=agent.iterations,
-                          estimates_rejected=agent.estimates_rejected, state_errors=errors,
-                          wall_clock_end=time.time())
-    return 0
-
-
-def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("agent", help="run one turbine agent (Kalman filter + ADMM) on the bus")
-    p.add_argument("--turbine", type=int, required=True, help="turbine index, 0-based (WT1 = 0)")
-    add_role_arguments(p)
-    p.set_defaults(func=lambda args: run_agent(role_context(args), args.turbine))

@@ -7,12 +7,14 @@ delays the control loop, whatever the GIL does inside the solver.
 from __future__ import annotations
 
 import multiprocessing as mp
+import os
 import queue
 import time
 from dataclasses import dataclass
 
 import numpy as np
 
+from wfdmpc.launch.lifeline import die_with_parent
 from wfdmpc.qp.instance import QPParameters, QPStepData
 
 
@@ -65,7 +67,8 @@ def verify(params: QPParameters, solvers: dict, task: VerifyTask) -> VerifyResul
         status=sol.status.value, info=task.info)
 
 
-def _worker(params: QPParameters, tasks: mp.Queue, results: mp.Queue) -> None:
+def _worker(params: QPParameters, tasks: mp.Queue, results: mp.Queue, parent_pid: int) -> None:
+    die_with_parent(parent_pid)  # a SIGKILLed aggregator leaves no verifier behind
     solvers: dict = {}
     while True:
         task = tasks.get()
@@ -81,7 +84,8 @@ class Verifier:
         ctx = mp.get_context("spawn")
         self._tasks: mp.Queue = ctx.Queue()
         self._results: mp.Queue = ctx.Queue()
-        self._proc = ctx.Process(target=_worker, args=(params, self._tasks, self._results),
+        self._proc = ctx.Process(target=_worker,
+                                 args=(params, self._tasks, self._results, os.getpid()),
                                  daemon=True, name="wfdmpc-verifier")
         self._proc.start()
         self.pending = 0

@@ -1,8 +1,9 @@
 """The plant as a bus process: the wake model is the clock of a distributed run (DESIGN §6).
 
 Per step t: announce the step (Control STEP), publish every turbine's (noisy) measurement, wait
-for the setpoints of step t until ``step_timeout_s`` (a turbine with no fresh setpoint holds its
-last one: counted in ``steps_missed`` when its agent is alive), advance the flow by h, and append
+for the setpoints of step t — in simulation until the step's ADMM is done, in real time
+(``real_time``) until ``step_timeout_s`` (a turbine with no fresh setpoint holds its
+last one: counted in ``steps_missed`` when its agent is alive) —, advance the flow by h, and append
 the step to ``timeseries.nc``; ``summary.json`` is refreshed as the run goes, so a killed run
 leaves readable results up to its last completed step.
 """
@@ -10,6 +11,7 @@ leaves readable results up to its last completed step.
 from __future__ import annotations
 
 import argparse
+import math
 import time
 from pathlib import Path
 
@@ -63,6 +65,8 @@ class PlantServer:
         self.setpoints_clamped = 0
         self.fresh: dict[int, Setpoint] = {}
         self.decided: set[int] | None = None  # the ADMM live set of this step, once announced
+        self.holds: set[str] = set()  # the launcher holds the clock (a restart is starting)
+        self.aggregator_gone = False
 
     def _handle(self, event: object, step: int) -> None:
         if is_launcher_gone(event, self.ctx):
@@ -73,6 +77,11 @@ class PlantServer:
             except ValueError:
                 return
             (self.agents_alive.add if event.alive else self.agents_alive.discard)(i)
+        elif isinstance(event, Liveness) and event.role == "launcher" \
+                and event.ident.startswith("hold-"):
+            (self.holds.add if event.alive else self.holds.discard)(event.ident)
+        elif isinstance(event, Liveness) and event.role == "aggregator":
+            self.aggregator_gone = not event.alive
         elif isinstance(event, Received):
             m = event.message
             if isinstance(m, Setpoint) and m.step == step:
@@ -94,8 +103,20 @@ class PlantServer:
         c = min(max(sp.ct_command, lo), hi)
         return sp.power_setpoint_W * c / max(sp.ct_command, 1e-12), c
 
+    def _wait_holds(self, t: int) -> None:
+        """Simulation: while the launcher holds the clock (a restarted agent is starting), wait
+        — bounded by ``startup_timeout_s`` — so the agent rejoins however fast the run goes."""
+        deadline = time.monotonic() + self.ctx.scenario.distributed.startup_timeout_s
+        while self.holds and not self.stop and time.monotonic() < deadline:
+            event = self.bus.recv(timeout_s=0.2)
+            if event is not None:
+                self._handle(event, t)
+
     def step(self, t: int) -> dict:
         keys, bus = self.ctx.keys, self.bus
+        d = self.ctx.scenario.distributed
+        if not d.real_time:
+            self._wait_holds(t)
         t0_s = t * self.h
         bus.publish(keys.control(), Control(step=t, time_s=t0_s, command=Command.STEP))
         m = self.meas
@@ -106,10 +127,14 @@ class PlantServer:
                 thrust_N=float(r.thrust_N[i]), ct_applied=float(r.ct_applied[i]),
                 ct_command=float(r.ct_command[i]), U_disk_ms=float(r.U_disk_ms[i])))
         t_pub = time.monotonic()
-        deadline = t_pub + self.ctx.scenario.distributed.step_timeout_s
+        # real time: a deadline per step; simulation: wait for the step's end (ADMM done, or
+        # the aggregator gone), then at most step_timeout_s for the setpoints it announced
+        deadline = t_pub + d.step_timeout_s if d.real_time else math.inf
         self.fresh = {}
         self.decided = None
         while not self.stop:
+            if deadline == math.inf and (self.decided is not None or self.aggregator_gone):
+                deadline = time.monotonic() + d.step_timeout_s
             # whom to wait for: the agents in the step's ADMM once the aggregator says so,
             # until then every agent that is alive
             owed = self.agents_alive if self.decided is None else self.decided & self.agents_alive
@@ -119,7 +144,7 @@ class PlantServer:
             now = time.monotonic()
             if now >= deadline:
                 break
-            event = bus.recv(timeout_s=deadline - now)
+            event = bus.recv(timeout_s=min(deadline - now, 0.5))
             if event is not None:
                 self._handle(event, t)
         control_s = time.monotonic() - t_pub
@@ -130,8 +155,8 @@ class PlantServer:
         tp = time.perf_counter()
         self.meas = self.farm.step_power(self.p_star)
         plant_s = time.perf_counter() - tp
-        pace = t_pub + self.ctx.scenario.distributed.min_step_wall_s - time.monotonic()
-        if pace > 0:  # real-time (or slowed) pacing: the wall clock gates the next step
+        pace = t_pub + d.min_step_wall_s - time.monotonic()
+        if d.real_time and pace > 0:  # real-time pacing: the wall clock gates the next step
             self.stop.wait(pace)
         ref = self.reference.at(t0_s + self.h)
         return {

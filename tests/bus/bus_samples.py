@@ -40,6 +40,11 @@ def sample_messages() -> dict[schema.Kind, schema.Message]:
             step=7, iteration=63, time_s=7.5, converged=True, primal_residual=2.5e-3,
             dual_residual=1.25e-2, max_ct_gap=1.8e-4, rel_objective_gap=-3.2e-7,
             admm_wall_s=0.0625, central_wall_s=0.0175),
+        schema.Kind.HOST_ITERATES: schema.HostIterates(
+            step=7, iteration=41, time_s=7.5, turbine=1, turbines=np.array([2.0, 3.0]),
+            power_W=3e6 + 1e4 * rng.random(2 * M), mean_force_N=4e5 + 1e3 * rng.random(2 * M),
+            ct=1.5 + 0.1 * rng.random(2 * M), extras_len=np.array([2.0, 1.0]),
+            extras=np.array([1.5e-3, 2.5e-4, 7.0])),
         schema.Kind.ADMM_DONE: schema.AdmmDone(
             step=7, iteration=23, time_s=7.5, status=0, live=np.array([0.0, 1.0, 3.0])),
         schema.Kind.CONTROL: schema.Control(

@@ -23,7 +23,7 @@ WAIT_S = 10.0  # generous: the machine is shared; nothing here is a timing asser
 def _key_for(kind: Kind, msg: object) -> str:
     topic = kind.name.lower()
     turbine = getattr(msg, "turbine", -1)
-    if topic in ("measurement", "setpoint", "step_data", "admm_iterate"):
+    if topic in ("measurement", "setpoint", "step_data", "admm_iterate", "host_iterates"):
         return KEYS.topic_key(topic, turbine)
     return KEYS.topic_key(topic)
 

@@ -42,7 +42,7 @@ Mutator = Callable[[np.random.Generator, bytes], bytes]
 
 def _key(kind: Kind, msg: object) -> str:
     topic = TOPIC_OF_KIND[kind]
-    if topic in ("measurement", "setpoint", "step_data", "admm_iterate"):
+    if topic in ("measurement", "setpoint", "step_data", "admm_iterate", "host_iterates"):
         return KEYS.topic_key(topic, int(msg.turbine))
     return KEYS.topic_key(topic)
 

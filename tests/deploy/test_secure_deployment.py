@@ -172,7 +172,8 @@ def runs(tmp_path_factory):
     os.environ["WFDMPC_CACHE"] = str(shared_cache(tmp_path_factory))
     try:
         sc = with_overrides(load_scenario("wfsim-9turb"),
-                            [f"run.duration_s={float(STEPS)}", "plant.time.spinup_s=150.0"])
+                            [f"run.duration_s={float(STEPS)}", "plant.time.spinup_s=150.0",
+                             "distributed.agents_per_process=1"])
         n, m = sc.plant.turbines.count, sc.control.horizon
         plain = run_distributed(sc, base / "plain", progress=False, farm=FARM)
         plan = secure_bus_plan(base / "certs", FARM, n, extra_cns=("rogue",))

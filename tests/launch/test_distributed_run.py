@@ -26,7 +26,8 @@ def runs(tmp_path_factory):
     base = tmp_path_factory.mktemp("dist")
     os.environ["WFDMPC_CACHE"] = str(base / "cache")
     sc = with_overrides(load_scenario("wfsim-9turb"),
-                        [f"run.duration_s={float(STEPS)}", "plant.time.spinup_s=150.0"])
+                        [f"run.duration_s={float(STEPS)}", "plant.time.spinup_s=150.0",
+                         "distributed.agents_per_process=1"])  # hosts: test_agent_hosts.py
     hostile: dict[str, int] = {}
 
     def inject(bus):

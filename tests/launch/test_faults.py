@@ -29,12 +29,12 @@ def test_deployment_survives_killed_frozen_and_restarted_agents(tmp_path):
     from wfdmpc.launch import run_distributed
 
     os.environ["WFDMPC_CACHE"] = str(tmp_path / "cache")
-    steps = 60  # a restarted agent needs a few wall seconds to start: leave it room
+    steps = 60
+    # one process per agent: the faults are real signals (hosts: test_agent_hosts.py); not
+    # paced: the launcher holds the plant's clock until the restarted process has announced
     sc = with_overrides(load_scenario("wfsim-9turb"),
                         [f"run.duration_s={float(steps)}", "plant.time.spinup_s=150.0",
-                         # paced, so that a restarted process has wall time to start even on a
-                         # loaded machine (it needs seconds; an unpaced step takes ~0.1 s)
-                         "distributed.min_step_wall_s=0.3"])
+                         "distributed.agents_per_process=1"])
     faults = parse_faults(["4@2"], ["7@6:3"], ["4@4"], 9, float(steps))
     s = run_distributed(sc, tmp_path / "run", progress=False, faults=faults)
     assert s["status"] == "complete" and s["steps"] == steps
@@ -43,6 +43,9 @@ def test_deployment_survives_killed_frozen_and_restarted_agents(tmp_path):
     assert s["agents_dropped"] >= 2  # the killed one and the frozen one
     agg = json.loads((tmp_path / "run" / "roles" / "aggregator.json").read_text())
     assert 4 in {r["turbine"] for r in agg["rejoined"]}  # the restarted process took part
+    # it rejoined at once in simulated time, however long its interpreter took to start
+    assert s["rejoin_latency_steps_max"] <= 2
+    assert 0 < s["rejoin_latency_s_max"] <= sc.distributed.startup_timeout_s
     assert s["drop_detection_s_max"] is not None and s["drop_detection_s_max"] <= 1.0
     assert s["steps_missed"] == 0  # no turbine in a step's live set went without its setpoint
     # every decided step was verified against the centralized QP over the same live set

@@ -14,7 +14,8 @@ class AdmmSettings:
     eps_abs, eps_rel: absolute / relative tolerances of Boyd et al. (2011) §3.3, ≥ 0 and not both
         0 (defaults 1e-7 / 1e-5).
     max_iterations: hard cap per step, an integer ≥ 1 (default 300).
-    max_wall_s: wall-time cap per step in seconds, > 0 (default 0.8: inside a 1 s period).
+    max_wall_s: wall-time cap per step in seconds, > 0 (default 0.8: inside a 1 s period);
+        ``math.inf``: no cap (simulation: iterate to the tolerance).
     rho0: power-coupling penalty in (ĉ units)⁻²; None (default) picks it from the local
         curvature (see ``wfdmpc.admm.local_qp.curvature_rho``); otherwise > 0.
     rho_factor: multiplier on the curvature-based ρ when rho0 is None, > 0 (default 1).
@@ -74,7 +75,8 @@ class AdmmSettings:
         ]
         for name, ok, allowed in checks:
             value = getattr(self, name)
-            bad_float = isinstance(value, float) and not math.isfinite(value)
+            bad_float = isinstance(value, float) and not math.isfinite(value) and not (
+                name == "max_wall_s" and value == math.inf)
             if not ok or bad_float:
                 raise ValueError(f"AdmmSettings.{name} = {value!r} is out of range "
                                  f"(allowed: {allowed})")

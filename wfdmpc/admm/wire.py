@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from wfdmpc.admm.messages import Broadcast, LocalIterate
-from wfdmpc.bus.schema import AdmmBroadcast, AdmmIterate
+from wfdmpc.bus.schema import AdmmBroadcast, AdmmIterate, HostIterates
 
 # ``select_iteration`` of a broadcast that re-opens the step: an agent left the ADMM mid-step, so
 # the live agents start the step again (same data, same warm start) over the new live set.
@@ -87,3 +87,92 @@ def broadcast_from_bus(msg: AdmmBroadcast) -> Broadcast:
     return Broadcast(step=msg.step, iteration=msg.iteration, price=np.array(msg.price),
                      mean_force_N=np.array(msg.mean_force_N), mix=np.array(msg.mix),
                      restart=msg.restart, done=msg.done, select_iteration=msg.select_iteration)
+
+
+def pack_iterates(host: int, items: list[AdmmIterate]) -> HostIterates:
+    """K agents' iterates of one (step, iteration) as one HostIterates of host ``host``."""
+    if not items:
+        raise ValueError("pack_iterates: no iterates to pack")
+    first = items[0]
+    for m in items:
+        if (m.step, m.iteration) != (first.step, first.iteration):
+            raise ValueError(f"pack_iterates: iterate of turbine {m.turbine} is of step "
+                             f"{m.step}/iteration {m.iteration}, the batch of "
+                             f"{first.step}/{first.iteration}")
+    return HostIterates(
+        step=first.step, iteration=first.iteration, time_s=first.time_s, turbine=host,
+        turbines=np.array([m.turbine for m in items], dtype=float),
+        power_W=np.concatenate([m.power_W for m in items]),
+        mean_force_N=np.concatenate([m.mean_force_N for m in items]),
+        ct=np.concatenate([m.ct for m in items]),
+        extras_len=np.array([m.extras.size for m in items], dtype=float),
+        extras=np.concatenate([m.extras for m in items]))
+
+
+def unpack_iterates(msg: HostIterates, horizon: int) -> list[AdmmIterate]:
+    """The agents' iterates of a HostIterates; ValueError if the blocks do not fit together
+    (K turbines, K·M values per array, extras of the announced lengths)."""
+    turbines = np.asarray(msg.turbines)
+    K, M = turbines.size, int(horizon)
+    lengths = np.asarray(msg.extras_len)
+    if not np.all(turbines == np.floor(turbines)) or np.unique(turbines).size != K:
+        raise ValueError("host iterates: turbine ids are not distinct integers")
+    if not np.all(lengths == np.floor(lengths)) or lengths.size != K:
+        raise ValueError("host iterates: extras lengths are not K counts")
+    for name in ("power_W", "mean_force_N", "ct"):
+        if getattr(msg, name).size != K * M:
+            raise ValueError(f"host iterates: {name} has {getattr(msg, name).size} values "
+                             f"(K·M = {K * M})")
+    ends = np.cumsum(lengths).astype(int)
+    if ends[-1] != msg.extras.size:
+        raise ValueError(f"host iterates: extras have {msg.extras.size} values, lengths say "
+                         f"{ends[-1]}")
+    P, F, C = (np.asarray(getattr(msg, n)).reshape(K, M) for n in ("power_W", "mean_force_N",
+                                                                  "ct"))
+    starts = ends - lengths.astype(int)
+    return [AdmmIterate(step=msg.step, iteration=msg.iteration, time_s=msg.time_s,
+                        turbine=int(turbines[j]), power_W=P[j], mean_force_N=F[j], ct=C[j],
+                        extras=msg.extras[starts[j]:ends[j]]) for j in range(K)]
+
+
+def iterates_from_host(msg: HostIterates, horizon: int
+                       ) -> list[tuple[LocalIterate, np.ndarray | None]]:
+    """The ADMM iterates (and commands) of a HostIterates, as :func:`iterate_from_bus` gives
+    them one by one. When every agent's extras have one length (the usual case: the agents
+    of a step keep the same Anderson memory) the layout is checked once for the whole (K, E)
+    block and the agents get views of its rows — no per-agent parsing. ValueError as there."""
+    items = unpack_iterates(msg, horizon)
+    lengths = np.asarray(msg.extras_len)
+    K, M = len(items), int(horizon)
+    if K == 0 or np.any(lengths != lengths[0]):
+        return [iterate_from_bus(m) for m in items]
+    E = int(lengths[0])
+    e = np.asarray(msg.extras).reshape(K, E)
+    if E < _HEAD:
+        raise ValueError(f"ADMM iterate extras too short ({E} < {_HEAD})")
+    flags = e[:, 0]
+    if np.any((flags != 0.0) & (flags != 1.0)):
+        raise ValueError("ADMM iterate 'evaluated' flag is not 0 or 1")
+    n_row, n_rhs = e[:, _HEAD - 2], e[:, _HEAD - 1]
+    if np.any(n_row != n_row[0]) or np.any(n_rhs != n_rhs[0]) or n_row[0] < 0 or n_rhs[0] < 0 \
+            or not float(n_row[0]).is_integer() or not float(n_rhs[0]).is_integer():
+        return [iterate_from_bus(m) for m in items]
+    r, q = int(n_row[0]), int(n_rhs[0])
+    if E != _HEAD + r + q + 2 * M:
+        raise ValueError(f"ADMM iterate extras have {E} values, layout needs "
+                         f"{_HEAD + r + q + 2 * M}")
+    k = _HEAD + r + q
+    scalars = e[:, 1:1 + len(_SCALARS)].tolist()
+    out: list[tuple[LocalIterate, np.ndarray | None]] = []
+    nan = np.full(M, np.nan)
+    for j, m in enumerate(items):
+        evaluated = bool(flags[j] == 1.0)
+        it = LocalIterate(
+            step=m.step, iteration=m.iteration if evaluated else -1, turbine=m.turbine,
+            evaluated=evaluated, power_W=m.power_W if evaluated else nan,
+            mean_force_N=m.mean_force_N if evaluated else nan,
+            state_power_W=e[j, k:k + M], state_force_N=e[j, k + M:k + 2 * M],
+            gram_row=e[j, _HEAD:_HEAD + r], gram_rhs=e[j, _HEAD + r:k],
+            **dict(zip(_SCALARS, scalars[j], strict=True)))
+        out.append((it, m.ct if evaluated else None))
+    return out

@@ -1,9 +1,12 @@
 """``wfdmpc bench admm [--agents N] --json``: a real multi-process distributed run, measured.
 
-It launches the whole deployment (router, plant, reference, aggregator, N agent processes) on
-the paper's farm at 9 m/s — its first N turbines when N < 64 — runs a short controlled window
-and reports the median wall time per control step, the ADMM iterations per step and the memory
-per agent process, with the verification numbers beside them.
+It launches the whole deployment (router, plant, reference, aggregator, the agents packed into
+hosts by ``--agents-per-process``) and runs a short controlled window: the paper's farm at
+9 m/s (its first N turbines when N < 64), the built-in 16 × 16 farm for N = 256, and a
+near-square grid at the paper's spacing for other sizes (1024 → 32 × 32: one farm, one ADMM of
+1024 agents). It reports the median wall time per control step, the ADMM iterations per step,
+where an iteration's time goes, start-up time and memory per agent, with the verification
+numbers beside them. Simulation mode (every step to the tolerance) unless ``--real-time``.
 """
 
 from __future__ import annotations
@@ -15,57 +18,82 @@ import time
 from pathlib import Path
 
 from wfdmpc.config import Scenario, scenario_from_dict
-from wfdmpc.config.builtin import builtin_scenario_dict
+from wfdmpc.config.builtin import builtin_scenario_dict, grid_farm_dict
+
+MAX_AGENTS = 1024
+# a short spin-up for the large grids (wakes need not have crossed a 20 km farm to time ADMM)
+GRID_SPINUP_S = 300.0
 
 
-def bench_scenario(agents: int, duration_s: float) -> Scenario:
-    data = builtin_scenario_dict("paper-9ms")
-    t = data["plant"]["turbines"]
-    if not 1 <= agents <= len(t["x"]):
-        raise SystemExit(f"--agents {agents} is out of range (allowed: 1..{len(t['x'])})")
-    t["x"], t["y"] = t["x"][:agents], t["y"][:agents]
+def bench_farm_dict(agents: int) -> dict:
+    """The farm of a benchmark with ``agents`` turbines (see the module doc)."""
+    if not 1 <= agents <= MAX_AGENTS:
+        raise SystemExit(f"--agents {agents} is out of range (allowed: 1..{MAX_AGENTS})")
+    if agents <= 64:
+        data = builtin_scenario_dict("paper-9ms")
+        t = data["plant"]["turbines"]
+        t["x"], t["y"] = t["x"][:agents], t["y"][:agents]
+        return data
+    if agents == 256:
+        return builtin_scenario_dict("paper256-9ms")
+    data = grid_farm_dict(agents)
+    data["plant"]["time"]["spinup_s"] = GRID_SPINUP_S
+    return data
+
+
+def bench_scenario(agents: int, duration_s: float, agents_per_process: int = 0,
+                   real_time: bool = False) -> Scenario:
+    data = bench_farm_dict(agents)
     data["name"] = f"bench-admm-{agents}"
     data["run"] = {"duration_s": float(duration_s)}
+    data["distributed"] = {"agents_per_process": agents_per_process, "real_time": real_time,
+                           # a 1024-agent start-up on 2 shared cores needs more than 240 s
+                           "startup_timeout_s": 600.0}
     return scenario_from_dict(data, "benchmark scenario")
 
 
-def run_bench(agents: int, duration_s: float, out: Path | None) -> dict:
+BENCH_KEYS = ("agent_processes", "agents_per_process", "steps", "verified_steps",
+              "step_wall_s_median", "step_wall_s_max", "admm_status_counts",
+              "max_ct_gap_vs_centralized", "max_rel_objective_gap", "startup_s",
+              "iteration_breakdown_ms", "rss_MB_per_agent", "pss_MB_per_agent",
+              "steps_cut_by_deadline", "messages_total", "status")
+
+
+def run_bench(agents: int, duration_s: float, out: Path | None, agents_per_process: int = 0,
+              real_time: bool = False) -> dict:
     from wfdmpc.launch import run_distributed
 
-    scenario = bench_scenario(agents, duration_s)
+    scenario = bench_scenario(agents, duration_s, agents_per_process, real_time)
     with tempfile.TemporaryDirectory(prefix="wfdmpc-bench-admm-") as tmp:
         run_dir = out or Path(tmp) / "run"
         t0 = time.perf_counter()
         s = run_distributed(scenario, run_dir, progress=False)
         wall = time.perf_counter() - t0
     return {
-        "agents": agents,
-        "step_wall_s_median": s.get("step_wall_s_median"),
+        "agents": agents, "real_time": real_time,
+        **{k: s.get(k) for k in BENCH_KEYS},
         "iterations_median": s.get("admm_iterations_median"),
-        "rss_MB_per_agent": s.get("rss_MB_per_agent"),
-        "pss_MB_per_agent": s.get("pss_MB_per_agent"),
-        "step_wall_s_max": s.get("step_wall_s_max"),
         "iterations_mean": s.get("admm_iterations_mean"),
         "iterations_max": s.get("admm_iterations_max"),
-        "agent_processes": s.get("agent_processes"),
-        "steps": s.get("steps"),
-        "verified_steps": s.get("verified_steps"),
-        "max_ct_gap_vs_centralized": s.get("max_ct_gap_vs_centralized"),
-        "max_rel_objective_gap": s.get("max_rel_objective_gap"),
-        "admm_status_counts": s.get("admm_status_counts"),
-        "messages_total": s.get("messages_total"),
-        "status": s.get("status"),
+        "admm_wall_s_median": s.get("admm_wall_s_median"),
         "wall_s_total": wall,
     }
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("admm", help="distributed run with N agent processes: step time, "
-                       "iterations, memory")
-    p.add_argument("--agents", type=int, default=64, help="number of agent processes (1..64)")
-    p.add_argument("--duration", type=float, default=60.0,
-                   help="controlled window in simulated seconds (default 60)")
+    p = sub.add_parser("admm", help="distributed run with N agents: step time, iterations, "
+                       "where an iteration's time goes, memory")
+    p.add_argument("--agents", type=int, default=64,
+                   help=f"number of turbine agents (1..{MAX_AGENTS}, default 64)")
+    p.add_argument("--agents-per-process", type=int, default=0, metavar="A",
+                   help="agents per OS process (1 = one process per agent; default 0 = one "
+                        "host per CPU core)")
+    p.add_argument("--real-time", action="store_true",
+                   help="deployment mode: wall-time cap per step (steps cut are counted)")
+    p.add_argument("--duration", type=float, default=30.0,
+                   help="controlled window in simulated seconds (default 30)")
     p.add_argument("--out", type=Path, help="keep the run directory here")
     p.add_argument("--json", action="store_true", help="print one JSON object (the default)")
     p.set_defaults(func=lambda args: print(json.dumps(
-        run_bench(args.agents, args.duration, args.out))) or 0)
+        run_bench(args.agents, args.duration, args.out, args.agents_per_process,
+                  args.real_time))) or 0)

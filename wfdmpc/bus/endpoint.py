@@ -145,6 +145,19 @@ class Endpoint:
             self._session.close()
             raise
 
+    def declare_token(self, role: str, ident: str | int) -> Any:
+        """Declare one more liveliness token ``…/alive/<role>/<ident>`` on this session and
+        return it (``undeclare()`` withdraws it). An agent host holds one per agent, so every
+        agent it runs is alive or dead on its own while they share the host's session."""
+        self._check_open()
+        key = self.keys.alive(role, check_chunk(str(ident), "id"))
+        return self._session.liveliness().declare_token(key)
+
+    def post(self, event: object) -> None:
+        """Queue a local event (e.g. a command read from stdin) for this process's main loop,
+        so one blocking :meth:`recv` wakes on bus traffic and local commands alike."""
+        self._queue.put(event)  # type: ignore[arg-type]
+
     def announce(self) -> None:
         """Declare this process's liveliness token. A role that must not miss messages calls
         it after its subscriptions: both travel the same link in order, so whoever sees the

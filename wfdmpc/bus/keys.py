@@ -15,6 +15,9 @@ wfdmpc/<farm>/reference           REFERENCE       reference → aggregator,   no
 wfdmpc/<farm>/agent/stepdata/<i>  STEP_DATA       agent i → aggregator      yes
                                                   (data it used; verified)
 wfdmpc/<farm>/admm/iterate/<i>    ADMM_ITERATE    agent i → aggregator      yes
+wfdmpc/<farm>/admm/host/<h>       HOST_ITERATES   agent host h →            per host
+                                                  aggregator (its agents'
+                                                  iterates, one message)
 wfdmpc/<farm>/admm/broadcast      ADMM_BROADCAST  aggregator → agents       no
 wfdmpc/<farm>/admm/done           ADMM_DONE       aggregator → plant        no
                                                   (step decided; live set)
@@ -42,7 +45,8 @@ ROOT: Final = "wfdmpc"
 
 # Roles that declare a liveliness token. The launcher/recorder are processes too; "tool" is any
 # diagnostic process (benchmarks, monitors).
-ROLES: Final = ("plant", "agent", "aggregator", "reference", "launcher", "recorder", "tool")
+ROLES: Final = ("plant", "agent", "host", "aggregator", "reference", "launcher", "recorder",
+                 "tool")
 
 _CHUNK = re.compile(r"[A-Za-z0-9_-]+")
 _INDEX = re.compile(r"0|[1-9][0-9]*")
@@ -54,6 +58,7 @@ TOPICS: Final[dict[str, str]] = {
     "reference": "reference",
     "step_data": "agent/stepdata/{i}",
     "admm_iterate": "admm/iterate/{i}",
+    "host_iterates": "admm/host/{i}",  # {i}: the agent host's id (not a turbine)
     "admm_broadcast": "admm/broadcast",
     "admm_done": "admm/done",
     "verification": "verify",
@@ -129,6 +134,10 @@ class FarmKeys:
     def admm_iterate(self, turbine: int) -> str:
         return self.topic_key("admm_iterate", turbine)
 
+    def host_iterates(self, host: int) -> str:
+        """Key of agent host ``host``'s batched iterates (the index is the host's id)."""
+        return self.topic_key("host_iterates", host)
+
     def admm_broadcast(self) -> str:
         return self.topic_key("admm_broadcast")
 
@@ -175,6 +184,9 @@ class FarmKeys:
 
     def admm_iterates(self) -> str:
         return self.topic_all("admm_iterate")
+
+    def host_iterates_all(self) -> str:
+        return self.topic_all("host_iterates")
 
     def logs(self) -> str:
         return f"{self.prefix}/log/**"

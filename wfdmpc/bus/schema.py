@@ -50,6 +50,7 @@ class Kind(enum.IntEnum):
     VERIFICATION = 7
     CONTROL = 8
     ADMM_DONE = 9
+    HOST_ITERATES = 10
 
 
 class Command(enum.IntEnum):
@@ -131,6 +132,26 @@ class AdmmIterate:
 
 
 @dataclass(frozen=True, eq=False)
+class HostIterates:
+    """Agent host → aggregator: the ADMM iterates of K of its agents for one iteration, in one
+    message (one put, one decode instead of K). ``turbine`` carries the host's id; agent j of
+    the batch is turbine ``turbines[j]``, its arrays are rows j of the (K, M) blocks, and its
+    extras are the next ``extras_len[j]`` values of ``extras`` (the AdmmIterate layout)."""
+
+    KIND: ClassVar[Kind] = Kind.HOST_ITERATES
+    step: int
+    iteration: int
+    time_s: float
+    turbine: int  # the host id
+    turbines: np.ndarray  # (K,) 0-based turbine ids, as floats on the wire
+    power_W: np.ndarray  # (K·M,) row-major
+    mean_force_N: np.ndarray  # (K·M,)
+    ct: np.ndarray  # (K·M,)
+    extras_len: np.ndarray  # (K,)
+    extras: np.ndarray  # (Σ extras_len,)
+
+
+@dataclass(frozen=True, eq=False)
 class AdmmBroadcast:
     """Aggregator → agents: what every agent needs for the next local solve (O(M) numbers).
 
@@ -198,9 +219,11 @@ class AdmmDone:
 STATUS_CODES: tuple[str, ...] = ("optimal", "optimal_inaccurate", "max_iterations", "time_limit",
                                  "infeasible", "error")
 MAX_TURBINES = 100_000
+MAX_BATCH = 4096  # agents in one HostIterates
+BATCH_HORIZON = 64  # longest horizon a HostIterates batch is sized for
 
 Message = (Measurement | Setpoint | Reference | StepData | AdmmIterate | AdmmBroadcast
-           | Verification | Control | AdmmDone)
+           | Verification | Control | AdmmDone | HostIterates)
 
 
 # ---- the table -------------------------------------------------------------------------------
@@ -272,6 +295,15 @@ SPECS: dict[Kind, KindSpec] = {
         ArraySpec("mean_force_N", -THRUST_MAX_N * 10, THRUST_MAX_N * 10, "N"),
         ArraySpec("ct", -CT_MAX, CT_MAX),
         ArraySpec("extras", -ITERATE_MAX, ITERATE_MAX, "", (0, MAX_EXTRAS)),
+    )),
+    Kind.HOST_ITERATES: KindSpec(HostIterates, "required", True, (), arrays=(
+        ArraySpec("turbines", 0.0, MAX_TURBINES - 1, "", (1, MAX_BATCH)),
+        ArraySpec("power_W", -POWER_MAX_W, POWER_MAX_W, "W", (1, MAX_BATCH * BATCH_HORIZON)),
+        ArraySpec("mean_force_N", -THRUST_MAX_N * 10, THRUST_MAX_N * 10, "N",
+                  (1, MAX_BATCH * BATCH_HORIZON)),
+        ArraySpec("ct", -CT_MAX, CT_MAX, "", (1, MAX_BATCH * BATCH_HORIZON)),
+        ArraySpec("extras_len", 0.0, MAX_EXTRAS, "", (1, MAX_BATCH)),
+        ArraySpec("extras", -ITERATE_MAX, ITERATE_MAX, "", (0, MAX_BATCH * MAX_EXTRAS)),
     )),
     Kind.ADMM_BROADCAST: KindSpec(AdmmBroadcast, "none", True, (
         ScalarSpec("done", 0.0, 1.0, "", "bool"),

@@ -11,6 +11,8 @@ CN                 may put (below ``wfdmpc/<farm>/``) — and declare its own ``
 ``plant``          ``plant/meas/*``, ``control``
 ``agent-<i>``      ``plant/setpoint/<i>``, ``agent/stepdata/<i>``, ``admm/iterate/<i>``,
                    ``control`` (READY); only its own turbine ``i``
+``host-<h>``       an agent host: what ``agent-<i>`` may for each of *its own* turbines ``i``
+                   (their ``alive/agent/<i>`` tokens too), and ``admm/host/<h>``
 ``aggregator``     ``admm/broadcast``, ``verify``, ``plant/setpoint/*`` (central controller)
 ``reference``      ``reference``, ``control``
 ``launcher``       ``control``
@@ -68,10 +70,34 @@ def agent_cn(turbine: int) -> str:
     return f"agent-{turbine}"
 
 
-def role_cns(n_agents: int) -> tuple[str, ...]:
-    """Every role CN of a farm with ``n_agents`` agents (the router's CN excluded)."""
+def role_cns(n_agents: int, agent_hosts: AgentHosts | None = None) -> tuple[str, ...]:
+    """Every role CN of a farm with ``n_agents`` agents (the router's CN excluded); with
+    ``agent_hosts`` (host id → its turbines) the hosts' CNs too. Every turbine keeps its own
+    ``agent-<i>`` certificate: an agent whose host died is restarted as a lone process."""
     _check_agents(n_agents)
-    return (*FIXED_ROLE_CNS, *(agent_cn(i) for i in range(n_agents)))
+    hosts = _check_hosts(agent_hosts or {}, n_agents)
+    return (*FIXED_ROLE_CNS, *(agent_cn(i) for i in range(n_agents)),
+            *(host_cn(h) for h in sorted(hosts)))
+
+
+# host id → the turbines an agent host holds (wfdmpc.launch.plan decides the packing)
+AgentHosts = dict[int, tuple[int, ...]]
+
+
+def host_cn(host: int) -> str:
+    """CN of agent host ``host`` (zero-based)."""
+    return f"host-{host}"
+
+
+def _check_hosts(agent_hosts: AgentHosts, n_agents: int) -> AgentHosts:
+    seen: set[int] = set()
+    for h, turbines in agent_hosts.items():
+        bad = [t for t in turbines if not 0 <= t < n_agents or t in seen]
+        if h < 0 or not turbines or bad:
+            raise ValueError(f"agent host {h}: turbines {list(turbines)[:8]} must be distinct, "
+                             f"non-empty and within 0..{n_agents - 1}")
+        seen.update(turbines)
+    return agent_hosts
 
 
 def _check_agents(n_agents: int) -> int:
@@ -180,7 +206,7 @@ def issue_cert(directory: str | Path, cn: str, hosts: Sequence[str] = (),
 
 def gen_certs(directory: str | Path, farm: str, n_agents: int,
               hosts: Sequence[str] = (LOOPBACK,), days: int = DEFAULT_DAYS,
-              extra_cns: Sequence[str] = ()) -> Path:
+              extra_cns: Sequence[str] = (), agent_hosts: AgentHosts | None = None) -> Path:
     """A new CA, the router's certificate (SANs ``hosts``) and every role's, plus configs.
 
     Writes into ``directory``: ``ca.pem``, ``ca-key.pem``, ``<cn>.pem``/``<cn>-key.pem`` for
@@ -197,11 +223,12 @@ def gen_certs(directory: str | Path, farm: str, n_agents: int,
     make_ca(out, days=days)
     issue_cert(out, ROUTER_CN, hosts, days)
     connect = f"tls/{_endpoint_host(hosts[0])}:7447"
-    for cn in (*role_cns(n_agents), *extra_cns):
+    for cn in (*role_cns(n_agents, agent_hosts), *extra_cns):
         issue_cert(out, cn, (), days)
         settings = role_bus_dict(out, cn, (connect,))
         (out / f"{cn}.bus.json").write_text(json.dumps(settings, indent=2) + "\n")
-    (out / "acl.json").write_text(json.dumps(build_acl(farm, n_agents), indent=2) + "\n")
+    (out / "acl.json").write_text(json.dumps(build_acl(farm, n_agents, agent_hosts), indent=2)
+                                  + "\n")
     router = router_settings(out, (connect,), out / "acl.json")
     (out / "router.json5").write_text(json.dumps(router.zenoh_dict(), indent=2) + "\n")
     return out
@@ -215,9 +242,28 @@ def _endpoint_host(host: str) -> str:
 
 
 # ---- access control --------------------------------------------------------------------------
-def _put_keys(keys: FarmKeys, cn: str, n_agents: int) -> tuple[list[str], list[str]]:
+def _host_keys(keys: FarmKeys, host: int, turbines: Sequence[int]) -> tuple[list[str], list[str]]:
+    """An agent host's puts and tokens: exactly its own turbines' agent keys, plus its batch."""
+    puts = [keys.host_iterates(host), keys.control(), keys.log("host", host),
+            keys.result("host", host)]
+    tokens = [keys.alive("host", host)]
+    for i in turbines:
+        puts += [keys.setpoint(i), keys.step_data(i), keys.admm_iterate(i),
+                 keys.log("agent", i), keys.result("agent", i)]
+        tokens.append(keys.alive("agent", i))
+    return puts, tokens
+
+
+def _put_keys(keys: FarmKeys, cn: str, n_agents: int,
+              agent_hosts: AgentHosts | None = None) -> tuple[list[str], list[str]]:
     """(keys ``cn`` may put, liveliness tokens it may declare) — the table of the module doc."""
     p = keys.prefix
+    if cn.startswith("host-"):
+        h = int(cn.removeprefix("host-"))
+        if h not in (agent_hosts or {}):
+            raise ValueError(f"{cn}: no such agent host (allowed: "
+                             f"{sorted(agent_hosts or {})})")
+        return _host_keys(keys, h, (agent_hosts or {})[h])
     if cn.startswith("agent-"):
         i = int(cn.removeprefix("agent-"))
         if not 0 <= i < n_agents:
@@ -239,7 +285,8 @@ def _put_keys(keys: FarmKeys, cn: str, n_agents: int) -> tuple[list[str], list[s
             [keys.alive_all(cn)])
 
 
-def build_acl(farm: str, n_agents: int) -> dict[str, Any]:
+def build_acl(farm: str, n_agents: int,
+              agent_hosts: AgentHosts | None = None) -> dict[str, Any]:
     """The router's ``access_control`` block: default deny, one subject and policy per CN.
 
     Rules: ``member-*`` lets every role declare (liveliness) subscribers and be delivered any
@@ -257,8 +304,8 @@ def build_acl(farm: str, n_agents: int) -> dict[str, Any]:
     ]
     subjects: list[dict[str, Any]] = []
     policies: list[dict[str, Any]] = []
-    for cn in role_cns(n_agents):
-        puts, tokens = _put_keys(keys, cn, n_agents)
+    for cn in role_cns(n_agents, agent_hosts):
+        puts, tokens = _put_keys(keys, cn, n_agents, agent_hosts)
         own = [f"put-{cn}"]
         rules.append({"id": f"put-{cn}", "permission": "allow", "flows": ["ingress"],
                       "messages": ["put"], "key_exprs": puts})

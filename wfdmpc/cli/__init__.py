@@ -12,6 +12,7 @@ import sys
 
 from wfdmpc import __version__
 from wfdmpc.config import ScenarioError
+from wfdmpc.launch.lifeline import follow_parent_from_env
 
 # subcommand -> module; one line per subcommand, in the order shown by --help.
 COMMANDS: dict[str, str] = {
@@ -20,7 +21,7 @@ COMMANDS: dict[str, str] = {
     "run": "wfdmpc.cli.run",
     "compare": "wfdmpc.cli.compare",
     "launch": "wfdmpc.cli.launch",
-    "agent": "agents.turbine_agent",
+    "agent": "agents.agent_host",
     "aggregator": "agents.aggregator",
     "reference": "agents.reference_role",
     "router": "wfdmpc.launch.router",
@@ -43,6 +44,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    follow_parent_from_env()  # a role of a deployment dies with its launcher (no orphans)
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):

@@ -11,7 +11,7 @@ import argparse
 import json
 from pathlib import Path
 
-from wfdmpc.cli.run import add_scenario_arguments, scenario_from_args
+from wfdmpc.cli.run import add_distributed_arguments, add_scenario_arguments, scenario_from_args
 from wfdmpc.io.summary import write_json_atomic
 
 # (summary key, label, unit scale, unit) — the rows of the table
@@ -62,6 +62,7 @@ def markdown(table: dict) -> str:
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("compare", help="run centralized and distributed on the same scenario")
     add_scenario_arguments(p)
+    add_distributed_arguments(p)
     p.add_argument("--out", type=Path, required=True, help="output directory")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     p.set_defaults(func=run)

@@ -6,7 +6,8 @@ import argparse
 import json
 from pathlib import Path
 
-from wfdmpc.config import ScenarioError
+from wfdmpc.cli.run import distributed_sets
+from wfdmpc.config import ScenarioError, with_overrides
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -14,23 +15,35 @@ def register(sub: argparse._SubParsersAction) -> None:
                        "(see deploy/launch/)")
     p.add_argument("config", type=Path, help="launch TOML file")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--agents-per-process", type=int, metavar="A",
+                   help="turbine agents per OS process (overrides the launch file)")
+    p.add_argument("--real-time", action="store_true", help="deployment (real-time) mode")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     from wfdmpc.launch import run_distributed
     from wfdmpc.launch.config import load_launch_config
-    from wfdmpc.launch.faults import parse_faults
+    from wfdmpc.launch.faults import parse_faults, parse_host_fault
+    from wfdmpc.launch.plan import agent_host_count
 
     cfg, scenario = load_launch_config(args.config)
+    sets = distributed_sets(args)
+    scenario = with_overrides(scenario, sets) if sets else scenario
     try:
         faults = parse_faults(cfg.faults.kill, cfg.faults.freeze, cfg.faults.restart,
                               scenario.plant.turbines.count, scenario.run.duration_s)
+        hosts = agent_host_count(scenario)
+        for kind, texts in (("kill-host", cfg.faults.kill_host),
+                            ("freeze-host", cfg.faults.freeze_host)):
+            faults += [parse_host_fault(kind, t, hosts, scenario.run.duration_s) for t in texts]
+        faults.sort()
     except ValueError as err:
         raise ScenarioError(f"{args.config}: faults: {err}") from None
     summary = run_distributed(scenario, Path(cfg.out), progress=not args.quiet, faults=faults,
                               farm=cfg.farm)
     print(json.dumps({k: summary.get(k) for k in (
         "status", "steps", "agent_processes", "admm_iterations_mean", "max_ct_gap_vs_centralized",
-        "step_wall_s_median", "agents_dropped", "agents_rejoined")}, indent=2))
+        "step_wall_s_median", "agents_dropped", "agents_rejoined", "agents_per_process",
+        "startup_s")}, indent=2))
     return 0 if summary.get("status") == "complete" else 1

@@ -28,9 +28,30 @@ def add_scenario_arguments(p: argparse.ArgumentParser) -> None:
                         "--set plant.site.u_inf=12")
 
 
+def add_distributed_arguments(p: argparse.ArgumentParser) -> None:
+    """--agents-per-process and --real-time (distributed runs), shared by run/compare/sweep."""
+    g = p.add_argument_group("distributed mode")
+    g.add_argument("--agents-per-process", type=int, metavar="A",
+                   help="turbine agents per OS process (1 = one process per turbine; default: "
+                        "the scenario's distributed.agents_per_process, 0 = one host per core)")
+    g.add_argument("--real-time", action="store_true",
+                   help="deployment mode: ADMM wall-time cap, plant step timeout and pacing "
+                        "(default: simulation, every step iterated to the tolerance)")
+
+
+def distributed_sets(args: argparse.Namespace) -> list[str]:
+    """The scenario overrides the distributed flags stand for."""
+    sets = []
+    if getattr(args, "agents_per_process", None) is not None:
+        sets.append(f"distributed.agents_per_process={int(args.agents_per_process)}")
+    if getattr(args, "real_time", False):
+        sets.append("distributed.real_time=true")
+    return sets
+
+
 def scenario_from_args(args: argparse.Namespace, mode: str | None = None) -> Scenario:
     scenario = load_scenario(args.scenario)
-    sets = list(args.set)
+    sets = [*args.set, *distributed_sets(args)]
     if args.duration is not None:
         sets.append(f"run.duration_s={float(args.duration)!r}")
     if mode is not None:
@@ -45,6 +66,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", type=Path, help="run directory (default: runs/SCENARIO-MODE)")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_distributed_arguments(p)
     add_fault_arguments(p)
     p.set_defaults(func=run)
 
@@ -57,17 +79,26 @@ def add_fault_arguments(p: argparse.ArgumentParser) -> None:
                    help="SIGSTOP turbine's agent at TIME for DUR seconds, e.g. 5@300:30")
     g.add_argument("--restart-agent", action="append", default=[], metavar="TURBINE@TIME",
                    help="start turbine's agent again at TIME, e.g. 12@400")
+    g.add_argument("--kill-host", action="append", default=[], metavar="HOST@TIME",
+                   help="SIGKILL agent host HOST (0-based; every agent it holds) at TIME")
+    g.add_argument("--freeze-host", action="append", default=[], metavar="HOST@TIME:DUR",
+                   help="SIGSTOP agent host HOST at TIME for DUR seconds")
 
 
 def faults_from_args(args: argparse.Namespace, scenario: Scenario) -> list:
     from wfdmpc.config import ScenarioError
-    from wfdmpc.launch.faults import parse_faults
+    from wfdmpc.launch.faults import parse_faults, parse_host_fault
+    from wfdmpc.launch.plan import agent_host_count
 
     try:
-        return parse_faults(args.kill_agent, args.freeze_agent, args.restart_agent,
-                            scenario.plant.turbines.count, scenario.run.duration_s)
+        faults = parse_faults(args.kill_agent, args.freeze_agent, args.restart_agent,
+                              scenario.plant.turbines.count, scenario.run.duration_s)
+        hosts = agent_host_count(scenario)
+        for kind, texts in (("kill-host", args.kill_host), ("freeze-host", args.freeze_host)):
+            faults += [parse_host_fault(kind, t, hosts, scenario.run.duration_s) for t in texts]
     except ValueError as err:
         raise ScenarioError(str(err)) from None
+    return sorted(faults)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -84,7 +115,8 @@ def run(args: argparse.Namespace) -> int:
         if faults:
             from wfdmpc.config import ScenarioError
 
-            raise ScenarioError("--kill-agent/--freeze-agent/--restart-agent need "
+            raise ScenarioError("--kill-agent/--freeze-agent/--restart-agent/--kill-host/"
+                                "--freeze-host need "
                                 "--mode distributed (there are no agents to fault otherwise)")
         from wfdmpc.closedloop import run_closed_loop
 

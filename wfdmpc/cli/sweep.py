@@ -8,7 +8,7 @@ import shlex
 import sys
 from pathlib import Path
 
-from wfdmpc.cli.run import scenario_from_args
+from wfdmpc.cli.run import add_distributed_arguments, distributed_sets, scenario_from_args
 
 SWEEP_MODES = ("centralized", "distributed")
 
@@ -33,6 +33,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--jobs", type=int, metavar="J",
                    help=f"runs at once (default: the number of cores, {os.cpu_count()})")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_distributed_arguments(p)
     p.set_defaults(func=run)
 
 
@@ -42,7 +43,8 @@ def run(args: argparse.Namespace) -> int:
     if args.jobs is not None and args.jobs < 1:
         print(f"wfdmpc sweep: --jobs must be ≥ 1; got {args.jobs}", file=sys.stderr)
         return 2
-    bases = [scenario_from_args(argparse.Namespace(scenario=name, set=args.set,
+    bases = [scenario_from_args(argparse.Namespace(scenario=name,
+                                                   set=[*args.set, *distributed_sets(args)],
                                                    duration=args.duration), args.mode)
              for name in (args.scenarios or list(DEFAULT_SCENARIOS))]
     runs = plan_sweep(bases, args.out, paper_grid())
@@ -68,5 +70,9 @@ def sweep_command(args: argparse.Namespace) -> str:
         parts += ["--duration", f"{args.duration:g}"]
     for item in args.set:
         parts += ["--set", item]
+    if args.agents_per_process is not None:
+        parts += ["--agents-per-process", str(args.agents_per_process)]
+    if args.real_time:
+        parts.append("--real-time")
     parts += ["--out", str(args.out)]
     return shlex.join(parts)

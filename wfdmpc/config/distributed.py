@@ -28,6 +28,15 @@ class DistributedConfig(Section):
     startup_timeout_s: float = field(
         240.0, doc="the launcher waits this long for every role's liveliness token", unit="s",
         gt=0.0, le=3600.0)
+    real_time: bool = field(
+        False, doc="deployment mode: the ADMM stops at max_wall_s, the plant gives up on a "
+        "setpoint after step_timeout_s and paces itself by min_step_wall_s; a step cut by the "
+        "deadline is counted. Off (simulation): every step iterates to the tolerance (the "
+        "iteration cap still bounds it) and the plant waits for the step's end")
+    agents_per_process: int = field(
+        0, doc="turbine agents per OS process (1 = one process per turbine, as in a farm where "
+        "every controller is its own computer; 0 = automatic: one agent host per CPU core, "
+        "the fastest packing measured on a 2-core machine)", ge=0, le=100000)
     verify: bool = field(True, doc="solve the centralized QP on the agents' data every step and "
                          "record the gap (in a separate process: never delays control)")
     # Link impairment of every role's outgoing messages, for tests (wfdmpc.bus.impairment):

@@ -14,6 +14,10 @@ class FaultPlan(Section):
     freeze: list[str] = field(default_factory=list,
                               doc="agents to SIGSTOP for a while, TURBINE@TIME:DURATION")
     restart: list[str] = field(default_factory=list, doc="agents to start again, TURBINE@TIME")
+    kill_host: list[str] = field(default_factory=list,
+                                 doc="agent hosts to SIGKILL (all their agents), HOST@TIME")
+    freeze_host: list[str] = field(default_factory=list,
+                                   doc="agent hosts to SIGSTOP for a while, HOST@TIME:DURATION")
 
 
 class LaunchConfig(Section):
@@ -24,6 +28,9 @@ class LaunchConfig(Section):
     duration_s: float | None = field(None, doc="controlled window (default: the scenario's)",
                                      unit="s", gt=0.0, le=1e6)
     set: list[str] = field(default_factory=list, doc="scenario overrides KEY=VALUE")
+    agents_per_process: int | None = field(
+        None, doc="turbine agents per OS process (default: the scenario's; 1 = one process "
+        "per turbine, 0 = one host per CPU core)", ge=0, le=100000)
     faults: FaultPlan = field(default_factory=FaultPlan, doc="fault injection plan")
 
 
@@ -41,4 +48,6 @@ def load_launch_config(path: Path) -> tuple[LaunchConfig, Scenario]:
     sets = [*cfg.set, 'control.mode="distributed"']
     if cfg.duration_s is not None:
         sets.append(f"run.duration_s={cfg.duration_s!r}")
+    if cfg.agents_per_process is not None:
+        sets.append(f"distributed.agents_per_process={cfg.agents_per_process}")
     return cfg, with_overrides(scenario, sets)

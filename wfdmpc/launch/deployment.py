@@ -9,6 +9,8 @@ process and merges the roles' results into ``summary.json``. Logs go to ``DIR/lo
 from __future__ import annotations
 
 import json
+import math
+import shutil
 import signal
 import socket
 import time
@@ -23,6 +25,14 @@ from wfdmpc.bus.zconfig import BusSettings
 from wfdmpc.config import Scenario, scenario_to_toml
 from wfdmpc.io.summary import write_json_atomic
 from wfdmpc.launch.faults import Fault
+from wfdmpc.launch.plan import (
+    RoleSpec,
+    agent_role,
+    common_role_args,
+    deployment_roles,
+    needed_tokens,
+    with_resolved_packing,
+)
 from wfdmpc.launch.role import DEFAULT_FARM, LAUNCHER_ID
 from wfdmpc.launch.supervisor import ProcessGroup
 
@@ -80,7 +90,8 @@ def run_distributed(scenario: Scenario, out_dir: Path, *, progress: bool = True,
                     faults: list[Fault] | None = None, farm: str = DEFAULT_FARM,
                     on_start: Callable[[Endpoint], None] | None = None,
                     bus_plan: DeploymentBus | None = None) -> dict:
-    """Run ``scenario`` with one process per role; return the merged summary.
+    """Run ``scenario`` with its roles as processes (agents packed into hosts as
+    ``[distributed] agents_per_process`` says); return the merged summary.
 
     ``on_start(bus)`` is called with the launcher's own bus endpoint right after the run
     starts (tests use it to put hostile messages on the roles' keys). ``bus_plan`` says how the
@@ -90,38 +101,45 @@ def run_distributed(scenario: Scenario, out_dir: Path, *, progress: bool = True,
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    for stale in ("verification.jsonl",):
+    scenario = with_resolved_packing(scenario)  # the roles read the packing in use
+    for stale in ("verification.jsonl", "logs/faults.jsonl", "logs/rejoins.json"):
         (out_dir / stale).unlink(missing_ok=True)
+    if (out_dir / "roles").is_dir():  # a previous run's reports would be merged as this one's
+        shutil.rmtree(out_dir / "roles")
     scenario_path = out_dir / "scenario.toml"
     scenario_path.write_text(scenario_to_toml(scenario))
     spun_up_farm(scenario.plant)  # fill the spin-up cache once, before the roles need it
     n = scenario.plant.turbines.count
     plan = bus_plan or DeploymentBus.loopback()
-    common = ["--scenario", str(scenario_path), "--connect", plan.connect, "--farm", farm,
-              "--run-dir", str(out_dir), "--follow-launcher"]
+    common = common_role_args(str(scenario_path), plan.connect, farm, str(out_dir))
+    roles = deployment_roles(scenario)
 
-    def args_of(name: str, role: list[str]) -> list[str]:
-        return [*role, *common, *plan.role_args(name)]
+    def start(spec: RoleSpec) -> None:
+        group.start(spec.name, [*spec.argv, *common, *plan.role_args(spec.name)],
+                    stdin_pipe=spec.commands_stdin)
 
     faults = sorted(faults or [])
     wall0 = time.perf_counter()
     status = "failed"
+    startup_s = None
     with ProcessGroup(out_dir / "logs") as group:
         group.start("router", list(plan.router_args))
         _wait_port(plan.port, ROUTER_WAIT_S, group)
         bus = _launcher_endpoint(scenario, plan.launcher, farm)
         try:
-            group.start("plant", args_of("plant", ["plant", "serve"]))
-            group.start("reference", args_of("reference", ["reference"]))
-            group.start("aggregator", args_of("aggregator", ["aggregator"]))
-            for i in range(n):
-                group.start(f"agent-{i}", args_of(f"agent-{i}", ["agent", "--turbine", str(i)]))
+            t_roles = time.perf_counter()
+            for spec in roles:
+                start(spec)
             _wait_tokens(bus, group, n, scenario.distributed.startup_timeout_s)
-            status = _drive(bus, group, scenario, faults, args_of, progress, on_start)
+            startup_s = time.perf_counter() - t_roles
+            faulter = Faulter(group, bus, roles, start, scenario)
+            status = _drive(bus, group, scenario, faults, faulter, progress, on_start)
         finally:
             bus.close()  # roles that follow the launcher see its token go and exit
             group.wait([r for r in group.roles if r != "router"], SHUTDOWN_WAIT_S)
     summary = merge_results(out_dir, n, time.perf_counter() - wall0, status)
+    summary["startup_s"] = startup_s
+    summary["agents_per_process"] = max(len(r.turbines) for r in roles)
     write_json_atomic(out_dir / "summary.json", summary)
     return summary
 
@@ -140,8 +158,7 @@ def _launcher_endpoint(scenario: Scenario, settings: BusSettings, farm: str):
 
 
 def _wait_tokens(bus, group: ProcessGroup, n: int, timeout_s: float) -> None:
-    need = {("plant", "0"), ("reference", "0"), ("aggregator", "0")}
-    need |= {("agent", str(i)) for i in range(n)}
+    need = needed_tokens(n)
     deadline = time.monotonic() + timeout_s
     while not need <= bus.alive_peers():
         if crashed := group.crashed():
@@ -155,12 +172,111 @@ def _wait_tokens(bus, group: ProcessGroup, n: int, timeout_s: float) -> None:
         bus.recv(timeout_s=0.2)
 
 
+class Faulter:
+    """Injects the planned faults into the processes of a running deployment.
+
+    A lone agent process is faulted with signals (SIGKILL, SIGSTOP/SIGCONT), an agent inside a
+    host through the host's command pipe (``kill|freeze|thaw|restart T``), a whole host with
+    signals. In simulation (not ``real_time``) a restart holds the plant's clock — the
+    launcher's ``alive/launcher/hold-<T>`` token — until the new agent has announced itself
+    (bounded by ``startup_timeout_s``), so it rejoins however fast the run steps.
+    """
+
+    def __init__(self, group: ProcessGroup, bus, roles: list[RoleSpec],
+                 start: Callable[[RoleSpec], None], scenario: Scenario) -> None:
+        self.group, self.bus, self.start = group, bus, start
+        self.hold_enabled = not scenario.distributed.real_time
+        self.hold_timeout_s = scenario.distributed.startup_timeout_s
+        self.home: dict[int, RoleSpec] = {t: r for r in roles for t in r.turbines}
+        self.hosts: list[RoleSpec] = [r for r in roles if r.turbines]
+        self.restarts: dict[int, int] = {}
+        self.thaw: list[tuple[int, Callable[[], None]]] = []  # (step, action)
+        self.holds: dict[int, tuple[object, float, float, int]] = {}  # turbine -> (token, …)
+        self.rejoins: list[dict] = []  # restart → announced: steps and wall seconds
+
+    def turbines_of(self, f: Fault) -> list[int]:
+        """The turbines a fault hits (a host's: all it holds)."""
+        return list(self.hosts[f.host].turbines) if f.host is not None else [f.turbine]
+
+    def _lone(self, turbine: int) -> bool:
+        return len(self.home[turbine].turbines) == 1 and not self.home[turbine].commands_stdin
+
+    def inject(self, f: Fault, step: int, h: float) -> None:
+        g = self.group
+        thaw_step = round((f.at_s + f.duration_s) / h)
+        if f.host is not None:
+            name = self.hosts[f.host].name
+            if f.kind == "kill-host":
+                g.signal(name, signal.SIGKILL)
+            else:
+                g.signal(name, signal.SIGSTOP)
+                self.thaw.append((thaw_step, lambda: g.signal(name, signal.SIGCONT)))
+            return
+        t, role = f.turbine, self.home[f.turbine]
+        if f.kind == "kill":
+            if self._lone(t):
+                g.signal(role.name, signal.SIGKILL)
+            else:
+                g.send(role.name, f"kill {t}")
+        elif f.kind == "freeze":
+            if self._lone(t):
+                g.signal(role.name, signal.SIGSTOP)
+                self.thaw.append((thaw_step, lambda: g.signal(role.name, signal.SIGCONT)))
+            else:
+                g.send(role.name, f"freeze {t}")
+                self.thaw.append((thaw_step, lambda: g.send(role.name, f"thaw {t}")))
+        elif f.kind == "restart":
+            self._hold(t, step)
+            if not self._lone(t) and g.roles[role.name].alive():
+                g.send(role.name, f"restart {t}")
+                return
+            if g.roles[role.name].alive():
+                g.signal(role.name, signal.SIGKILL)
+                g.roles[role.name].popen.wait(timeout=10)
+            self.restarts[t] = self.restarts.get(t, 0) + 1
+            fresh = agent_role(t, self.restarts[t])
+            self.home[t] = fresh
+            self.start(fresh)
+
+    def _hold(self, turbine: int, step: int) -> None:
+        token = self.bus.declare_token("launcher", f"hold-{turbine}") \
+            if self.hold_enabled else None
+        self.holds[turbine] = (token, time.monotonic(), time.time(), step)
+
+    def on_step(self, step: int) -> None:
+        for at, action in [x for x in self.thaw if x[0] <= step]:
+            action()
+            self.thaw.remove((at, action))
+
+    def on_liveness(self, ev, step: int) -> None:
+        """A restarted agent's token: release the plant's clock, note the rejoin latency."""
+        if ev.role != "agent" or not ev.alive or not ev.ident.isdigit():
+            return
+        t = int(ev.ident)
+        if t in self.holds:
+            token, t0, wall0, step0 = self.holds.pop(t)
+            if token is not None:
+                token.undeclare()
+            self.rejoins.append({"turbine": t, "restart_step": step0,
+                                 "announced_step": step, "announced_s": time.monotonic() - t0,
+                                 "restart_wall_time": wall0})
+
+    def expire(self) -> None:
+        """A restart that never announced releases the clock after ``startup_timeout_s``."""
+        now = time.monotonic()
+        for t, (token, t0, _, _) in list(self.holds.items()):
+            if now - t0 > self.hold_timeout_s:
+                if token is not None:
+                    token.undeclare()
+                del self.holds[t]
+
+
 def _drive(bus, group: ProcessGroup, scenario: Scenario, faults: list[Fault],
-           args_of: Callable[[str, list[str]], list[str]], progress: bool, on_start) -> str:
+           faulter: Faulter, progress: bool, on_start) -> str:
     """Start the run, follow the plant's steps, inject faults; returns the run status."""
     from tqdm import tqdm
 
-    from wfdmpc.bus.endpoint import Received
+    from wfdmpc.bus.endpoint import Liveness, Received
     from wfdmpc.bus.schema import Command, Control
 
     keys = bus.keys
@@ -172,8 +288,6 @@ def _drive(bus, group: ProcessGroup, scenario: Scenario, faults: list[Fault],
     bar = tqdm(total=steps, desc=f"{scenario.name} distributed", unit="step",
                disable=not progress, dynamic_ncols=True)
     pending = list(faults)
-    thaw: list[tuple[int, str]] = []  # (step, role) to SIGCONT
-    restarts: dict[int, int] = {}
     done_steps = 0
     try:
         while True:
@@ -182,7 +296,11 @@ def _drive(bus, group: ProcessGroup, scenario: Scenario, faults: list[Fault],
                 raise DeploymentError(f"role {crashed[0].name} crashed; see {crashed[0].log_path}")
             if group.roles["plant"].popen.poll() is not None:
                 return "complete" if done_steps >= steps else "incomplete"
+            faulter.expire()
             event = bus.recv(timeout_s=0.2)
+            if isinstance(event, Liveness):
+                faulter.on_liveness(event, done_steps)
+                continue
             if not (isinstance(event, Received) and isinstance(event.message, Control)):
                 continue
             msg = event.message
@@ -194,44 +312,26 @@ def _drive(bus, group: ProcessGroup, scenario: Scenario, faults: list[Fault],
             bar.update(msg.step + 1 - done_steps)
             done_steps = msg.step + 1
             t_s = msg.step * h
-            for step_at, role in [x for x in thaw if x[0] <= msg.step]:
-                group.signal(role, signal.SIGCONT)
-                thaw.remove((step_at, role))
+            faulter.on_step(msg.step)
             while pending and pending[0].at_s <= t_s:
                 f = pending.pop(0)
-                _inject(f, group, args_of, restarts, thaw, h)
-                _log_fault(group.log_dir, f, msg.step)
+                faulter.inject(f, msg.step, h)
+                _log_fault(group.log_dir, f, msg.step, faulter.turbines_of(f))
     finally:
         bar.close()
+        _write_rejoins(group.log_dir, faulter.rejoins)
 
 
-def _agent_role(group: ProcessGroup, turbine: int, restarts: dict[int, int]) -> str:
-    r = restarts.get(turbine, 0)
-    return f"agent-{turbine}" if r == 0 else f"agent-{turbine}-r{r}"
+def _write_rejoins(log_dir: Path, rejoins: list[dict]) -> None:
+    if rejoins:
+        write_json_atomic(Path(log_dir) / "rejoins.json", rejoins)
 
 
-def _inject(f: Fault, group: ProcessGroup, args_of: Callable[[str, list[str]], list[str]],
-            restarts: dict[int, int], thaw: list[tuple[int, str]], h: float) -> None:
-    role = _agent_role(group, f.turbine, restarts)
-    if f.kind == "kill":
-        group.signal(role, signal.SIGKILL)
-    elif f.kind == "freeze":
-        group.signal(role, signal.SIGSTOP)
-        thaw.append((round((f.at_s + f.duration_s) / h), role))
-    elif f.kind == "restart":
-        if group.roles[role].alive():
-            group.signal(role, signal.SIGKILL)
-            group.roles[role].popen.wait(timeout=10)
-        restarts[f.turbine] = restarts.get(f.turbine, 0) + 1
-        group.start(_agent_role(group, f.turbine, restarts),
-                    args_of(f"agent-{f.turbine}", ["agent", "--turbine", str(f.turbine)]))
-
-
-def _log_fault(log_dir: Path, f: Fault, step: int) -> None:
+def _log_fault(log_dir: Path, f: Fault, step: int, turbines: list[int]) -> None:
     with open(Path(log_dir) / "faults.jsonl", "a") as fh:
-        fh.write(json.dumps({"kind": f.kind, "turbine": f.turbine, "at_s": f.at_s,
-                             "duration_s": f.duration_s, "step": step,
-                             "wall_time": time.time()}) + "\n")
+        fh.write(json.dumps({"kind": f.kind, "turbine": f.turbine, "host": f.host,
+                             "turbines": turbines, "at_s": f.at_s, "duration_s": f.duration_s,
+                             "step": step, "wall_time": time.time()}) + "\n")
 
 
 def _drop_detection_s_max(out_dir: Path, dropped: list[dict]) -> float | None:
@@ -242,12 +342,59 @@ def _drop_detection_s_max(out_dir: Path, dropped: list[dict]) -> float | None:
     delays = []
     for line in path.read_text().splitlines():
         f = json.loads(line)
-        if f["kind"] not in ("kill", "freeze"):
+        if f["kind"] not in ("kill", "freeze", "kill-host", "freeze-host"):
             continue
-        after = [d["wall_time"] - f["wall_time"] for d in dropped
-                 if d["turbine"] == f["turbine"] and d["wall_time"] >= f["wall_time"] - 1e-3]
-        delays.append(min(after) if after else float("inf"))
+        for turbine in f.get("turbines", [f["turbine"]]):
+            after = [d["wall_time"] - f["wall_time"] for d in dropped
+                     if d["turbine"] == turbine and d["wall_time"] >= f["wall_time"] - 1e-3]
+            delays.append(min(after) if after else float("inf"))
     return max(delays) if delays else None
+
+
+def _rejoin_latency(out_dir: Path, rejoined: list[dict]) -> dict:
+    """From each planned restart to the first step the aggregator counted the agent in again:
+    ``rejoin_latency_steps_max`` (control steps) and ``rejoin_latency_s_max`` (wall s); None
+    without restarts, inf for a restart that never rejoined."""
+    path = Path(out_dir) / "logs" / "faults.jsonl"
+    restarts = [f for f in (json.loads(x) for x in path.read_text().splitlines())
+                if f["kind"] == "restart"] if path.exists() else []
+    if not restarts:
+        return {"rejoin_latency_steps_max": None, "rejoin_latency_s_max": None}
+    steps, secs = [], []
+    for f in restarts:
+        back = [r for r in rejoined if r["turbine"] == f["turbine"] and r["step"] >= f["step"]
+                and r.get("wall_time", math.inf) >= f["wall_time"] - 1e-3]
+        first = min(back, key=lambda r: r["step"]) if back else None
+        steps.append(first["step"] - f["step"] if first else math.inf)
+        secs.append(first["wall_time"] - f["wall_time"] if first and "wall_time" in first
+                    else math.inf)
+    return {"rejoin_latency_steps_max": max(steps), "rejoin_latency_s_max": max(secs)}
+
+
+def iteration_breakdown_ms(aggregator: dict, processes: list[dict]) -> dict | None:
+    """Mean ADMM iteration (ms) split into what adds up to it, from the aggregator's clock and
+    every agent process's: ``aggregator`` (its z-update, stopping test, publish), ``agents``
+    (the slowest process's local solves and publishes per broadcast), ``waiting`` (that
+    process's broadcast waiting for its interpreter and a core), ``bus`` (the rest of the
+    round trip: transport and decoding both ways); ``total`` is their sum."""
+    clock = aggregator.get("iteration_timing")
+    timings = [p["broadcast_timing"] for p in processes if p.get("broadcast_timing")]
+    if not clock or not clock.get("iterations") or not timings:
+        return None
+    slowest = max(timings, key=lambda t: t["busy_ms"] + t["wait_ms"])
+    agents, waiting = slowest["busy_ms"], slowest["wait_ms"]
+    bus = max(clock["round_ms"] - agents - waiting, 0.0)
+    return {"aggregator": clock["aggregator_ms"], "agents": agents, "bus": bus,
+            "waiting": waiting, "total": clock["aggregator_ms"] + agents + bus + waiting,
+            "iterations": clock["iterations"]}
+
+
+def _deadline_cuts(records: list[dict]) -> dict:
+    """Real-time mode: steps the wall-time cap ended before the tolerance, and their gap."""
+    cut = [r for r in records if r.get("status") == "time_limit"]
+    gaps = [r["max_ct_gap"] for r in cut if r.get("verified")]
+    return {"steps_cut_by_deadline": len(cut),
+            "cut_steps_max_ct_gap": float(np.nanmax(gaps)) if gaps else None}
 
 
 def merge_results(out_dir: Path, n_turbines: int, wall_s: float, status: str) -> dict:
@@ -259,6 +406,11 @@ def merge_results(out_dir: Path, n_turbines: int, wall_s: float, status: str) ->
     for p in sorted((out_dir / "roles").glob("*.json")) if (out_dir / "roles").exists() else []:
         roles[p.stem] = json.loads(p.read_text())
     agents = [r for name, r in roles.items() if name.startswith("agent-")]
+    # memory per agent: a host's PSS/RSS divided by the agents it holds; a lone agent's own
+    hosts = [r for name, r in roles.items() if name.startswith("host-")]
+    lone = [r for r in agents if not r.get("hosted")]
+    rss = [r["peak_rss_MB_per_agent"] for r in hosts] + [r["peak_rss_MB"] for r in lone]
+    pss = [r["pss_MB_per_agent"] for r in hosts] + [r["pss_MB"] for r in lone]
     records = []
     vpath = out_dir / "verification.jsonl"
     if vpath.exists():
@@ -282,6 +434,8 @@ def merge_results(out_dir: Path, n_turbines: int, wall_s: float, status: str) ->
         "agent_processes": len({r["pid"] for r in agents}),
         "admm_iterations_mean": float(its.mean()) if its.size else None,
         "admm_iterations_median": float(np.median(its)) if its.size else None,
+        "admm_wall_s_median": float(np.median([r["admm_wall_s"] for r in records]))
+        if records else None,
         "admm_iterations_max": int(its.max()) if its.size else None,
         "max_ct_gap_vs_centralized": float(np.nanmax(gaps)) if gaps.size else None,
         "max_rel_objective_gap": float(np.nanmax(rel)) if rel.size else None,
@@ -292,13 +446,15 @@ def merge_results(out_dir: Path, n_turbines: int, wall_s: float, status: str) ->
         "messages_total": int(sum(r.get("messages_sent", 0) for r in roles.values())),
         "bad_messages_dropped": int(sum(r.get("bad_messages_dropped", 0)
                                         for r in roles.values())),
-        "rss_MB_per_agent": float(np.median([r["peak_rss_MB"] for r in agents]))
-        if agents else None,
-        "pss_MB_per_agent": float(np.median([r["pss_MB"] for r in agents]))
-        if agents and all(r.get("pss_MB") is not None for r in agents) else None,
+        "rss_MB_per_agent": float(np.median(rss)) if rss else None,
+        "pss_MB_per_agent": float(np.median(pss))
+        if pss and all(v is not None for v in pss) else None,
         "agents_dropped": len(dropped),
         "drop_detection_s_max": _drop_detection_s_max(out_dir, dropped),
         "agents_rejoined": len(agg.get("rejoined", [])),
+        **_rejoin_latency(out_dir, agg.get("rejoined", [])),
+        **_deadline_cuts(records),
+        "iteration_breakdown_ms": iteration_breakdown_ms(agg, [*hosts, *lone]),
         "admm_steps_skipped": len(agg.get("skipped_steps", [])),
     })
     return summary

@@ -90,7 +90,7 @@ def role_context(args: argparse.Namespace) -> RoleContext:
 def is_launcher_gone(event: object, ctx: RoleContext) -> bool:
     """True for the DELETE of the launcher's token when this role follows the launcher."""
     return (ctx.follow_launcher and isinstance(event, Liveness) and not event.alive
-            and event.role == "launcher")
+            and event.role == "launcher" and event.ident == LAUNCHER_ID)
 
 
 class StopFlag:

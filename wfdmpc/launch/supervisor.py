@@ -17,6 +17,8 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from wfdmpc.launch.lifeline import child_env
+
 
 @dataclass
 class RoleProcess:
@@ -41,8 +43,13 @@ class ProcessGroup:
         self.grace_s = grace_s
         self.roles: dict[str, RoleProcess] = {}
 
-    def start(self, name: str, args: list[str], env: dict[str, str] | None = None) -> RoleProcess:
-        """Start ``python -m wfdmpc *args`` as role ``name``; output goes to ``logs/name.log``."""
+    def start(self, name: str, args: list[str], env: dict[str, str] | None = None,
+              stdin_pipe: bool = False) -> RoleProcess:
+        """Start ``python -m wfdmpc *args`` as role ``name``; output goes to ``logs/name.log``.
+
+        The child dies with this process (:mod:`wfdmpc.launch.lifeline`); with ``stdin_pipe``
+        its stdin is a pipe for :meth:`send` (an agent host's commands; EOF = launcher gone).
+        """
         if name in self.roles:
             raise ValueError(f"role '{name}' started twice")
         log_path = self.log_dir / f"{name}.log"
@@ -51,10 +58,11 @@ class ProcessGroup:
 
         # the user's own ZENOH_RUNTIME wins; otherwise the lean one (see LEAN_ZENOH_RUNTIME)
         full_env = {"ZENOH_RUNTIME": LEAN_ZENOH_RUNTIME, **os.environ, "PYTHONUNBUFFERED": "1",
-                    **(env or {})}
+                    **child_env(), **(env or {})}
         popen = subprocess.Popen(
             [sys.executable, "-m", "wfdmpc", *args], stdout=log, stderr=subprocess.STDOUT,
-            stdin=subprocess.DEVNULL, env=full_env, start_new_session=True, close_fds=True)
+            stdin=subprocess.PIPE if stdin_pipe else subprocess.DEVNULL, env=full_env,
+            start_new_session=True, close_fds=True)
         log.close()
         role = RoleProcess(name, popen, log_path)
         self.roles[name] = role
@@ -73,6 +81,19 @@ class ProcessGroup:
         role = self.roles[name]
         if role.alive():
             os.kill(role.pid, sig)
+
+    def send(self, name: str, line: str) -> bool:
+        """Write one command line to role ``name``'s stdin pipe; False if it is gone."""
+        role = self.roles[name]
+        pipe = role.popen.stdin
+        if pipe is None or not role.alive():
+            return False
+        try:
+            pipe.write(line.encode() + b"\n")
+            pipe.flush()
+        except (BrokenPipeError, OSError):
+            return False
+        return True
 
     def forget(self, name: str) -> RoleProcess:
         """Drop a finished role from the table (so that it may be started again)."""
@@ -95,6 +116,12 @@ class ProcessGroup:
     def stop_all(self) -> None:
         """SIGTERM every live child (and its session), then SIGKILL what is left; reap all."""
         live = [r for r in self.roles.values() if r.alive()]
+        for r in self.roles.values():
+            if r.popen.stdin is not None:
+                try:
+                    r.popen.stdin.close()  # a host reads EOF: the launcher is leaving
+                except OSError:
+                    pass
         for r in live:
             _signal_session(r.pid, signal.SIGCONT)  # a frozen child cannot handle SIGTERM
             _signal_session(r.pid, signal.SIGTERM)

@@ -1,0 +1,327 @@
+"""Agent hosts: one OS process that runs many whole turbine agents (issue 10).
+
+``wfdmpc agent --turbine 7`` runs one agent (a real farm: one controller per turbine);
+``wfdmpc agent --turbines 0-31 --host 0`` runs 32 of them in one process. Either way every
+agent is a whole :class:`~agents.turbine_agent.TurbineAgent` — its own Kalman filter, ADMM
+state and Anderson memory — with its own liveliness token ``alive/agent/<i>`` and its own
+keys (it publishes only on turbine i's keys). What the agents of a host share is the Zenoh
+session and the process: one decode of each ADMM broadcast, one wake-up per broadcast for all
+of them instead of one per agent (measured: see ``docs/architecture.md``, "Agent hosts").
+
+A host started by the launcher with ``--commands-stdin`` reads one command per line on stdin:
+
+    kill T      agent T leaves: its token is withdrawn, its state dropped (the others go on)
+    freeze T    agent T stops answering, its token stays (the aggregator's timeout catches it)
+    thaw T      agent T answers again
+    restart T   a fresh agent T (new filter, cold ADMM state) joins and announces itself
+
+End of stdin means the launcher is gone: the host leaves (a second line besides the launcher's
+liveliness token and the parent-death signal).
+"""
+
+from __future__ import annotations
+
+import argparse
+import re
+import sys
+import threading
+import time
+from dataclasses import dataclass
+from typing import Any
+
+from agents.turbine_agent import TurbineAgent
+from wfdmpc.admm.wire import pack_iterates
+from wfdmpc.bus.endpoint import BusCounters, Endpoint, Received
+from wfdmpc.bus.schema import AdmmBroadcast, AdmmIterate, Command, Control, Kind, Measurement
+from wfdmpc.launch.role import (
+    RoleContext,
+    StopFlag,
+    add_role_arguments,
+    is_launcher_gone,
+    peak_rss_MB,
+    pss_MB,
+    role_context,
+    write_role_report,
+)
+
+POLL_S = 0.5
+HOST_COMMANDS = ("kill", "freeze", "thaw", "restart")
+_RANGE = re.compile(r"(\d+)(?:-(\d+))?")
+
+
+@dataclass(frozen=True)
+class HostCommand:
+    """A fault-injection command for one agent of this host (from the launcher's pipe)."""
+
+    action: str
+    turbine: int
+
+
+@dataclass(frozen=True)
+class StdinClosed:
+    """The launcher's end of the command pipe closed: the launcher is gone."""
+
+
+def parse_turbines(text: str, n_turbines: int) -> list[int]:
+    """``"0-31"``, ``"3"`` or ``"0-3,8,10-11"`` → sorted turbine ids; errors name the range."""
+    out: set[int] = set()
+    for part in text.split(","):
+        m = _RANGE.fullmatch(part.strip())
+        if m is None:
+            raise ValueError(f"--turbines {text!r}: expected ranges like 0-31 or 0-3,8")
+        lo = int(m[1])
+        hi = int(m[2]) if m[2] is not None else lo
+        if not 0 <= lo <= hi < n_turbines:
+            raise ValueError(f"--turbines {text!r}: {part.strip()} is out of range "
+                             f"(allowed: 0..{n_turbines - 1}, low ≤ high)")
+        out.update(range(lo, hi + 1))
+    return sorted(out)
+
+
+def parse_command(line: str, turbines: set[int]) -> HostCommand:
+    """One stdin line (``ACTION TURBINE``) → command; ValueError names what is wrong."""
+    parts = line.split()
+    if len(parts) != 2 or parts[0] not in HOST_COMMANDS or not parts[1].isdigit():
+        raise ValueError(f"host command {line.strip()!r}: expected ACTION TURBINE with ACTION "
+                         f"in {', '.join(HOST_COMMANDS)}")
+    t = int(parts[1])
+    if t not in turbines:
+        raise ValueError(f"host command {line.strip()!r}: turbine {t} is not on this host "
+                         f"(allowed: {min(turbines)}..{max(turbines)})")
+    return HostCommand(parts[0], t)
+
+
+class HostedAgent:
+    """One agent inside a host: the agent's logic plus its token and its fault state."""
+
+    def __init__(self, ctx: RoleContext, bus: Endpoint, turbine: int) -> None:
+        self.ctx, self.bus, self.turbine = ctx, bus, turbine
+        self.agent = TurbineAgent(ctx, turbine)
+        self.frozen = False
+        self.errors = 0
+        self.token: Any = None
+        self.restarts = 0
+
+    def announce(self) -> None:
+        if self.token is None:
+            self.token = self.bus.declare_token("agent", self.turbine)
+
+    def withdraw(self) -> None:
+        if self.token is not None:
+            self.token.undeclare()
+            self.token = None
+
+    @property
+    def live(self) -> bool:
+        return self.token is not None
+
+    def handle(self, msg: object, outbox: list[tuple[str, object]]) -> None:
+        """Feed one message to the agent; its answers go to ``outbox`` (frozen or dead: none)."""
+        if not self.live or self.frozen:
+            return
+        try:
+            if isinstance(msg, Measurement):
+                out = self.agent.on_measurement(msg)
+            elif isinstance(msg, AdmmBroadcast):
+                out = self.agent.on_broadcast(msg)
+            else:
+                return
+        except ValueError as exc:  # a message that does not fit this agent's state
+            self.errors += 1
+            print(f"agent {self.turbine}: dropped {type(msg).__name__}: {exc}", flush=True)
+            return
+        outbox.extend(out)
+
+    def report(self, name: str, timing: dict | None = None) -> None:
+        a = self.agent
+        lone = timing is not None
+        extra = {"broadcast_timing": timing} if lone else {"hosted": True}
+        # a hosted agent's traffic is counted once, in its host's report (one shared session)
+        write_role_report(self.ctx, name, self.bus.counters() if lone else BusCounters(),
+                          turbine=self.turbine,
+                          steps=a.steps_done, admm_local_solves=a.iterations,
+                          estimates_rejected=a.estimates_rejected, state_errors=self.errors,
+                          wall_clock_end=time.time(), **extra)
+
+
+class AgentHost:
+    """The agents of one process and the commands that fault them one by one."""
+
+    def __init__(self, ctx: RoleContext, bus: Endpoint, turbines: list[int],
+                 host: int | None) -> None:
+        self.ctx, self.bus, self.host = ctx, bus, host
+        self.agents = {i: HostedAgent(ctx, bus, i) for i in turbines}
+        self.outbox: list[tuple[str, object]] = []
+        self.reports: list[tuple[str, HostedAgent]] = []
+        # per ADMM broadcast: seconds from arrival to the host taking it up (its wait for the
+        # interpreter and a core) and from then to the last answer published (its agents' work)
+        self.broadcasts = 0
+        self.wait_s = self.busy_s = 0.0
+
+    def on_received(self, ev: Received) -> float | None:
+        """Handle one message (answers wait in the outbox); for an ADMM iteration's broadcast
+        return when its handling began (for the timing), else None."""
+        msg = ev.message
+        t0 = time.monotonic()
+        self.on_message(msg)
+        if isinstance(msg, AdmmBroadcast) and not msg.done and msg.select_iteration == -1:
+            self.broadcasts += 1
+            self.wait_s += t0 - ev.t_recv_s
+            return t0
+        return None
+
+    def flush(self) -> None:
+        """Publish the outbox: a host's ADMM iterates of one (step, iteration) go out as one
+        HostIterates on the host's key; everything else (and a lone agent's) on its own key."""
+        out, self.outbox = self.outbox, []
+        batch: dict[tuple[int, int], list[AdmmIterate]] = {}
+        for key, message in out:
+            if self.host is not None and isinstance(message, AdmmIterate):
+                batch.setdefault((message.step, message.iteration), []).append(message)
+            else:
+                self.bus.publish(key, message)  # type: ignore[arg-type]
+        for items in batch.values():
+            self.bus.publish(self.ctx.keys.host_iterates(self.host),  # type: ignore[arg-type]
+                             pack_iterates(self.host, items))  # type: ignore[arg-type]
+
+    def timing(self) -> dict:
+        n = max(self.broadcasts, 1)
+        return {"broadcasts": self.broadcasts, "wait_ms": 1e3 * self.wait_s / n,
+                "busy_ms": 1e3 * self.busy_s / n}
+
+    def on_message(self, msg: object) -> None:
+        if isinstance(msg, Measurement):
+            hosted = self.agents.get(msg.turbine)
+            if hosted is not None:
+                hosted.handle(msg, self.outbox)
+        elif isinstance(msg, AdmmBroadcast):
+            for hosted in self.agents.values():  # one decode, every agent answers
+                hosted.handle(msg, self.outbox)
+
+    def on_command(self, cmd: HostCommand) -> None:
+        hosted = self.agents[cmd.turbine]
+        if cmd.action == "kill":
+            hosted.withdraw()
+        elif cmd.action == "freeze":
+            hosted.frozen = True
+        elif cmd.action == "thaw":
+            hosted.frozen = False
+        elif cmd.action == "restart":
+            hosted.withdraw()
+            # the predecessor's numbers stay on record, as a restarted process keeps its report
+            self.reports.append((_agent_name(cmd.turbine, hosted.restarts), hosted))
+            fresh = HostedAgent(self.ctx, self.bus, cmd.turbine)
+            fresh.restarts = hosted.restarts + 1
+            self.agents[cmd.turbine] = fresh
+            fresh.announce()
+
+    def write_reports(self, timing: dict | None) -> None:
+        """Every agent's report (a lone agent's carries its process's broadcast timing)."""
+        for name, hosted in self.reports:
+            hosted.report(name)
+        for i, hosted in self.agents.items():
+            hosted.report(_agent_name(i, hosted.restarts), timing)
+
+
+def _agent_name(turbine: int, restarts: int) -> str:
+    return f"agent-{turbine}" if restarts == 0 else f"agent-{turbine}-r{restarts}"
+
+
+def _read_commands(bus: Endpoint, turbines: set[int]) -> None:
+    """stdin → host commands on the bus queue (a thread); EOF → StdinClosed."""
+    for line in sys.stdin:
+        if not line.strip():
+            continue
+        try:
+            bus.post(parse_command(line, turbines))
+        except ValueError as err:
+            print(f"host: {err}", flush=True)
+    bus.post(StdinClosed())
+
+
+def run_host(ctx: RoleContext, turbines: list[int], host: int | None,
+             commands_stdin: bool = False) -> int:
+    """Run the agents ``turbines`` in this process until STOP, SIGTERM or the launcher leaves.
+
+    ``host``: the host's id (its log/result keys, ``roles/host-<id>.json``); None for a
+    single agent started alone (``wfdmpc agent --turbine i``).
+    """
+    stop = StopFlag()
+    keys = ctx.keys
+    # a lone agent keeps the session name it always had; a host is named by its id
+    role, ident = ("host", host) if host is not None else ("agent", turbines[0])
+    with ctx.endpoint(role, ident) as bus:
+        state = AgentHost(ctx, bus, turbines, host)
+        for i in turbines:
+            bus.subscribe(keys.measurement(i), Kind.MEASUREMENT)
+        bus.subscribe(keys.admm_broadcast(), Kind.ADMM_BROADCAST)
+        bus.subscribe(keys.control(), Kind.CONTROL)
+        for hosted in state.agents.values():  # tokens after the subscriptions (no race)
+            hosted.announce()
+        if commands_stdin:
+            threading.Thread(target=_read_commands, args=(bus, set(turbines)), daemon=True,
+                             name="host-commands").start()
+        while not stop:
+            event = bus.recv(timeout_s=POLL_S)
+            if event is None:
+                continue
+            # everything queued now, then one flush: a burst (the plant's measurements) or an
+            # iteration's broadcast is answered by one message per host
+            began: list[float] = []
+            for ev in (event, *bus.drain()):
+                if is_launcher_gone(ev, ctx) or isinstance(ev, StdinClosed):
+                    stop.set()
+                elif isinstance(ev, HostCommand):
+                    state.on_command(ev)
+                elif isinstance(ev, Received):
+                    msg = ev.message
+                    if isinstance(msg, Control) and msg.command is Command.STOP:
+                        stop.set()
+                    elif (t0 := state.on_received(ev)) is not None:
+                        began.append(t0)
+            state.flush()
+            if began:
+                state.busy_s += time.monotonic() - began[0]
+        state.write_reports(None if host is not None else state.timing())
+        if host is not None:
+            write_role_report(ctx, f"host-{host}", bus.counters(), host=host,
+                              turbines=turbines, agents=len(turbines),
+                              broadcast_timing=state.timing(),
+                              peak_rss_MB_per_agent=peak_rss_MB() / len(turbines),
+                              pss_MB_per_agent=_per_agent(pss_MB(), len(turbines)))
+    return 0
+
+
+def _per_agent(value: float | None, n: int) -> float | None:
+    return None if value is None else value / n
+
+
+def _run(args: argparse.Namespace) -> int:
+    ctx = role_context(args)
+    if (args.turbine is None) == (args.turbines is None):
+        raise SystemExit("agent: give exactly one of --turbine I or --turbines SPEC")
+    try:
+        turbines = ([args.turbine] if args.turbines is None
+                    else parse_turbines(args.turbines, ctx.n_turbines))
+        if args.turbine is not None and not 0 <= args.turbine < ctx.n_turbines:
+            raise ValueError(f"--turbine {args.turbine} is out of range (allowed: "
+                             f"0..{ctx.n_turbines - 1})")
+    except ValueError as err:
+        raise SystemExit(str(err)) from None
+    if args.host is not None and args.host < 0:
+        raise SystemExit(f"--host {args.host} is out of range (allowed: ≥ 0)")
+    return run_host(ctx, turbines, args.host, args.commands_stdin)
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("agent", help="run one turbine agent, or a host of several (Kalman "
+                       "filter + ADMM each) on the bus")
+    p.add_argument("--turbine", type=int, help="turbine index, 0-based (WT1 = 0)")
+    p.add_argument("--turbines", metavar="SPEC",
+                   help="several agents in this process, e.g. 0-31 or 0-3,8 (0-based)")
+    p.add_argument("--host", type=int, help="this host's id (0-based) for its report")
+    p.add_argument("--commands-stdin", action="store_true",
+                   help="read fault commands (kill|freeze|thaw|restart TURBINE) on stdin; "
+                        "leave at end of input (used by the launcher)")
+    add_role_arguments(p)
+    p.set_defaults(func=_run)
