@@ -140,6 +140,7 @@ def run_distributed(scenario: Scenario, out_dir: Path, *, progress: bool = True,
     summary = merge_results(out_dir, n, time.perf_counter() - wall0, status)
     summary["startup_s"] = startup_s
     summary["agents_per_process"] = max(len(r.turbines) for r in roles)
+    summary["agent_processes"] = sum(1 for r in roles if r.turbines)  # as started
     write_json_atomic(out_dir / "summary.json", summary)
     return summary
 

@@ -1,0 +1,66 @@
+"""Agent hosts: 9 whole agents in 2 processes, faulted one by one and a whole host at once.
+
+Turbines 0-4 live in host 0, 5-8 in host 1. Agent 2 is killed inside its host and restarted
+there, agent 7 is frozen inside its host (its token stays: the aggregator's timeout catches
+it), then host 1 is SIGKILLed: its agents drop together and the step in flight re-opens over
+the live set. Every decided step must still be the centralized optimum of its live set.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+
+import pytest
+
+from wfdmpc.config import load_scenario, with_overrides
+from wfdmpc.launch.faults import parse_faults, parse_host_fault
+from wfdmpc.launch.plan import agent_groups, host_turbines
+
+STEPS = 14
+
+
+def test_host_packing_is_contiguous_and_complete():
+    assert agent_groups(9, 5) == [(0, 1, 2, 3, 4), (5, 6, 7, 8)]
+    assert agent_groups(64, 32) == [tuple(range(32)), tuple(range(32, 64))]
+    sc = with_overrides(load_scenario("wfsim-9turb"), ["distributed.agents_per_process=4"])
+    assert host_turbines(sc) == {0: frozenset(range(4)), 1: frozenset(range(4, 8)),
+                                 2: frozenset({8})}
+    with pytest.raises(ValueError, match="host 3 out of range"):
+        parse_host_fault("kill-host", "3@1", 3, 10.0)
+
+
+def test_agents_in_hosts_fault_alone_and_together(tmp_path):
+    from wfdmpc.launch import run_distributed
+
+    os.environ["WFDMPC_CACHE"] = str(tmp_path / "cache")
+    sc = with_overrides(load_scenario("wfsim-9turb"),
+                        [f"run.duration_s={float(STEPS)}", "plant.time.spinup_s=150.0",
+                         "distributed.agents_per_process=5"])
+    faults = sorted(parse_faults(["2@2"], ["7@3:3"], ["2@5"], 9, float(STEPS))
+                    + [parse_host_fault("kill-host", "1@9", 2, float(STEPS))])
+    s = run_distributed(sc, tmp_path / "run", progress=False, faults=faults)
+    assert s["status"] == "complete" and s["steps"] == STEPS
+    assert s["agent_processes"] == 2 and s["agents_per_process"] == 5
+    assert s["ct_bound_violations"] == 0 and s["ct_rate_violations"] == 0
+    assert s["drop_detection_s_max"] is not None and s["drop_detection_s_max"] <= 1.0
+    agg = json.loads((tmp_path / "run" / "roles" / "aggregator.json").read_text())
+    dropped = {d["turbine"] for d in agg["dropped"]}
+    assert {2, 7, 5, 6, 8} <= dropped  # the killed, the frozen, and all of host 1
+    assert 2 in {r["turbine"] for r in agg["rejoined"]}  # restarted inside its host
+    assert s["rejoin_latency_steps_max"] <= 2
+    recs = [json.loads(x) for x in (tmp_path / "run" / "verification.jsonl").read_text()
+            .splitlines()]
+    assert sorted(r["step"] for r in recs) == list(range(STEPS))
+    assert all(r["status"] == "optimal" for r in recs)  # exact: no wall cap in simulation
+    verified = [r for r in recs if r.get("verified")]
+    assert len(verified) >= STEPS - 1
+    assert max(r["max_ct_gap"] for r in verified) <= 1e-3
+    late = [r for r in recs if r["step"] >= 11]
+    assert late and all(r["live"] == 5 for r in late)  # host 0's five agents, 2 back among them
+    host0 = json.loads((tmp_path / "run" / "roles" / "host-0.json").read_text())
+    assert host0["agents"] == 5 and host0["broadcast_timing"]["broadcasts"] > 0
+    assert s["iteration_breakdown_ms"]["total"] > 0
+    for p in (tmp_path / "run" / "roles").glob("*.json"):  # nothing left running
+        with pytest.raises(ProcessLookupError):
+            os.kill(json.loads(p.read_text())["pid"], 0)
