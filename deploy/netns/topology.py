@@ -1,10 +1,13 @@
-"""A private multi-host network from network namespaces: one router namespace, three hosts.
+"""A private multi-host network from network namespaces: one router namespace, six hosts.
 
 ::
 
-    wfd-plant  (10.77.0.2) ──┐
-    wfd-agg    (10.77.0.3) ──┼── br0 in wfd-router (10.77.0.1)
-    wfd-agents (10.77.0.4) ──┘
+    wfd-plant   (10.77.0.2) ──┐
+    wfd-agg     (10.77.0.3) ──┤
+    wfd-agents  (10.77.0.4) ──┼── br0 in wfd-router (10.77.0.1)
+    wfd-agents1 (10.77.0.5) ──┤   (wfd-agents1..3: more agent machines, for agent hosts)
+    wfd-agents2 (10.77.0.6) ──┤
+    wfd-agents3 (10.77.0.7) ──┘
 
 Each host namespace gets one veth pair: ``wfd0`` inside the host, its peer ``v-<host>`` in
 ``wfd-router`` enslaved to the bridge ``br0``, which carries the router's address. Everything
@@ -45,9 +48,12 @@ class Host:
         return f"v-{self.netns.removeprefix('wfd-')}"[:15]  # Linux caps names at 15 bytes
 
 
+# Agent processes (lone agents or agent hosts) go to these, in turn (deploy/netns/deployment.py)
+AGENT_NAMESPACES: tuple[str, ...] = ("wfd-agents", "wfd-agents1", "wfd-agents2", "wfd-agents3")
 HOSTS: tuple[Host, ...] = (Host("wfd-plant", f"{SUBNET_PREFIX}.2"),
                            Host("wfd-agg", f"{SUBNET_PREFIX}.3"),
-                           Host("wfd-agents", f"{SUBNET_PREFIX}.4"))
+                           *(Host(ns, f"{SUBNET_PREFIX}.{4 + k}")
+                             for k, ns in enumerate(AGENT_NAMESPACES)))
 NAMESPACES: tuple[str, ...] = (ROUTER_NS, *(h.netns for h in HOSTS))
 
 

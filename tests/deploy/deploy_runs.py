@@ -19,8 +19,10 @@ def shared_cache(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 def scenario(steps: int) -> Scenario:
+    # one process per agent (agent hosts across namespaces: test_netns_hosts.py)
     return with_overrides(load_scenario("wfsim-9turb"),
-                          [f"run.duration_s={float(steps)}", "plant.time.spinup_s=150.0"])
+                          [f"run.duration_s={float(steps)}", "plant.time.spinup_s=150.0",
+                           "distributed.agents_per_process=1"])
 
 
 def run_dir_fixture(steps: int, impairment: Impairment | None):

@@ -24,6 +24,7 @@ from typing import Any
 
 from wfdmpc.bus.zconfig import BusSettings
 from wfdmpc.config import Scenario
+from wfdmpc.launch.plan import needed_tokens
 from wfdmpc.launch.role import DEFAULT_FARM, LAUNCHER_ID, bus_settings
 
 POLL_S = 0.2
@@ -45,12 +46,6 @@ class DriveResult:
         if self.missing:
             out["missing_tokens"] = list(self.missing)
         return out
-
-
-def needed_tokens(n_turbines: int) -> set[tuple[str, str]]:
-    """(role, id) of every token a run needs before START."""
-    need = {("plant", "0"), ("reference", "0"), ("aggregator", "0")}
-    return need | {("agent", str(i)) for i in range(n_turbines)}
 
 
 def drive(settings: BusSettings, scenario: Scenario, farm: str = DEFAULT_FARM,

@@ -87,22 +87,26 @@ def agent_role(turbine: int, restart: int = 0) -> RoleSpec:
     return RoleSpec(name, "agent", ("agent", "--turbine", str(turbine)), (turbine,))
 
 
-def host_role(host: int, turbines: tuple[int, ...]) -> RoleSpec:
+def host_role(host: int, turbines: tuple[int, ...], commands_stdin: bool = True) -> RoleSpec:
+    """An agent host; ``commands_stdin``: the launcher holds a pipe to it (fault injection)."""
     lo, hi = turbines[0], turbines[-1]
+    pipe = ("--commands-stdin",) if commands_stdin else ()
     return RoleSpec(f"host-{host}", "host",
-                    ("agent", "--turbines", f"{lo}-{hi}", "--host", str(host),
-                     "--commands-stdin"), turbines, commands_stdin=True)
+                    ("agent", "--turbines", f"{lo}-{hi}", "--host", str(host), *pipe), turbines,
+                    commands_stdin=commands_stdin)
 
 
-def deployment_roles(scenario: Scenario, cpus: int | None = None) -> list[RoleSpec]:
-    """Every role of ``scenario``'s deployment, plant first, agents last."""
+def deployment_roles(scenario: Scenario, cpus: int | None = None,
+                     commands_stdin: bool = True) -> list[RoleSpec]:
+    """Every role of ``scenario``'s deployment, plant first, agents last (hosts get a command
+    pipe unless ``commands_stdin`` is False: roles started where no launcher holds them)."""
     n = scenario.plant.turbines.count
     a = resolve_agents_per_process(scenario.distributed.agents_per_process, n, cpus)
     roles = [RoleSpec("plant", "plant", ("plant", "serve")),
              RoleSpec("reference", "reference", ("reference",)),
              RoleSpec("aggregator", "aggregator", ("aggregator",))]
     for h, group in enumerate(agent_groups(n, a)):
-        roles.append(agent_role(group[0]) if a == 1 else host_role(h, group))
+        roles.append(agent_role(group[0]) if a == 1 else host_role(h, group, commands_stdin))
     return roles
 
 
