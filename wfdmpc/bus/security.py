@@ -356,14 +356,17 @@ def role_settings(cert_dir: str | Path, cn: str, connect: Sequence[str]) -> BusS
 
 # ---- router process --------------------------------------------------------------------------
 def run_router(settings: BusSettings) -> None:
-    """Open a router session; print ``READY <zid>``; serve until SIGTERM or SIGINT."""
+    """Open a router session; print ``READY <zid> router listening on …``; serve until SIGTERM
+    or SIGINT. The one router runner (``wfdmpc router`` and ``python -m wfdmpc.bus.security
+    router`` both end here)."""
     import zenoh
 
     # Block the signals first so they wait for sigwait instead of killing the process mid-open.
     signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGTERM, signal.SIGINT})
     session = zenoh.open(settings.to_zenoh())
     try:
-        print(f"READY {session.info.zid()}", flush=True)
+        print(f"READY {session.info.zid()} router listening on {', '.join(settings.listen)}",
+              flush=True)
         signal.sigwait({signal.SIGTERM, signal.SIGINT})
     finally:
         session.close()

@@ -24,13 +24,13 @@ import numpy as np
 from wfdmpc.bus.zconfig import BusSettings
 from wfdmpc.config import Scenario, scenario_to_toml
 from wfdmpc.io.summary import write_json_atomic
+from wfdmpc.launch.driver import follow, wait_tokens
 from wfdmpc.launch.faults import Fault
 from wfdmpc.launch.plan import (
     RoleSpec,
     agent_role,
     common_role_args,
     deployment_roles,
-    needed_tokens,
     with_resolved_packing,
 )
 from wfdmpc.launch.role import DEFAULT_FARM, LAUNCHER_ID
@@ -124,7 +124,8 @@ def run_distributed(scenario: Scenario, out_dir: Path, *, progress: bool = True,
     startup_s = None
     with ProcessGroup(out_dir / "logs") as group:
         group.start("router", list(plan.router_args))
-        _wait_port(plan.port, ROUTER_WAIT_S, group)
+        # the router imports the whole CLI first: on a loaded machine that takes long
+        _wait_port(plan.port, max(ROUTER_WAIT_S, scenario.distributed.startup_timeout_s), group)
         bus = _launcher_endpoint(scenario, plan.launcher, farm)
         try:
             t_roles = time.perf_counter()
@@ -159,18 +160,15 @@ def _launcher_endpoint(scenario: Scenario, settings: BusSettings, farm: str):
 
 
 def _wait_tokens(bus, group: ProcessGroup, n: int, timeout_s: float) -> None:
-    need = needed_tokens(n)
-    deadline = time.monotonic() + timeout_s
-    while not need <= bus.alive_peers():
+    def check() -> None:
         if crashed := group.crashed():
             names = ", ".join(r.name for r in crashed)
             raise DeploymentError(f"role(s) {names} exited during start-up; see "
                                   f"{group.log_dir}/<role>.log")
-        if time.monotonic() > deadline:
-            missing = sorted(f"{r}/{i}" for r, i in need - bus.alive_peers())
-            raise DeploymentError(f"no liveliness token from {', '.join(missing[:10])} "
-                                  f"within {timeout_s} s")
-        bus.recv(timeout_s=0.2)
+
+    if missing := wait_tokens(bus, n, timeout_s, check):
+        raise DeploymentError(f"no liveliness token from {', '.join(missing[:10])} "
+                              f"within {timeout_s} s")
 
 
 class Faulter:
@@ -277,47 +275,34 @@ def _drive(bus, group: ProcessGroup, scenario: Scenario, faults: list[Fault],
     """Start the run, follow the plant's steps, inject faults; returns the run status."""
     from tqdm import tqdm
 
-    from wfdmpc.bus.endpoint import Liveness, Received
-    from wfdmpc.bus.schema import Command, Control
-
-    keys = bus.keys
-    bus.publish(keys.control(), Control(step=0, time_s=0.0, command=Command.START))
-    if on_start is not None:
-        on_start(bus)
     h = scenario.plant.time.h
     steps = scenario.controlled_steps
     bar = tqdm(total=steps, desc=f"{scenario.name} distributed", unit="step",
                disable=not progress, dynamic_ncols=True)
     pending = list(faults)
-    done_steps = 0
+
+    def check(done: int) -> str | None:
+        if crashed := [r for r in group.crashed() if r.name in ("plant", "aggregator",
+                                                                "reference", "router")]:
+            raise DeploymentError(f"role {crashed[0].name} crashed; see {crashed[0].log_path}")
+        if group.roles["plant"].popen.poll() is not None:
+            return "complete" if done >= steps else "incomplete"
+        faulter.expire()
+        return None
+
+    def on_step(step: int) -> None:
+        bar.update(step + 1 - bar.n)
+        faulter.on_step(step)
+        while pending and pending[0].at_s <= step * h:
+            f = pending.pop(0)
+            faulter.inject(f, step, h)
+            _log_fault(group.log_dir, f, step, faulter.turbines_of(f))
+
     try:
-        while True:
-            if crashed := [r for r in group.crashed() if r.name in ("plant", "aggregator",
-                                                                    "reference", "router")]:
-                raise DeploymentError(f"role {crashed[0].name} crashed; see {crashed[0].log_path}")
-            if group.roles["plant"].popen.poll() is not None:
-                return "complete" if done_steps >= steps else "incomplete"
-            faulter.expire()
-            event = bus.recv(timeout_s=0.2)
-            if isinstance(event, Liveness):
-                faulter.on_liveness(event, done_steps)
-                continue
-            if not (isinstance(event, Received) and isinstance(event.message, Control)):
-                continue
-            msg = event.message
-            if msg.command is Command.STOP:
-                group.wait(["plant"], SHUTDOWN_WAIT_S)
-                return "complete" if msg.step + 1 >= steps else "incomplete"
-            if msg.command is not Command.STEP:
-                continue
-            bar.update(msg.step + 1 - done_steps)
-            done_steps = msg.step + 1
-            t_s = msg.step * h
-            faulter.on_step(msg.step)
-            while pending and pending[0].at_s <= t_s:
-                f = pending.pop(0)
-                faulter.inject(f, msg.step, h)
-                _log_fault(group.log_dir, f, msg.step, faulter.turbines_of(f))
+        status, _ = follow(bus, steps, on_start=on_start, on_step=on_step,
+                           on_liveness=faulter.on_liveness, check=check)
+        group.wait(["plant"], SHUTDOWN_WAIT_S)
+        return status
     finally:
         bar.close()
         _write_rejoins(group.log_dir, faulter.rejoins)

@@ -24,10 +24,8 @@ from typing import Any
 
 from wfdmpc.bus.zconfig import BusSettings
 from wfdmpc.config import Scenario
-from wfdmpc.launch.plan import needed_tokens
+from wfdmpc.launch.driver import follow, wait_tokens
 from wfdmpc.launch.role import DEFAULT_FARM, LAUNCHER_ID, bus_settings
-
-POLL_S = 0.2
 
 
 @dataclass(frozen=True)
@@ -56,42 +54,23 @@ def drive(settings: BusSettings, scenario: Scenario, farm: str = DEFAULT_FARM,
     ``run_timeout_s`` bounds the run after START (s).
     """
     from wfdmpc.bus.codec import Limits
-    from wfdmpc.bus.endpoint import Endpoint, Liveness, Received
+    from wfdmpc.bus.endpoint import Endpoint
     from wfdmpc.bus.keys import FarmKeys
-    from wfdmpc.bus.schema import Command, Control, Kind
+    from wfdmpc.bus.schema import Kind
 
     keys = FarmKeys(farm)
     n = scenario.plant.turbines.count
-    steps = scenario.controlled_steps
     wait_s = scenario.distributed.startup_timeout_s if startup_timeout_s is None \
         else startup_timeout_s
     t0 = time.monotonic()
     with Endpoint(settings, keys, "launcher", LAUNCHER_ID,
                   Limits(n, scenario.control.horizon)) as bus:
         bus.subscribe(keys.control(), Kind.CONTROL)
-        need = needed_tokens(n)
-        while not need <= bus.alive_peers():
-            if time.monotonic() - t0 > wait_s:
-                missing = tuple(sorted(f"{r}/{i}" for r, i in need - bus.alive_peers()))
-                return DriveResult("no-start", 0, time.monotonic() - t0, 0.0, missing)
-            bus.recv(timeout_s=POLL_S)
+        if missing := wait_tokens(bus, n, wait_s):
+            return DriveResult("no-start", 0, time.monotonic() - t0, 0.0, missing)
         t_start = time.monotonic()
-        bus.publish(keys.control(), Control(step=0, time_s=0.0, command=Command.START))
-        done = 0
-        while time.monotonic() - t_start < run_timeout_s:
-            event = bus.recv(timeout_s=POLL_S)
-            if isinstance(event, Liveness) and event.role == "plant" and not event.alive:
-                return DriveResult("complete" if done >= steps else "incomplete", done,
-                                   t_start - t0, time.monotonic() - t_start)
-            if not (isinstance(event, Received) and isinstance(event.message, Control)):
-                continue
-            msg = event.message
-            if msg.command is Command.STEP:
-                done = max(done, msg.step + 1)
-            elif msg.command is Command.STOP:
-                return DriveResult("complete" if msg.step + 1 >= steps else "incomplete", done,
-                                   t_start - t0, time.monotonic() - t_start)
-        return DriveResult("timeout", done, t_start - t0, time.monotonic() - t_start)
+        status, done = follow(bus, scenario.controlled_steps, run_timeout_s)
+        return DriveResult(status, done, t_start - t0, time.monotonic() - t_start)
 
 
 def main(argv: list[str] | None = None) -> int:

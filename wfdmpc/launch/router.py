@@ -18,8 +18,8 @@ import argparse
 import json
 from pathlib import Path
 
+from wfdmpc.bus import security
 from wfdmpc.bus.zconfig import BusSettings
-from wfdmpc.launch.role import StopFlag
 
 
 def router_bus_settings(listen: list[str], bus_config: Path | None = None,
@@ -32,8 +32,6 @@ def router_bus_settings(listen: list[str], bus_config: Path | None = None,
     file of BusSettings fields) and ``acl_file`` apply to a plain router.
     """
     if secure_dir is not None:
-        from wfdmpc.bus.security import router_settings
-
         if bus_config is not None:
             raise ValueError("router: --secure DIR and --bus-config FILE exclude each other "
                              "(the secure router's settings all come from DIR)")
@@ -44,7 +42,7 @@ def router_bus_settings(listen: list[str], bus_config: Path | None = None,
         acl = None if no_acl else Path(acl_file or Path(secure_dir) / "acl.json")
         if acl is not None and not acl.is_file():
             raise ValueError(f"router: --acl {acl} does not exist (run gen-certs first)")
-        return router_settings(secure_dir, tuple(listen), acl)
+        return security.router_settings(secure_dir, tuple(listen), acl)
     if no_acl:
         raise ValueError("router: --no-acl only goes with --secure DIR")
     data = json.loads(Path(bus_config).read_text()) if bus_config else {}
@@ -57,29 +55,14 @@ def router_bus_settings(listen: list[str], bus_config: Path | None = None,
     return BusSettings.from_dict(data)
 
 
-def serve(settings: BusSettings) -> int:
-    """Open the router session, print READY, serve until SIGTERM/SIGINT."""
-    import zenoh
-
-    stop = StopFlag()
-    session = zenoh.open(settings.to_zenoh())
-    try:
-        print(f"READY {session.info.zid()} router listening on {', '.join(settings.listen)}",
-              flush=True)
-        while not stop:
-            stop.wait(0.5)
-    finally:
-        session.close()
-    return 0
-
-
 def run_router(listen: list[str], bus_config: Path | None, secure_dir: Path | None = None,
                acl_file: Path | None = None, no_acl: bool = False) -> int:
     try:
         settings = router_bus_settings(listen, bus_config, secure_dir, acl_file, no_acl)
     except ValueError as err:
         raise SystemExit(str(err)) from None
-    return serve(settings)
+    security.run_router(settings)  # the one router runner
+    return 0
 
 
 def register(sub: argparse._SubParsersAction) -> None:

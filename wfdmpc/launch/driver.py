@@ -1,0 +1,76 @@
+"""The launcher's part on the bus, one driver for every deployment (local or across hosts).
+
+:func:`wait_tokens` waits for the liveliness token of every role a run needs; :func:`follow`
+publishes START and follows the plant's STEP barrier until its STOP (or until the plant's token
+goes, or a timeout). The local launcher (:mod:`wfdmpc.launch.deployment`) adds its process
+checks and fault injection through the hooks; the session for roles started elsewhere
+(:mod:`wfdmpc.launch.netns`) uses them as they are.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+
+from wfdmpc.bus.endpoint import Endpoint, Liveness, Received
+from wfdmpc.bus.schema import Command, Control
+from wfdmpc.launch.plan import needed_tokens
+
+POLL_S = 0.2
+
+
+def wait_tokens(bus: Endpoint, n_turbines: int, timeout_s: float,
+                check: Callable[[], None] | None = None) -> tuple[str, ...]:
+    """Wait for every token of :func:`needed_tokens`; return the ones still missing after
+    ``timeout_s`` ('role/id', sorted; empty: all there). ``check()`` may raise to abort
+    (e.g. a role process exited)."""
+    need = needed_tokens(n_turbines)
+    deadline = time.monotonic() + timeout_s
+    while not need <= bus.alive_peers():
+        if check is not None:
+            check()
+        if time.monotonic() > deadline:
+            return tuple(sorted(f"{r}/{i}" for r, i in need - bus.alive_peers()))
+        bus.recv(timeout_s=POLL_S)
+    return ()
+
+
+def follow(bus: Endpoint, steps: int, timeout_s: float = math.inf, *,
+           on_start: Callable[[Endpoint], None] | None = None,
+           on_step: Callable[[int], None] | None = None,
+           on_liveness: Callable[[Liveness, int], None] | None = None,
+           check: Callable[[int], str | None] | None = None) -> tuple[str, int]:
+    """START the run and follow it; returns (status, steps announced).
+
+    status: ``complete`` (STOP after the last of ``steps``), ``incomplete`` (STOP earlier, or
+    the plant's token went), ``timeout``, or what ``check(steps_done)`` returned (it runs every
+    poll and may also raise). ``on_step(step)`` runs on each STEP announcement,
+    ``on_liveness(event, steps_done)`` on each token change.
+    """
+    keys = bus.keys
+    bus.publish(keys.control(), Control(step=0, time_s=0.0, command=Command.START))
+    if on_start is not None:
+        on_start(bus)
+    t0 = time.monotonic()
+    done = 0
+    while time.monotonic() - t0 < timeout_s:
+        if check is not None and (status := check(done)) is not None:
+            return status, done
+        event = bus.recv(timeout_s=POLL_S)
+        if isinstance(event, Liveness):
+            if event.role == "plant" and not event.alive:
+                return ("complete" if done >= steps else "incomplete"), done
+            if on_liveness is not None:
+                on_liveness(event, done)
+            continue
+        if not (isinstance(event, Received) and isinstance(event.message, Control)):
+            continue
+        msg = event.message
+        if msg.command is Command.STOP:
+            return ("complete" if msg.step + 1 >= steps else "incomplete"), max(done, msg.step + 1)
+        if msg.command is Command.STEP:
+            done = max(done, msg.step + 1)
+            if on_step is not None:
+                on_step(msg.step)
+    return "timeout", done
