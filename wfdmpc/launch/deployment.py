@@ -17,7 +17,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -189,8 +189,9 @@ class Faulter:
         self.home: dict[int, RoleSpec] = {t: r for r in roles for t in r.turbines}
         self.hosts: list[RoleSpec] = [r for r in roles if r.turbines]
         self.restarts: dict[int, int] = {}
-        self.thaw: list[tuple[int, Callable[[], None]]] = []  # (step, action)
-        self.holds: dict[int, tuple[object, float, float, int]] = {}  # turbine -> (token, …)
+        self.thaw: list[tuple[int, Callable[[], object]]] = []  # (step, action)
+        # turbine -> (hold token or None, monotonic s, wall time, step) of a pending restart
+        self.holds: dict[int, tuple[Any, float, float, int]] = {}
         self.rejoins: list[dict] = []  # restart → announced: steps and wall seconds
 
     def turbines_of(self, f: Fault) -> list[int]:
@@ -310,7 +311,7 @@ def _drive(bus, group: ProcessGroup, scenario: Scenario, faults: list[Fault],
 
 def _write_rejoins(log_dir: Path, rejoins: list[dict]) -> None:
     if rejoins:
-        write_json_atomic(Path(log_dir) / "rejoins.json", rejoins)
+        write_json_atomic(Path(log_dir) / "rejoins.json", {"rejoins": rejoins})
 
 
 def _log_fault(log_dir: Path, f: Fault, step: int, turbines: list[int]) -> None:
