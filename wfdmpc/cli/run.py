@@ -11,10 +11,12 @@ from wfdmpc.config import DEFAULT_SCENARIO, Scenario, load_scenario, with_overri
 RUN_MODES = ("centralized", "proportional", "distributed")
 HEADLINE_KEYS = ("status", "mode", "turbines", "steps", "rms_tracking_error_W", "dF_N", "eF_N",
                  "del_m4_N", "del_m10_N", "ct_bound_violations", "ct_rate_violations",
-                 "mpc_solve_s_median", "agent_processes", "admm_iterations_mean",
+                 "mpc_solve_s_median", "agent_processes", "agents_per_process", "startup_s",
+                 "admm_status_counts", "admm_iterations_median", "admm_iterations_mean",
                  "admm_iterations_max", "max_ct_gap_vs_centralized", "max_rel_objective_gap",
                  "verified_steps", "step_wall_s_median", "step_wall_s_max", "agents_dropped",
-                 "agents_rejoined", "steps_missed", "bad_messages_dropped", "wall_s")
+                 "agents_rejoined", "rejoin_latency_steps_max", "steps_cut_by_deadline",
+                 "steps_missed", "bad_messages_dropped", "wall_s")
 
 
 def add_scenario_arguments(p: argparse.ArgumentParser) -> None:
