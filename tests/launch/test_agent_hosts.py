@@ -64,3 +64,18 @@ def test_agents_in_hosts_fault_alone_and_together(tmp_path):
     for p in (tmp_path / "run" / "roles").glob("*.json"):  # nothing left running
         with pytest.raises(ProcessLookupError):
             os.kill(json.loads(p.read_text())["pid"], 0)
+
+
+def test_deadline_cuts_and_the_iteration_breakdown_add_up():
+    from wfdmpc.launch.deployment import _deadline_cuts, iteration_breakdown_ms
+
+    recs = [{"status": "optimal"}, {"status": "time_limit", "verified": True, "max_ct_gap": 2e-3},
+            {"status": "time_limit", "verified": False}]
+    assert _deadline_cuts(recs) == {"steps_cut_by_deadline": 2, "cut_steps_max_ct_gap": 2e-3}
+    agg = {"iteration_timing": {"iterations": 10, "round_ms": 5.0, "aggregator_ms": 1.0}}
+    procs = [{"broadcast_timing": {"busy_ms": 2.0, "wait_ms": 0.5}},
+             {"broadcast_timing": {"busy_ms": 3.0, "wait_ms": 0.2}}]
+    b = iteration_breakdown_ms(agg, procs)
+    # the slowest process sets the agents' share; the round trip's rest is the bus
+    assert b["agents"] == 3.0 and b["waiting"] == 0.2 and b["bus"] == pytest.approx(1.8)
+    assert b["total"] == pytest.approx(6.0)  # = round trip + aggregator
