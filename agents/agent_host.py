@@ -30,7 +30,8 @@ from dataclasses import dataclass
 from typing import Any
 
 from agents.turbine_agent import TurbineAgent
-from wfdmpc.admm.wire import pack_iterates
+from wfdmpc.admm.messages import Broadcast
+from wfdmpc.admm.wire import broadcast_from_bus, pack_iterates
 from wfdmpc.bus.endpoint import BusCounters, Endpoint, Received
 from wfdmpc.bus.schema import AdmmBroadcast, AdmmIterate, Command, Control, Kind, Measurement
 from wfdmpc.launch.role import (
@@ -115,15 +116,17 @@ class HostedAgent:
     def live(self) -> bool:
         return self.token is not None
 
-    def handle(self, msg: object, outbox: list[tuple[str, object]]) -> None:
-        """Feed one message to the agent; its answers go to ``outbox`` (frozen or dead: none)."""
+    def handle(self, msg: object, outbox: list[tuple[str, object]],
+               b: Broadcast | None = None) -> None:
+        """Feed one message to the agent; its answers go to ``outbox`` (frozen or dead: none).
+        ``b``: a broadcast's ADMM form, made once for all the host's agents."""
         if not self.live or self.frozen:
             return
         try:
             if isinstance(msg, Measurement):
                 out = self.agent.on_measurement(msg)
             elif isinstance(msg, AdmmBroadcast):
-                out = self.agent.on_broadcast(msg)
+                out = self.agent.on_broadcast(msg, b)
             else:
                 return
         except ValueError as exc:  # a message that does not fit this agent's state
@@ -195,8 +198,9 @@ class AgentHost:
             if hosted is not None:
                 hosted.handle(msg, self.outbox)
         elif isinstance(msg, AdmmBroadcast):
-            for hosted in self.agents.values():  # one decode, every agent answers
-                hosted.handle(msg, self.outbox)
+            b = broadcast_from_bus(msg)  # one decode for all (the agents only read its arrays)
+            for hosted in self.agents.values():
+                hosted.handle(msg, self.outbox, b)
 
     def on_command(self, cmd: HostCommand) -> None:
         hosted = self.agents[cmd.turbine]

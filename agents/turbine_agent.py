@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from wfdmpc.admm.agent import AdmmAgent
+from wfdmpc.admm.messages import Broadcast
 from wfdmpc.admm.wire import RESTART_STEP, broadcast_from_bus, iterate_to_bus
 from wfdmpc.bus.schema import AdmmBroadcast, Measurement, Setpoint, StepData
 from wfdmpc.control.observer import estimator_settings, readings_for
@@ -64,10 +65,12 @@ class TurbineAgent:
             (keys.admm_iterate(self.turbine), iterate_to_bus(first, m.time_s, None)),
         ]
 
-    def on_broadcast(self, msg: AdmmBroadcast) -> list[tuple[str, object]]:
+    def on_broadcast(self, msg: AdmmBroadcast, b: Broadcast | None = None
+                     ) -> list[tuple[str, object]]:
+        """Answer a broadcast; ``b``: its ADMM form, if the caller (a host) already made it."""
         if self.step is None or msg.step != self.step:
             return []  # a broadcast of a step this agent is not in (late join, stale)
-        keys, b = self.ctx.keys, broadcast_from_bus(msg)
+        keys, b = self.ctx.keys, b if b is not None else broadcast_from_bus(msg)
         if b.select_iteration == RESTART_STEP:
             # another agent left mid-step: open the step again over the new live set
             first = self.admm.begin_step(msg.step, self.U_ms, self.ct_filtered, self.ct_prev)

@@ -56,7 +56,7 @@ BENCH_KEYS = ("agent_processes", "agents_per_process", "steps", "verified_steps"
               "step_wall_s_median", "step_wall_s_max", "admm_status_counts",
               "max_ct_gap_vs_centralized", "max_rel_objective_gap", "startup_s",
               "iteration_breakdown_ms", "rss_MB_per_agent", "pss_MB_per_agent",
-              "steps_cut_by_deadline", "messages_total", "status")
+              "steps_cut_by_deadline", "agents_dropped", "messages_total", "status")
 
 
 def run_bench(agents: int, duration_s: float, out: Path | None, agents_per_process: int = 0,
