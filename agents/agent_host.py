@@ -177,10 +177,13 @@ class AgentHost:
         """Publish the outbox: a host's ADMM iterates of one (step, iteration) go out as one
         HostIterates on the host's key; everything else (and a lone agent's) on its own key."""
         out, self.outbox = self.outbox, []
-        batch: dict[tuple[int, int], list[AdmmIterate]] = {}
+        # one batch per (step, iteration, evaluated): a step re-opened mid-iteration gives
+        # start-of-step iterates (header iteration 0) beside the answers to iteration 0
+        batch: dict[tuple[int, int, float], list[AdmmIterate]] = {}
         for key, message in out:
             if self.host is not None and isinstance(message, AdmmIterate):
-                batch.setdefault((message.step, message.iteration), []).append(message)
+                group = (message.step, message.iteration, float(message.extras[0]))
+                batch.setdefault(group, []).append(message)
             else:
                 self.bus.publish(key, message)  # type: ignore[arg-type]
         for items in batch.values():

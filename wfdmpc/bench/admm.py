@@ -48,7 +48,10 @@ def bench_scenario(agents: int, duration_s: float, agents_per_process: int = 0,
     data["run"] = {"duration_s": float(duration_s)}
     data["distributed"] = {"agents_per_process": agents_per_process, "real_time": real_time,
                            # a 1024-agent start-up on 2 shared cores needs more than 240 s
-                           "startup_timeout_s": 600.0}
+                           "startup_timeout_s": 600.0,
+                           # a benchmark times the ADMM, not fault detection: on a loaded
+                           # machine a host slow to answer must not be taken for a dead one
+                           "iteration_timeout_s": 10.0}
     return scenario_from_dict(data, "benchmark scenario")
 
 
