@@ -162,6 +162,22 @@ def test_acl_put_rights_match_the_role_table() -> None:
     assert not _acl_allows(acl, "agent-2", "liveliness_token", "ingress", f"{p}/alive/agent/1")
 
 
+def test_an_agent_hosts_certificate_may_speak_for_its_own_turbines_only() -> None:
+    hosts = {0: (0, 1), 1: (2, 3)}
+    acl = build_acl(FARM, 4, hosts)
+    p = KEYS.prefix
+    assert "host-0" in role_cns(4, hosts) and "agent-3" in role_cns(4, hosts)
+    for key, allowed in ((f"{p}/plant/setpoint/1", True), (f"{p}/admm/iterate/0", True),
+                         (f"{p}/admm/host/0", True), (f"{p}/plant/setpoint/2", False),
+                         (f"{p}/admm/iterate/3", False), (f"{p}/admm/host/1", False),
+                         (f"{p}/admm/broadcast", False)):
+        assert _acl_allows(acl, "host-0", "put", "ingress", key) is allowed, key
+    assert _acl_allows(acl, "host-1", "liveliness_token", "ingress", f"{p}/alive/agent/3")
+    assert not _acl_allows(acl, "host-1", "liveliness_token", "ingress", f"{p}/alive/agent/0")
+    with pytest.raises(ValueError, match="agent host 1"):
+        build_acl(FARM, 4, {0: (0, 1), 1: (1, 2)})  # a turbine in two hosts
+
+
 def test_bad_arguments_name_the_field(tmp_path: Path) -> None:
     with pytest.raises(ValueError, match="agents"):
         build_acl(FARM, 0)
