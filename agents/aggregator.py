@@ -25,6 +25,7 @@ import numpy as np
 from agents.verifier import Verifier, VerifyResult, VerifyTask
 from wfdmpc.admm.coordinator import AdmmCoordinator
 from wfdmpc.admm.messages import Broadcast, LocalIterate
+from wfdmpc.admm.settings import AdmmSettings
 from wfdmpc.admm.wire import (
     RESTART_STEP,
     broadcast_to_bus,
@@ -45,8 +46,8 @@ from wfdmpc.bus.schema import (
     StepData,
     Verification,
 )
+from wfdmpc.config import Scenario
 from wfdmpc.control.params import qp_parameters
-from wfdmpc.launch.admm_settings import admm_settings
 from wfdmpc.launch.plan import host_turbines
 from wfdmpc.launch.role import (
     RoleContext,
@@ -77,6 +78,20 @@ class StepState:
     # agents whose answers to the abandoned run may still be in flight: their evaluated
     # iterates are ignored until their new start-of-step iterate (sent after, same key) is in
     stale: set[int] = field(default_factory=set)
+
+
+# In simulation a step iterates to the tolerance: the wall-time cap is set beyond any step
+# (the largest the schema allows), so only the iteration cap bounds it.
+NO_WALL_CAP_S = 3600.0
+
+
+def coordinator_settings(scenario: Scenario) -> AdmmSettings:
+    """The scenario's ADMM settings; the wall-time cap applies in real-time mode only."""
+    d = scenario.distributed
+    settings = AdmmSettings.of(d.admm)
+    if d.real_time:
+        return settings
+    return AdmmSettings(**{**settings.model_dump(), "max_wall_s": NO_WALL_CAP_S})
 
 
 class IterationClock:
@@ -120,7 +135,8 @@ class Aggregator:
         self.params = qp_parameters(ctx.scenario)
         self.d = ctx.scenario.distributed
         self.n = ctx.n_turbines
-        self.coordinator = AdmmCoordinator(self.params, self.n, admm_settings(ctx.scenario))
+        self.coordinator = AdmmCoordinator(self.params, self.n,
+                                           coordinator_settings(ctx.scenario))
         self.expected: set[int] = set(range(self.n))  # agents believed alive
         self.steps: dict[int, StepState] = {}
         self.active: int | None = None  # step whose ADMM is running
@@ -316,7 +332,7 @@ class Aggregator:
                 and all(i in st.step_data for i in live) and st.reference is not None):
             sd = [st.step_data[i] for i in live]
             self.verifier.submit(VerifyTask(
-                step=s, live=tuple(live), U_ms=np.array([d.U_ms for d in sd]),
+                step=s, live=tuple(live), U_mps=np.array([d.U_mps for d in sd]),
                 ct_filtered=np.array([d.ct_filtered for d in sd]),
                 ct_prev=np.array([d.ct_prev for d in sd]),
                 p_ref_W=np.asarray(st.p_ref_live_W, dtype=float),

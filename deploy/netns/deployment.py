@@ -31,6 +31,7 @@ from typing import Any
 
 from deploy.netns import hosts, topology
 from deploy.netns.hosts import Command
+from plant import spun_up_farm
 from wfdmpc.bus.impairment import Impairment
 from wfdmpc.bus.zconfig import LEAN_ZENOH_RUNTIME
 from wfdmpc.config import Scenario, scenario_to_toml
@@ -117,8 +118,6 @@ def run_netns_deployment(scenario: Scenario, out_dir: str | Path, *, farm: str =
     ``timeout_s`` bounds the whole run (default: start-up allowance + 15 s per step); on
     expiry every process is stopped and the status says so. Needs root (see topology).
     """
-    from plant import spun_up_farm
-
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     scenario = with_resolved_packing(scenario)  # every namespace's roles derive the same hosts
@@ -139,7 +138,7 @@ def run_netns_deployment(scenario: Scenario, out_dir: str | Path, *, farm: str =
     launcher = _last_json(out / "logs" / f"{PLACEMENT['launcher']}.launcher.log")
     status = launcher.get("status", "failed")
     summary = merge_results(out, scenario.plant.turbines.count, wall_s,
-                            status if status in ("complete", "incomplete") else "failed")
+                            status if status in ("complete", "interrupted") else "failed")
     roles = deployment_roles(scenario, commands_stdin=False)
     summary["agent_processes"] = sum(1 for r in roles if r.turbines)
     summary["agents_per_process"] = max(len(r.turbines) for r in roles)

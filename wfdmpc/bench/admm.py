@@ -19,6 +19,7 @@ from pathlib import Path
 
 from wfdmpc.config import Scenario, scenario_from_dict
 from wfdmpc.config.builtin import builtin_scenario_dict, grid_farm_dict
+from wfdmpc.launch import run_distributed
 
 MAX_AGENTS = 1024
 # a short spin-up for the large grids (wakes need not have crossed a 20 km farm to time ADMM)
@@ -64,8 +65,6 @@ BENCH_KEYS = ("agent_processes", "agents_per_process", "steps", "verified_steps"
 
 def run_bench(agents: int, duration_s: float, out: Path | None, agents_per_process: int = 0,
               real_time: bool = False) -> dict:
-    from wfdmpc.launch import run_distributed
-
     scenario = bench_scenario(agents, duration_s, agents_per_process, real_time)
     with tempfile.TemporaryDirectory(prefix="wfdmpc-bench-admm-") as tmp:
         run_dir = out or Path(tmp) / "run"

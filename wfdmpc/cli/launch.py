@@ -8,6 +8,10 @@ from pathlib import Path
 
 from wfdmpc.cli.run import distributed_sets
 from wfdmpc.config import ScenarioError, with_overrides
+from wfdmpc.launch import run_distributed
+from wfdmpc.launch.config import load_launch_config
+from wfdmpc.launch.faults import parse_faults, parse_host_fault
+from wfdmpc.launch.plan import agent_host_count
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -22,11 +26,6 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from wfdmpc.launch import run_distributed
-    from wfdmpc.launch.config import load_launch_config
-    from wfdmpc.launch.faults import parse_faults, parse_host_fault
-    from wfdmpc.launch.plan import agent_host_count
-
     cfg, scenario = load_launch_config(args.config)
     sets = distributed_sets(args)
     scenario = with_overrides(scenario, sets) if sets else scenario

@@ -17,12 +17,20 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
+from tqdm import tqdm
 
-from wfdmpc.bus.zconfig import BusSettings
+from plant import spun_up_farm
+from wfdmpc.bus.codec import Limits
+from wfdmpc.bus.endpoint import Endpoint
+from wfdmpc.bus.keys import FarmKeys
+from wfdmpc.bus.schema import Kind
+from wfdmpc.bus.zconfig import BusSettings, free_loopback_port
 from wfdmpc.config import Scenario, scenario_to_toml
+from wfdmpc.io.provenance import provenance
+from wfdmpc.io.run_summary import RunSummary, read_summary, utc_now
 from wfdmpc.io.summary import write_json_atomic
 from wfdmpc.launch.driver import follow, wait_tokens
 from wfdmpc.launch.faults import Fault
@@ -35,9 +43,6 @@ from wfdmpc.launch.plan import (
 )
 from wfdmpc.launch.role import DEFAULT_FARM, LAUNCHER_ID
 from wfdmpc.launch.supervisor import ProcessGroup
-
-if TYPE_CHECKING:
-    from wfdmpc.bus.endpoint import Endpoint
 
 ROUTER_WAIT_S = 20.0
 SHUTDOWN_WAIT_S = 30.0
@@ -66,8 +71,6 @@ class DeploymentBus:
     @classmethod
     def loopback(cls) -> DeploymentBus:
         """A plain-TCP router on a free loopback port (the default)."""
-        from wfdmpc.bus.zconfig import free_loopback_port
-
         port = free_loopback_port()
         endpoint = f"tcp/127.0.0.1:{port}"
         return cls(router_args=("router", "--listen", endpoint), port=port, connect=endpoint,
@@ -97,8 +100,6 @@ def run_distributed(scenario: Scenario, out_dir: Path, *, progress: bool = True,
     starts (tests use it to put hostile messages on the roles' keys). ``bus_plan`` says how the
     processes connect (default: a plain router on loopback).
     """
-    from plant import spun_up_farm
-
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     scenario = with_resolved_packing(scenario)  # the roles read the packing in use
@@ -120,6 +121,7 @@ def run_distributed(scenario: Scenario, out_dir: Path, *, progress: bool = True,
 
     faults = sorted(faults or [])
     wall0 = time.perf_counter()
+    started_utc = utc_now()
     status = "failed"
     startup_s = None
     with ProcessGroup(out_dir / "logs") as group:
@@ -138,7 +140,8 @@ def run_distributed(scenario: Scenario, out_dir: Path, *, progress: bool = True,
         finally:
             bus.close()  # roles that follow the launcher see its token go and exit
             group.wait([r for r in group.roles if r != "router"], SHUTDOWN_WAIT_S)
-    summary = merge_results(out_dir, n, time.perf_counter() - wall0, status)
+    summary = merge_results(out_dir, n, time.perf_counter() - wall0, status,
+                            started_utc=started_utc)
     summary["startup_s"] = startup_s
     summary["agents_per_process"] = max(len(r.turbines) for r in roles)
     summary["agent_processes"] = sum(1 for r in roles if r.turbines)  # as started
@@ -147,11 +150,6 @@ def run_distributed(scenario: Scenario, out_dir: Path, *, progress: bool = True,
 
 
 def _launcher_endpoint(scenario: Scenario, settings: BusSettings, farm: str):
-    from wfdmpc.bus.codec import Limits
-    from wfdmpc.bus.endpoint import Endpoint
-    from wfdmpc.bus.keys import FarmKeys
-    from wfdmpc.bus.schema import Kind
-
     keys = FarmKeys(farm)
     bus = Endpoint(settings, keys, "launcher",
                    LAUNCHER_ID, Limits(scenario.plant.turbines.count, scenario.control.horizon))
@@ -274,8 +272,6 @@ class Faulter:
 def _drive(bus, group: ProcessGroup, scenario: Scenario, faults: list[Fault],
            faulter: Faulter, progress: bool, on_start) -> str:
     """Start the run, follow the plant's steps, inject faults; returns the run status."""
-    from tqdm import tqdm
-
     h = scenario.plant.time.h
     steps = scenario.controlled_steps
     bar = tqdm(total=steps, desc=f"{scenario.name} distributed", unit="step",
@@ -287,7 +283,7 @@ def _drive(bus, group: ProcessGroup, scenario: Scenario, faults: list[Fault],
                                                                 "reference", "router")]:
             raise DeploymentError(f"role {crashed[0].name} crashed; see {crashed[0].log_path}")
         if group.roles["plant"].popen.poll() is not None:
-            return "complete" if done >= steps else "incomplete"
+            return "complete" if done >= steps else "interrupted"
         faulter.expire()
         return None
 
@@ -384,11 +380,17 @@ def _deadline_cuts(records: list[dict]) -> dict:
             "cut_steps_max_ct_gap": float(np.nanmax(gaps)) if gaps else None}
 
 
-def merge_results(out_dir: Path, n_turbines: int, wall_s: float, status: str) -> dict:
-    """The plant's summary plus the distributed-only numbers from the other roles' files."""
+def merge_results(out_dir: Path, n_turbines: int, wall_s: float, status: str, *,
+                  started_utc: str | None = None) -> dict:
+    """The plant's summary plus the distributed-only numbers from the other roles' files.
+
+    ``status`` is the launcher's (complete, interrupted or failed); a plant that failed keeps
+    ``failed``. The provenance becomes the launcher's (this process): it owns the run.
+    """
     out_dir = Path(out_dir)
     summary_path = out_dir / "summary.json"
-    summary = json.loads(summary_path.read_text()) if summary_path.exists() else {}
+    plant = read_summary(summary_path) if summary_path.exists() else RunSummary()
+    summary = plant.to_json_dict()
     roles = {}
     for p in sorted((out_dir / "roles").glob("*.json")) if (out_dir / "roles").exists() else []:
         roles[p.stem] = json.loads(p.read_text())
@@ -414,11 +416,13 @@ def merge_results(out_dir: Path, n_turbines: int, wall_s: float, status: str) ->
     planned = summary.get("steps_planned", summary.get("steps", 0))
     # agents that leave once the run is over are not faults
     dropped = [d for d in agg.get("dropped", []) if d.get("step", 0) < planned]
-    summary.update({
+    now = utc_now()
+    merged = plant.updated(**provenance(), **{
+        "started_utc": started_utc or plant.started_utc, "ended_utc": now, "heartbeat_utc": now,
         "mode": "distributed",
-        "status": status if summary.get("status") != "failed" else "failed",
+        "status": status if plant.status != "failed" else "failed",
         "wall_s": wall_s,
-        "agent_processes": len({r["pid"] for r in agents}),
+        "agent_processes": len({r["pid"] for r in agents} | {r["pid"] for r in hosts}),
         "admm_iterations_mean": float(its.mean()) if its.size else None,
         "admm_iterations_median": float(np.median(its)) if its.size else None,
         "admm_wall_s_median": float(np.median([r["admm_wall_s"] for r in records]))
@@ -444,4 +448,4 @@ def merge_results(out_dir: Path, n_turbines: int, wall_s: float, status: str) ->
         "iteration_breakdown_ms": iteration_breakdown_ms(agg, [*hosts, *lone]),
         "admm_steps_skipped": len(agg.get("skipped_steps", [])),
     })
-    return summary
+    return merged.to_json_dict()

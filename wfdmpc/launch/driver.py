@@ -43,7 +43,7 @@ def follow(bus: Endpoint, steps: int, timeout_s: float = math.inf, *,
            check: Callable[[int], str | None] | None = None) -> tuple[str, int]:
     """START the run and follow it; returns (status, steps announced).
 
-    status: ``complete`` (STOP after the last of ``steps``), ``incomplete`` (STOP earlier, or
+    status: ``complete`` (STOP after the last of ``steps``), ``interrupted`` (STOP earlier, or
     the plant's token went), ``timeout``, or what ``check(steps_done)`` returned (it runs every
     poll and may also raise). ``on_step(step)`` runs on each STEP announcement,
     ``on_liveness(event, steps_done)`` on each token change.
@@ -60,7 +60,7 @@ def follow(bus: Endpoint, steps: int, timeout_s: float = math.inf, *,
         event = bus.recv(timeout_s=POLL_S)
         if isinstance(event, Liveness):
             if event.role == "plant" and not event.alive:
-                return ("complete" if done >= steps else "incomplete"), done
+                return ("complete" if done >= steps else "interrupted"), done
             if on_liveness is not None:
                 on_liveness(event, done)
             continue
@@ -68,7 +68,7 @@ def follow(bus: Endpoint, steps: int, timeout_s: float = math.inf, *,
             continue
         msg = event.message
         if msg.command is Command.STOP:
-            return ("complete" if msg.step + 1 >= steps else "incomplete"), max(done, msg.step + 1)
+            return ("complete" if msg.step + 1 >= steps else "interrupted"), max(done, msg.step + 1)
         if msg.command is Command.STEP:
             done = max(done, msg.step + 1)
             if on_step is not None:

@@ -9,7 +9,7 @@ roles started with ``--follow-launcher`` leave when it goes. It prints one JSON 
 
     {"status": "complete", "steps": 10, "startup_s": 8.1, "run_s": 6.3}
 
-``status`` is ``complete`` (the plant stopped after its last step), ``incomplete`` (it stopped
+``status`` is ``complete`` (the plant stopped after its last step), ``interrupted`` (it stopped
 early or left), ``no-start`` (a token never came) or ``timeout``. Exit code 0 only if complete.
 """
 
@@ -22,8 +22,12 @@ import time
 from dataclasses import dataclass
 from typing import Any
 
+from wfdmpc.bus.codec import Limits
+from wfdmpc.bus.endpoint import Endpoint
+from wfdmpc.bus.keys import FarmKeys
+from wfdmpc.bus.schema import Kind
 from wfdmpc.bus.zconfig import BusSettings
-from wfdmpc.config import Scenario
+from wfdmpc.config import Scenario, load_scenario
 from wfdmpc.launch.driver import follow, wait_tokens
 from wfdmpc.launch.role import DEFAULT_FARM, LAUNCHER_ID, bus_settings
 
@@ -53,11 +57,6 @@ def drive(settings: BusSettings, scenario: Scenario, farm: str = DEFAULT_FARM,
     ``startup_timeout_s``: None takes the scenario's ``distributed.startup_timeout_s``;
     ``run_timeout_s`` bounds the run after START (s).
     """
-    from wfdmpc.bus.codec import Limits
-    from wfdmpc.bus.endpoint import Endpoint
-    from wfdmpc.bus.keys import FarmKeys
-    from wfdmpc.bus.schema import Kind
-
     keys = FarmKeys(farm)
     n = scenario.plant.turbines.count
     wait_s = scenario.distributed.startup_timeout_s if startup_timeout_s is None \
@@ -74,8 +73,6 @@ def drive(settings: BusSettings, scenario: Scenario, farm: str = DEFAULT_FARM,
 
 
 def main(argv: list[str] | None = None) -> int:
-    from wfdmpc.config import load_scenario
-
     ap = argparse.ArgumentParser(prog="python -m wfdmpc.launch.netns", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--scenario", required=True, help="scenario name or TOML file (the roles')")

@@ -6,6 +6,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from wfdmpc.io.run_summary import HEADLINE_KEYS, displayed_status
 from wfdmpc.report import fig_loads, fig_series
 from wfdmpc.report.data import (
     CompareData,
@@ -27,6 +28,7 @@ from wfdmpc.report.document import (
     to_html,
     to_markdown,
 )
+from wfdmpc.report.fig_flow import flow_field_figure
 from wfdmpc.report.style import KN, MW, point_label
 from wfdmpc.sweep.grid import S_FOR_W, W_FOR_S, format_weight
 
@@ -78,7 +80,6 @@ class _Builder:
             self.note(f"No flow-field figure: {run.run_dir} has no scenario.toml to rebuild the "
                       "spun-up farm from.")
             return
-        from wfdmpc.report.fig_flow import flow_field_figure
 
         self.figure(f"{stem}-flow", f"{run.scenario.name}: flow field after spin-up, turbines "
                     "numbered WT1… (cf. paper Fig. 4)",
@@ -99,11 +100,13 @@ class _Builder:
 
 
 def _headline_table(runs: list[RunData]) -> Table:
-    from wfdmpc.cli.run import HEADLINE_KEYS
-
     keys = [k for k in HEADLINE_KEYS if any(k in r.summary for r in runs)]
+    def cell(r: RunData, k: str) -> str:
+        # a 'running' summary whose writer is gone says so
+        return displayed_status(r.summary) if k == "status" else _fmt(r.summary.get(k))
+
     return Table(["quantity", *[r.label for r in runs]],
-                 [[k, *[_fmt(r.summary.get(k)) for r in runs]] for k in keys])
+                 [[k, *[cell(r, k) for r in runs]] for k in keys])
 
 
 def _sweep_table(runs: list[RunData]) -> Table:
@@ -132,7 +135,7 @@ def _sweep_scenario(b: _Builder, name: str, runs: list[RunData]) -> None:
     stem = "".join(c if c.isalnum() or c in "-_." else "_" for c in name)
     sm = first.summary
     b.add(Heading(f"Scenario {name}"),
-          Paragraph(f"{first.n_turbines} turbines, mean inflow {_fmt(sm.get('u_inf_ms'))} m/s, "
+          Paragraph(f"{first.n_turbines} turbines, mean inflow {_fmt(sm.get('u_inf_mps'))} m/s, "
                     f"{first.time_s.size} controlled steps of {_fmt(sm.get('h_s'))} s, mode "
                     f"`{sm.get('mode')}`. dF and eF are the paper's eqs. 14–15 summed over the "
                     "turbines; normalised by the w = 0 run of this scenario."),
