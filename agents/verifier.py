@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from wfdmpc.launch.lifeline import die_with_parent
+from wfdmpc.io.lifeline import die_with_parent
 from wfdmpc.qp.clarabel_qp import ClarabelFarmQP
 from wfdmpc.qp.instance import QPParameters, QPStepData
 from wfdmpc.qp.prediction import objective_SI

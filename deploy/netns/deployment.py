@@ -35,9 +35,9 @@ from plant import spun_up_farm
 from wfdmpc.bus.impairment import Impairment
 from wfdmpc.bus.zconfig import LEAN_ZENOH_RUNTIME
 from wfdmpc.config import Scenario, scenario_to_toml
+from wfdmpc.io.lifeline import child_env
 from wfdmpc.io.summary import write_json_atomic
 from wfdmpc.launch.deployment import merge_results
-from wfdmpc.launch.lifeline import child_env
 from wfdmpc.launch.plan import common_role_args, deployment_roles, with_resolved_packing
 from wfdmpc.launch.role import DEFAULT_FARM
 

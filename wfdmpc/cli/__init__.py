@@ -15,8 +15,8 @@ from agents import agent_host, aggregator, reference_role
 from wfdmpc import __version__
 from wfdmpc.cli import bench, compare, launch, mpc, plant, report, run, scenarios, sweep
 from wfdmpc.config import ScenarioError
+from wfdmpc.io.lifeline import follow_parent_from_env
 from wfdmpc.launch import router
-from wfdmpc.launch.lifeline import follow_parent_from_env
 
 # subcommand -> module; one line per subcommand, in the order shown by --help.
 COMMANDS: dict[str, ModuleType] = {

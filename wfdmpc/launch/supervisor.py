@@ -18,7 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from wfdmpc.bus.zconfig import LEAN_ZENOH_RUNTIME
-from wfdmpc.launch.lifeline import child_env
+from wfdmpc.io.lifeline import child_env
 
 
 @dataclass
@@ -48,7 +48,7 @@ class ProcessGroup:
               stdin_pipe: bool = False) -> RoleProcess:
         """Start ``python -m wfdmpc *args`` as role ``name``; output goes to ``logs/name.log``.
 
-        The child dies with this process (:mod:`wfdmpc.launch.lifeline`); with ``stdin_pipe``
+        The child dies with this process (:mod:`wfdmpc.io.lifeline`); with ``stdin_pipe``
         its stdin is a pipe for :meth:`send` (an agent host's commands; EOF = launcher gone).
         """
         if name in self.roles:
