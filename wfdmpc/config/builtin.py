@@ -43,7 +43,8 @@ _MARGIN_Y_M = _PAPER_LY_M - (_PAPER_Y0_M + (_PAPER_ROWS - 1) * _PAPER_DY_M)
 def _grid_layout(lines: int, per_line: int, count: int) -> tuple[list[float], list[float]]:
     """``count`` turbines on ``lines`` lines of ``per_line`` at the paper's spacing, numbered
     line by line along the flow (the paper's order); the last line may be short."""
-    xs, ys = [], []
+    xs: list[float] = []
+    ys: list[float] = []
     for line in range(lines):  # a line = turbines at the same y, numbered along the flow
         for k in range(per_line):
             if len(xs) == count:
