@@ -80,11 +80,13 @@ METRICS = ("rms_tracking_error_W", "dF_N", "eF_N", "del_m4_N", "del_m10_N",
 def _scenario(steps: int, uncapped: bool = False):
     """wfsim-9turb for ``steps`` steps; ``uncapped``: wall-time caps and timeouts far beyond
     what a loaded machine needs, so that every ADMM step ends on its residuals (or the
-    iteration cap) and two runs can be compared step for step."""
+    iteration cap) and two runs can be compared step for step. One process per agent: each
+    agent is its own certificate here (agent hosts' certificates: tests/bus)."""
     caps = ["distributed.admm.max_wall_s=30.0", "distributed.iteration_timeout_s=20.0",
             "distributed.step_timeout_s=120.0"] if uncapped else []
     return with_overrides(load_scenario("wfsim-9turb"),
-                          [f"run.duration_s={float(steps)}", "plant.time.spinup_s=150.0", *caps])
+                          [f"run.duration_s={float(steps)}", "plant.time.spinup_s=150.0",
+                           "distributed.agents_per_process=1", *caps])
 
 
 def _control_attacks(keys: FarmKeys, h: float) -> list[tuple[str, Control]]:
@@ -350,7 +352,8 @@ def runs(tmp_path_factory):
         finally:
             delivered = stolen.finish()
         # paced (one step per wall second at least) so that the operator's abort lands in time
-        sc_b = with_overrides(_scenario(STEPS_B), ["distributed.min_step_wall_s=1.0"])
+        sc_b = with_overrides(_scenario(STEPS_B), ["distributed.real_time=true",
+                                                 "distributed.min_step_wall_s=1.0"])
         plan_b = secure_bus_plan(base / "certs-b", FARM, n)
         compromised = CompromisedAgents(base / "certs-b", plan_b.connect, sc_b)
         try:

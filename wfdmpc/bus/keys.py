@@ -30,9 +30,12 @@ ROOT: Final = "wfdmpc"
 _CHUNK = re.compile(r"[A-Za-z0-9_-]+")
 _INDEX = re.compile(r"0|[1-9][0-9]*")
 
-# topic name -> path below the farm prefix ("{i}" marks a per-turbine key), from the table.
+# topic name -> path below the farm prefix ("{i}" marks a per-turbine key, or a per-host key
+# of the topics in PER_HOST_TOPICS: there {i} is the agent host's id), from the table.
 TOPICS: Final[dict[str, str]] = {t.name: t.path for t in TOPIC_ROWS}
-PER_TURBINE_TOPICS: Final = frozenset(t for t, p in TOPICS.items() if "{i}" in p)
+PER_TURBINE_TOPICS: Final = frozenset(t.name for t in TOPIC_ROWS if t.per_turbine)
+PER_HOST_TOPICS: Final = frozenset(t.name for t in TOPIC_ROWS if t.per_host)
+INDEXED_TOPICS: Final = PER_TURBINE_TOPICS | PER_HOST_TOPICS
 
 
 def check_chunk(value: str, what: str) -> str:
@@ -52,7 +55,10 @@ def _check_turbine(turbine: int) -> int:
 
 @dataclass(frozen=True)
 class KeyInfo:
-    """What a concrete key names: its topic and turbine (or role/id for alive/log/result)."""
+    """What a concrete key names: its topic and turbine (or role/id for alive/log/result).
+
+    For a per-host topic (``admm/host/<h>``) ``turbine`` is the key's index, the host's id, as
+    the message's ``turbine`` field is: the endpoint checks the two agree."""
 
     topic: str
     turbine: int | None = None
@@ -79,9 +85,10 @@ class FarmKeys:
         path = TOPICS.get(topic)
         if path is None:
             raise ValueError(f"topic = {topic!r} is unknown (allowed: {', '.join(TOPICS)})")
-        if topic in PER_TURBINE_TOPICS:
+        if topic in INDEXED_TOPICS:
+            what = "host" if topic in PER_HOST_TOPICS else "turbine"
             if turbine is None:
-                raise ValueError(f"topic {topic!r} is per turbine: a turbine index is required")
+                raise ValueError(f"topic {topic!r} is per {what}: a {what} index is required")
             return f"{self.prefix}/{path.format(i=_check_turbine(turbine))}"
         if turbine is not None:
             raise ValueError(f"topic {topic!r} is farm-wide: no turbine index allowed")
@@ -101,6 +108,10 @@ class FarmKeys:
 
     def admm_iterate(self, turbine: int) -> str:
         return self.topic_key("admm_iterate", turbine)
+
+    def host_iterates(self, host: int) -> str:
+        """Key of agent host ``host``'s batched iterates (the index is the host's id)."""
+        return self.topic_key("host_iterates", host)
 
     def admm_broadcast(self) -> str:
         return self.topic_key("admm_broadcast")
@@ -161,6 +172,9 @@ class FarmKeys:
     def admm_iterates(self) -> str:
         return self.topic_all("admm_iterate")
 
+    def host_iterates_all(self) -> str:
+        return self.topic_all("host_iterates")
+
     def logs(self) -> str:
         return f"{self.prefix}/log/**"
 
@@ -179,10 +193,15 @@ class FarmKeys:
         return f"{self.prefix}/**"
 
     # ---- derived from the topic table ----------------------------------------------------
-    def topic_selectors(self, topic: str, turbines: Sequence[int] | None = None) -> list[str]:
+    def topic_selectors(self, topic: str, turbines: Sequence[int] | None = None,
+                        host: int | None = None) -> list[str]:
         """Keys/selectors of ``topic`` for an identity owning ``turbines`` (None: all turbines;
-        farm-wide topics ignore it)."""
-        if not topic_row(topic).per_turbine or turbines is None:
+        farm-wide topics ignore it); a per-host topic gives agent host ``host``'s own key
+        (None: every host's)."""
+        row = topic_row(topic)
+        if row.per_host:
+            return [self.topic_all(topic)] if host is None else [self.topic_key(topic, host)]
+        if not row.per_turbine or turbines is None:
             return [self.topic_all(topic)]
         return [self.topic_key(topic, i) for i in turbines]
 
@@ -236,6 +255,6 @@ class FarmKeys:
     def turbine_of(self, key: str) -> int:
         """Turbine index of a per-turbine key (``…/plant/meas/7`` → 7); ValueError otherwise."""
         info = self.parse(key)
-        if info.turbine is None:
+        if info.turbine is None or info.topic in PER_HOST_TOPICS:
             raise ValueError(f"key {key!r} ({info.topic}) is not a per-turbine key")
         return info.turbine

@@ -14,7 +14,9 @@ A new message kind is one row here plus its schema in :mod:`wfdmpc.bus.schema`.
 
 Roles whose identity is a turbine or a set of them (:data:`TURBINE_ROLES`: ``agent`` = agent
 ``i``; ``host`` = an agent host, one process holding several whole agents) get the per-turbine
-topics of their own turbine(s) only; every other role gets all turbines'. Control
+topics of their own turbine(s) only; every other role gets all turbines'. A per-host topic
+(``index="host"``: ``{i}`` is the agent host's id, e.g. ``admm/host/<h>``) is put by host ``h``
+on its own key only. Control
 is split by sender so that a key names who may have sent it: only the launcher or an operator
 may start or abort the run (``control``), only the plant announces its steps (``plant/step``)
 and the end of a run (``plant/end``); :data:`CONTROL_COMMANDS` says which commands each of these
@@ -39,10 +41,21 @@ class Topic:
     publishers: tuple[str, ...]
     subscribers: tuple[str, ...]
     doc: str
+    index: str = "turbine"  # what ``{i}`` names: a turbine, or an agent host ("host")
+
+    @property
+    def indexed(self) -> bool:
+        """True if the key has an ``{i}`` chunk (a turbine's or a host's)."""
+        return "{i}" in self.path
 
     @property
     def per_turbine(self) -> bool:
-        return "{i}" in self.path
+        return self.indexed and self.index == "turbine"
+
+    @property
+    def per_host(self) -> bool:
+        """``{i}`` is an agent host's id (one key per host, put by that host only)."""
+        return self.indexed and self.index == "host"
 
 
 # Roles, in the order the key table lists them. ``operator``: a person or tool entitled to abort
@@ -67,6 +80,8 @@ TOPICS: Final[tuple[Topic, ...]] = (
           ("aggregator", "recorder"), "the QP data agent i used (verified)"),
     Topic("admm_iterate", "admm/iterate/{i}", Kind.ADMM_ITERATE, _AGENTS,
           ("aggregator", "recorder"), "agent i's local ADMM iterate"),
+    Topic("host_iterates", "admm/host/{i}", Kind.HOST_ITERATES, ("host",),
+          ("aggregator", "recorder"), "agent host h's agents' iterates, one batch", index="host"),
     Topic("admm_broadcast", "admm/broadcast", Kind.ADMM_BROADCAST, ("aggregator",),
           (*_AGENTS, "recorder"), "price and mean force for the next local solve"),
     Topic("admm_done", "admm/done", Kind.ADMM_DONE, ("aggregator",),
@@ -137,6 +152,10 @@ def _check_table() -> None:
                 raise RuntimeError(f"topic {t.name}: unknown role {role!r}")
         if "monitor" in t.publishers:
             raise RuntimeError(f"topic {t.name}: the monitor publishes nothing")
+        if t.index not in ("turbine", "host"):
+            raise RuntimeError(f"topic {t.name}: index must be 'turbine' or 'host'")
+        if t.per_host and t.publishers != ("host",):
+            raise RuntimeError(f"topic {t.name}: a per-host key is put by its host only")
         if (t.kind is Kind.CONTROL) != (t.name in CONTROL_COMMANDS):
             raise RuntimeError(f"topic {t.name}: control topics need their CONTROL_COMMANDS")
 
@@ -146,10 +165,10 @@ _check_table()
 
 def key_table() -> str:
     """The key table (docs/architecture.md quotes it verbatim), generated from :data:`TOPICS`."""
-    rows = [(f"wfdmpc/<farm>/{t.path.replace('{i}', '<i>')}",
+    rows = [(f"wfdmpc/<farm>/{t.path.replace('{i}', '<h>' if t.per_host else '<i>')}",
              t.kind.name if t.kind is not None else "-",
              ", ".join(t.publishers), ", ".join(t.subscribers),
-             "yes" if t.per_turbine else "no") for t in TOPICS]
+             "yes" if t.per_turbine else "per host" if t.per_host else "no") for t in TOPICS]
     everyone = "every role (its own)"
     rows += [(f"wfdmpc/<farm>/{name}/<role>/<id>", "UTF-8 text", everyone,
               ", ".join(TEXT_SUBSCRIBERS), "no") for name in TEXT_TOPICS]

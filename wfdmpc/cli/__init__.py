@@ -11,10 +11,11 @@ import argparse
 import sys
 from types import ModuleType
 
-from agents import aggregator, reference_role, turbine_agent
+from agents import agent_host, aggregator, reference_role
 from wfdmpc import __version__
 from wfdmpc.cli import bench, compare, launch, mpc, plant, report, run, scenarios, sweep
 from wfdmpc.config import ScenarioError
+from wfdmpc.io.lifeline import follow_parent_from_env
 from wfdmpc.launch import router
 
 # subcommand -> module; one line per subcommand, in the order shown by --help.
@@ -24,7 +25,7 @@ COMMANDS: dict[str, ModuleType] = {
     "run": run,
     "compare": compare,
     "launch": launch,
-    "agent": turbine_agent,
+    "agent": agent_host,
     "aggregator": aggregator,
     "reference": reference_role,
     "router": router,
@@ -47,6 +48,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    follow_parent_from_env()  # a role of a deployment dies with its launcher (no orphans)
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):

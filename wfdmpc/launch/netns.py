@@ -23,15 +23,12 @@ from dataclasses import dataclass
 from typing import Any
 
 from wfdmpc.bus.codec import Limits
-from wfdmpc.bus.control_guard import ControlGuard
-from wfdmpc.bus.endpoint import Endpoint, Liveness, Received
+from wfdmpc.bus.endpoint import Endpoint
 from wfdmpc.bus.keys import FarmKeys
-from wfdmpc.bus.schema import Command, Control
 from wfdmpc.bus.zconfig import BusSettings
 from wfdmpc.config import Scenario, load_scenario
+from wfdmpc.launch.driver import follow, wait_tokens
 from wfdmpc.launch.role import DEFAULT_FARM, LAUNCHER_ID, bus_settings
-
-POLL_S = 0.2
 
 
 @dataclass(frozen=True)
@@ -52,12 +49,6 @@ class DriveResult:
         return out
 
 
-def needed_tokens(n_turbines: int) -> set[tuple[str, str]]:
-    """(role, id) of every token a run needs before START."""
-    need = {("plant", "0"), ("reference", "0"), ("aggregator", "0")}
-    return need | {("agent", str(i)) for i in range(n_turbines)}
-
-
 def drive(settings: BusSettings, scenario: Scenario, farm: str = DEFAULT_FARM,
           startup_timeout_s: float | None = None, run_timeout_s: float = 600.0) -> DriveResult:
     """Wait for the tokens, START, follow the steps until STOP; see the module doc.
@@ -67,7 +58,6 @@ def drive(settings: BusSettings, scenario: Scenario, farm: str = DEFAULT_FARM,
     """
     keys = FarmKeys(farm)
     n = scenario.plant.turbines.count
-    steps = scenario.controlled_steps
     wait_s = scenario.distributed.startup_timeout_s if startup_timeout_s is None \
         else startup_timeout_s
     t0 = time.monotonic()
@@ -75,32 +65,12 @@ def drive(settings: BusSettings, scenario: Scenario, farm: str = DEFAULT_FARM,
                   Limits(n, scenario.control.horizon)) as bus:
         for sel, kind in keys.subscriptions("launcher"):
             bus.subscribe(sel, kind)
-        guard = ControlGuard(keys, steps, scenario.plant.time.h)
-        need = needed_tokens(n)
-        while not need <= bus.alive_peers():
-            if time.monotonic() - t0 > wait_s:
-                missing = tuple(sorted(f"{r}/{i}" for r, i in need - bus.alive_peers()))
-                return DriveResult("no-start", 0, time.monotonic() - t0, 0.0, missing)
-            bus.recv(timeout_s=POLL_S)
+        if missing := wait_tokens(bus, n, wait_s):
+            return DriveResult("no-start", 0, time.monotonic() - t0, 0.0, missing)
         t_start = time.monotonic()
-        bus.publish(keys.control(), Control(step=0, time_s=0.0, command=Command.START))
-        done = 0
-        while time.monotonic() - t_start < run_timeout_s:
-            event = bus.recv(timeout_s=POLL_S)
-            if isinstance(event, Liveness) and event.role == "plant" and not event.alive:
-                return DriveResult("complete" if done >= steps else "interrupted", done,
-                                   t_start - t0, time.monotonic() - t_start)
-            if not (isinstance(event, Received) and isinstance(event.message, Control)):
-                continue
-            msg = event.message
-            if not guard.admit(event.key, msg):
-                continue  # counted by the guard: a step no plant would announce
-            if msg.command is Command.STEP:
-                done = max(done, msg.step + 1)
-            elif msg.command is Command.STOP:
-                return DriveResult("complete" if msg.step + 1 >= steps else "interrupted", done,
-                                   t_start - t0, time.monotonic() - t_start)
-        return DriveResult("timeout", done, t_start - t0, time.monotonic() - t_start)
+        status, done = follow(bus, scenario.controlled_steps, run_timeout_s,
+                              h_s=scenario.plant.time.h)
+        return DriveResult(status, done, t_start - t0, time.monotonic() - t_start)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -22,9 +22,8 @@ import argparse
 import json
 from pathlib import Path
 
-from wfdmpc.bus.acl_log import DenialLog
+from wfdmpc.bus import security
 from wfdmpc.bus.zconfig import BusSettings
-from wfdmpc.launch.role import StopFlag
 
 
 def router_bus_settings(listen: list[str], bus_config: Path | None = None,
@@ -37,8 +36,6 @@ def router_bus_settings(listen: list[str], bus_config: Path | None = None,
     file of BusSettings fields) and ``acl_file`` apply to a plain router.
     """
     if secure_dir is not None:
-        from wfdmpc.bus.security import router_settings
-
         if bus_config is not None:
             raise ValueError("router: --secure DIR and --bus-config FILE exclude each other "
                              "(the secure router's settings all come from DIR)")
@@ -49,7 +46,7 @@ def router_bus_settings(listen: list[str], bus_config: Path | None = None,
         acl = None if no_acl else Path(acl_file or Path(secure_dir) / "acl.json")
         if acl is not None and not acl.is_file():
             raise ValueError(f"router: --acl {acl} does not exist (run gen-certs first)")
-        return router_settings(secure_dir, tuple(listen), acl)
+        return security.router_settings(secure_dir, tuple(listen), acl)
     if no_acl:
         raise ValueError("router: --no-acl only goes with --secure DIR")
     data = json.loads(Path(bus_config).read_text()) if bus_config else {}
@@ -62,30 +59,6 @@ def router_bus_settings(listen: list[str], bus_config: Path | None = None,
     return BusSettings.from_dict(data)
 
 
-def serve(settings: BusSettings, deny_log: Path | None = None) -> int:
-    """Open the router session, print READY, serve until SIGTERM/SIGINT; with ``deny_log``,
-    every ACL denial is kept there."""
-    import zenoh
-
-    stop = StopFlag()
-    denials = DenialLog(deny_log) if deny_log is not None else None
-    if denials is not None:
-        denials.start()
-    try:
-        session = zenoh.open(settings.to_zenoh())
-        try:
-            print(f"READY {session.info.zid()} router listening on "
-                  f"{', '.join(settings.listen)}", flush=True)
-            while not stop:
-                stop.wait(0.5)
-        finally:
-            session.close()
-    finally:
-        if denials is not None:
-            denials.close()
-    return 0
-
-
 def run_router(listen: list[str], bus_config: Path | None, secure_dir: Path | None = None,
                acl_file: Path | None = None, no_acl: bool = False,
                deny_log: Path | None = None) -> int:
@@ -95,7 +68,8 @@ def run_router(listen: list[str], bus_config: Path | None, secure_dir: Path | No
             raise ValueError("router: --deny-log needs an ACL (--secure DIR or --acl FILE)")
     except ValueError as err:
         raise SystemExit(str(err)) from None
-    return serve(settings, deny_log)
+    security.run_router(settings, deny_log)  # the one router runner
+    return 0
 
 
 def register(sub: argparse._SubParsersAction) -> None:
