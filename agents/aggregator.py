@@ -36,7 +36,12 @@ from agents.verifier import Verifier, VerifyResult, VerifyTask
 from wfdmpc.admm.coordinator import AdmmCoordinator
 from wfdmpc.admm.messages import Broadcast, LocalIterate
 from wfdmpc.admm.settings import AdmmSettings
-from wfdmpc.admm.wire import RESTART_STEP, broadcast_to_bus, iterate_from_bus
+from wfdmpc.admm.wire import (
+    RESTART_STEP,
+    broadcast_to_bus,
+    iterate_from_bus,
+    iterates_from_host,
+)
 from wfdmpc.bus.control_guard import ControlGuard
 from wfdmpc.bus.endpoint import Liveness, Received
 from wfdmpc.bus.schema import (
@@ -45,13 +50,16 @@ from wfdmpc.bus.schema import (
     AdmmIterate,
     Command,
     Control,
+    HostIterates,
     Measurement,
     Reference,
     StepData,
     Verification,
 )
+from wfdmpc.config import Scenario
 from wfdmpc.control.params import qp_parameters
 from wfdmpc.io.qp_steps import QPStepLog, qp_step_record
+from wfdmpc.launch.plan import host_turbines
 from wfdmpc.launch.role import (
     RoleContext,
     StopFlag,
@@ -84,6 +92,53 @@ class StepState:
     stale: set[int] = field(default_factory=set)
 
 
+# In simulation a step iterates to the tolerance: the wall-time cap is set beyond any step
+# (the largest the schema allows), so only the iteration cap bounds it.
+NO_WALL_CAP_S = 3600.0
+
+
+def coordinator_settings(scenario: Scenario) -> AdmmSettings:
+    """The scenario's ADMM settings; the wall-time cap applies in real-time mode only."""
+    d = scenario.distributed
+    settings = AdmmSettings.of(d.admm)
+    if d.real_time:
+        return settings
+    return AdmmSettings(**{**settings.model_dump(), "max_wall_s": NO_WALL_CAP_S})
+
+
+class IterationClock:
+    """Where an ADMM iteration's wall time goes, seen from the aggregator (monotonic clock,
+    shared by the processes of one machine): ``round`` = broadcast k published → last answer
+    to k received (bus both ways, the agents' work, their wait for a core), ``aggregator`` =
+    that last answer → broadcast k+1 published (dequeue, z-update, stopping test, publish)."""
+
+    def __init__(self) -> None:
+        self.published: dict[tuple[int, int], float] = {}
+        self.last_answer: dict[tuple[int, int], float] = {}
+        self.round_s = self.aggregator_s = 0.0
+        self.samples = 0
+
+    def on_iterate(self, step: int, iteration: int, t_recv_s: float) -> None:
+        key = (step, iteration)
+        if key in self.published:
+            self.last_answer[key] = max(self.last_answer.get(key, 0.0), t_recv_s)
+
+    def on_broadcast(self, step: int, iteration: int, now: float) -> None:
+        prev = (step, iteration - 1)
+        if prev in self.published and prev in self.last_answer:
+            self.round_s += self.last_answer[prev] - self.published[prev]
+            self.aggregator_s += now - self.last_answer[prev]
+            self.samples += 1
+        self.published.pop(prev, None)
+        self.last_answer.pop(prev, None)
+        self.published[(step, iteration)] = now
+
+    def report(self) -> dict:
+        n = max(self.samples, 1)
+        return {"iterations": self.samples, "round_ms": 1e3 * self.round_s / n,
+                "aggregator_ms": 1e3 * self.aggregator_s / n}
+
+
 class Aggregator:
     """Event-driven aggregator logic; ``publish(key, msg)`` is its only way out."""
 
@@ -97,7 +152,7 @@ class Aggregator:
         self.d = ctx.scenario.distributed
         self.n = ctx.n_turbines
         self.coordinator = AdmmCoordinator(self.params, self.n,
-                                           AdmmSettings.of(self.d.admm))
+                                           coordinator_settings(ctx.scenario))
         self.expected: set[int] = set(range(self.n))  # agents believed alive
         self.steps: dict[int, StepState] = {}
         self.active: int | None = None  # step whose ADMM is running
@@ -117,6 +172,7 @@ class Aggregator:
         self.last_meas: dict[int, Measurement] = {}  # each turbine's last measurement
         self.messages_dropped: Counter[str] = Counter()  # reason -> count
         self.verify_gap_steps: list[dict] = []
+        self.clock = IterationClock()
 
     # -- arrivals -----------------------------------------------------------------------
     def _state(self, step: int) -> StepState | None:
@@ -136,31 +192,35 @@ class Aggregator:
             if (st := self._state(msg.step)) is not None:
                 st.measured_power_W[msg.turbine] = msg.power_W
         elif isinstance(msg, AdmmIterate):
-            if (st := self._state(msg.step)) is None:
+            if self._state(msg.step) is None:
                 return
-            it, ct = iterate_from_bus(msg)
-            if not self._credible(msg, it.evaluated):
-                return
-            if it.turbine in st.stale:
-                if it.evaluated:
-                    return
-                st.stale.discard(it.turbine)
-            if it.turbine not in self.expected:
-                if it.evaluated:
-                    return
-                self._rejoin(it.turbine, msg.step)
-            st.iterates.setdefault(it.iteration, {})[it.turbine] = (it, ct)
+            self.on_iterate(msg.step, *iterate_from_bus(msg))
 
-    def _credible(self, msg: AdmmIterate, evaluated: bool) -> bool:
+    def on_iterate(self, step: int, it: LocalIterate, ct: np.ndarray | None) -> None:
+        """One agent's iterate of ``step`` (from its own key or out of its host's batch)."""
+        if (st := self._state(step)) is None:
+            return
+        if not self._credible(it.turbine, it.power_W, it.evaluated):
+            return
+        if it.turbine in st.stale:
+            if it.evaluated:
+                return
+            st.stale.discard(it.turbine)
+        if it.turbine not in self.expected:
+            if it.evaluated:
+                return
+            self._rejoin(it.turbine, step)
+        st.iterates.setdefault(it.iteration, {})[it.turbine] = (it, ct)
+
+    def _credible(self, i: int, power_W: np.ndarray, evaluated: bool) -> bool:
         """Drop (and count) an iterate of an excluded agent or with implausible powers (a
         start-of-step iterate carries no powers yet: zeros, not data)."""
-        i = msg.turbine
         if i in self.liars.excluded:
             self.messages_dropped["iterate of an excluded agent"] += 1
             return False
         m = self.last_meas.get(i)
         if not evaluated or m is None or self.envelope.plausible(
-                msg.power_W, m.U_disk_mps, m.power_W, m.ct_applied):
+                power_W, m.U_disk_mps, m.power_W, m.ct_applied):
             return True
         self.messages_dropped["implausible iterate power"] += 1
         # like an agent that fell silent: out of this step at once (no wait for a timeout);
@@ -187,8 +247,8 @@ class Aggregator:
         if i in self.liars.excluded:
             return
         self.expected.add(i)
-        self.rejoined.append({"turbine": i, "step": step})
-        self.log(f"step {step}: turbine {i}'s agent rejoins the ADMM")
+        self.rejoined.append({"turbine": i, "step": step, "wall_time": time.time()})
+        self.log(f"step {step}: WT{i + 1}'s agent rejoins the ADMM")
 
     def _drop(self, i: int, reason: str, now: float) -> None:
         if i not in self.expected:
@@ -241,6 +301,7 @@ class Aggregator:
             self.skipped_steps.append(s)
             self.last_done_step = s
             del self.steps[s]
+            self._announce_skip(s)
             return True
         first = st.iterates.get(-1, {})
         arrived = set(first) & self.expected
@@ -267,6 +328,13 @@ class Aggregator:
         self._send(b, now)
         return True
 
+    def _announce_skip(self, s: int) -> None:
+        """Tell the plant nobody owes it a setpoint for skipped step ``s`` (it waits for the
+        step's end in simulation)."""
+        self.publish(self.ctx.keys.admm_done(), AdmmDone(
+            step=s, iteration=0, time_s=0.0, status=STATUS_CODES.index("error"),
+            live=np.zeros(0)))
+
     def _advance(self, now: float) -> bool:
         s = self._running_step()
         st = self.steps[s]
@@ -284,6 +352,7 @@ class Aggregator:
     def _send(self, b, now: float) -> None:
         time_s = self._time_s(self._running_step())
         self.publish(self.ctx.keys.admm_broadcast(), broadcast_to_bus(b, time_s))
+        self.clock.on_broadcast(b.step, b.iteration, time.monotonic())
         if b.done:
             self._finish(b, now, published=True)
         else:
@@ -357,6 +426,25 @@ class Aggregator:
             admm_wall_s=rec["admm_wall_s"], central_wall_s=r.central_wall_s)
 
 
+class HostBatches:
+    """Opens agent hosts' batched iterates: a host may speak only for its own turbines (the
+    packing every role derives from the scenario file; the router's ACL guards the key)."""
+
+    def __init__(self, ctx: RoleContext) -> None:
+        self.turbines = host_turbines(ctx.scenario)
+        self.horizon = ctx.scenario.control.horizon
+
+    def iterates(self, msg: HostIterates) -> list[tuple[LocalIterate, np.ndarray | None]]:
+        own = self.turbines.get(msg.turbine)
+        if own is None:
+            raise ValueError(f"host {msg.turbine} is not a host of this deployment")
+        items = iterates_from_host(msg, self.horizon)
+        if stray := sorted(it.turbine for it, _ in items if it.turbine not in own):
+            raise ValueError(f"host {msg.turbine} sent iterates of turbines {stray[:5]}, which "
+                             "are not its own")
+        return items
+
+
 def _finite(x: float) -> float:
     return float(x) if np.isfinite(x) else 0.0
 
@@ -373,6 +461,7 @@ def run_aggregator(ctx: RoleContext) -> int:
             agg = Aggregator(ctx, bus.publish, verifier,
                              None if qp_log is None else qp_log.append,
                              log=lambda text: print(f"aggregator: {text}", flush=True))
+            hosts = HostBatches(ctx)
 
             def flush(results: list[VerifyResult]) -> None:
                 for r in results:
@@ -396,7 +485,19 @@ def run_aggregator(ctx: RoleContext) -> int:
                         agg.on_liveness(ev, now)
                     elif isinstance(ev, Received):
                         m = ev.message
-                        if isinstance(m, Control):
+                        if isinstance(m, AdmmIterate):
+                            agg.clock.on_iterate(m.step, m.iteration, ev.t_recv_s)
+                        if isinstance(m, HostIterates):
+                            agg.clock.on_iterate(m.step, m.iteration, ev.t_recv_s)
+                            try:
+                                batch = hosts.iterates(m)
+                            except ValueError as exc:  # a batch that does not fit: drop it
+                                batch = []
+                                agg.messages_dropped["bad host batch"] += 1
+                                print(f"aggregator: dropped HostIterates: {exc}", flush=True)
+                            for it, ct in batch:
+                                agg.on_iterate(m.step, it, ct)
+                        elif isinstance(m, Control):
                             if guard.admit(ev.key, m) and m.command is Command.STOP:
                                 stop.set()  # the run is over: agents leaving now are not faults
                         else:
@@ -417,6 +518,7 @@ def run_aggregator(ctx: RoleContext) -> int:
             write_role_report(ctx, "aggregator", bus.counters(), dropped=agg.dropped,
                               rejoined=agg.rejoined, steps=len(agg.records),
                               skipped_steps=agg.skipped_steps,
+                              iteration_timing=agg.clock.report(),
                               messages_dropped=sum(agg.messages_dropped.values()),
                               messages_dropped_by_reason=dict(agg.messages_dropped),
                               excluded_liars=sorted(agg.liars.excluded),

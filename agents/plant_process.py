@@ -1,18 +1,20 @@
 """The plant as a bus process, the clock of a distributed run (docs/design.md §6).
 
 Per step t: announce the step (Control STEP on ``plant/step``), publish every turbine's (noisy)
-measurement, wait for the setpoints of step t until ``step_timeout_s`` (a turbine with no fresh
-setpoint holds its last one: counted in ``steps_missed`` when its agent is alive), advance the
-flow by h, and append the step to ``timeseries.nc``; ``summary.json`` is refreshed as the run
-goes, so a killed run leaves readable results up to its last completed step. Every setpoint
-passes the plant's guard (:mod:`agents.setpoint_guard`) before it is applied; a STOP on
-``control`` (launcher or operator, :mod:`wfdmpc.bus.control_guard`) aborts the run, which its
-summary says (``status = "aborted"``); the end of the run is announced on ``plant/end``.
+measurement, wait for the setpoints of step t — in simulation until the step's ADMM is done, in
+real time (``real_time``) until ``step_timeout_s`` (a turbine with no fresh setpoint holds its
+last one: counted in ``steps_missed`` when its agent is alive) —, advance the flow by h, and
+append the step to ``timeseries.nc``; ``summary.json`` is refreshed as the run goes, so a killed
+run leaves readable results up to its last completed step. Every setpoint passes the plant's
+guard (:mod:`agents.setpoint_guard`) before it is applied; a STOP on ``control`` (launcher or
+operator, :mod:`wfdmpc.bus.control_guard`) aborts the run, which its summary says
+(``status = "aborted"``); the end of the run is announced on ``plant/end``.
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import time
 from pathlib import Path
 
@@ -79,6 +81,8 @@ class PlantServer:
         self.started = False
         self.fresh: dict[int, Setpoint] = {}
         self.decided: set[int] | None = None  # the ADMM live set of this step, once announced
+        self.holds: set[str] = set()  # the launcher holds the clock (a restart is starting)
+        self.aggregator_gone = False
 
     def counters(self, history: History) -> dict[str, float | int | str]:
         """The plant's own summary fields: missed and clamped setpoints, what its guard saw,
@@ -111,6 +115,11 @@ class PlantServer:
                 print(f"plant: step {step}: turbine {i}'s agent "
                       f"{'is back' if event.alive else 'left: its setpoint is held'}", flush=True)
             (self.agents_alive.add if event.alive else self.agents_alive.discard)(i)
+        elif isinstance(event, Liveness) and event.role == "launcher" \
+                and event.ident.startswith("hold-"):
+            (self.holds.add if event.alive else self.holds.discard)(event.ident)
+        elif isinstance(event, Liveness) and event.role == "aggregator":
+            self.aggregator_gone = not event.alive
         elif isinstance(event, Received):
             m = event.message
             if isinstance(m, Setpoint) and m.step == step:
@@ -151,8 +160,20 @@ class PlantServer:
             self.implied_ct_step_max = max(self.implied_ct_step_max, a.implied_step)
             self.p_star[i] = a.power_W
 
+    def _wait_holds(self, t: int) -> None:
+        """Simulation: while the launcher holds the clock (a restarted agent is starting), wait
+        — bounded by ``startup_timeout_s`` — so the agent rejoins however fast the run goes."""
+        deadline = time.monotonic() + self.ctx.scenario.distributed.startup_timeout_s
+        while self.holds and not self.stop and time.monotonic() < deadline:
+            event = self.bus.recv(timeout_s=0.2)
+            if event is not None:
+                self._handle(event, t)
+
     def step(self, t: int) -> dict:
         keys, bus = self.ctx.keys, self.bus
+        d = self.ctx.scenario.distributed
+        if not d.real_time:
+            self._wait_holds(t)
         t0_s = t * self.h
         bus.publish(keys.plant_step(), Control(step=t, time_s=t0_s, command=Command.STEP))
         m = self.meas
@@ -163,10 +184,14 @@ class PlantServer:
                 thrust_N=float(r.thrust_N[i]), ct_applied=float(r.ct_applied[i]),
                 ct_command=float(r.ct_command[i]), U_disk_mps=float(r.U_disk_mps[i])))
         t_pub = time.monotonic()
-        deadline = t_pub + self.ctx.scenario.distributed.step_timeout_s
+        # real time: a deadline per step; simulation: wait for the step's end (ADMM done, or
+        # the aggregator gone), then at most step_timeout_s for the setpoints it announced
+        deadline = t_pub + d.step_timeout_s if d.real_time else math.inf
         self.fresh = {}
         self.decided = None
         while not self.stop:
+            if deadline == math.inf and (self.decided is not None or self.aggregator_gone):
+                deadline = time.monotonic() + d.step_timeout_s
             # whom to wait for: the agents in the step's ADMM once the aggregator says so,
             # until then every agent that is alive
             owed = self.agents_alive if self.decided is None else self.decided & self.agents_alive
@@ -176,7 +201,7 @@ class PlantServer:
             now = time.monotonic()
             if now >= deadline:
                 break
-            event = bus.recv(timeout_s=deadline - now)
+            event = bus.recv(timeout_s=min(deadline - now, 0.5))
             if event is not None:
                 self._handle(event, t)
         control_s = time.monotonic() - t_pub
@@ -189,8 +214,8 @@ class PlantServer:
         tp = time.perf_counter()
         self.meas = self.farm.step_power(self.p_star)
         plant_s = time.perf_counter() - tp
-        pace = t_pub + self.ctx.scenario.distributed.min_step_wall_s - time.monotonic()
-        if pace > 0:  # real-time (or slowed) pacing: the wall clock gates the next step
+        pace = t_pub + d.min_step_wall_s - time.monotonic()
+        if d.real_time and pace > 0:  # real-time pacing: the wall clock gates the next step
             self.stop.wait(pace)
         ref = self.reference.at(t0_s + self.h)
         return {

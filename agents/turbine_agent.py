@@ -1,4 +1,5 @@
-"""The turbine agent: one OS process per turbine (docs/design.md §5, §6).
+"""The turbine agent's logic (docs/design.md §5, §6); the process that runs it is
+``agents.agent_host`` (one agent per process, or many per host).
 
 Per control step: its measurement arrives → its Kalman filter updates (U, ĉ(0)) → it publishes
 the QP data it will use (for the aggregator's verification) and its start-of-step ADMM state →
@@ -9,42 +10,19 @@ between iterations.
 
 from __future__ import annotations
 
-import argparse
-import time
-
 import numpy as np
 
 from wfdmpc.admm.agent import AdmmAgent
+from wfdmpc.admm.messages import Broadcast
 from wfdmpc.admm.settings import AdmmSettings
 from wfdmpc.admm.wire import RESTART_STEP, broadcast_from_bus, iterate_to_bus
-from wfdmpc.bus.control_guard import ControlGuard
-from wfdmpc.bus.endpoint import Endpoint, Received
-from wfdmpc.bus.schema import (
-    AdmmBroadcast,
-    Command,
-    Control,
-    Measurement,
-    Message,
-    Setpoint,
-    StepData,
-)
+from wfdmpc.bus.schema import AdmmBroadcast, Measurement, Setpoint, StepData
 from wfdmpc.closedloop.warmup import restore_estimator
 from wfdmpc.control.observer import estimator_settings, readings_for
 from wfdmpc.control.params import qp_parameters
 from wfdmpc.control.setpoint import power_setpoint_W
 from wfdmpc.estimator import TurbineEstimator
-from wfdmpc.launch.role import (
-    RoleContext,
-    StopFlag,
-    add_role_arguments,
-    agent_role_name,
-    is_launcher_gone,
-    role_context,
-    turbine_index,
-    write_role_report,
-)
-
-POLL_S = 0.5
+from wfdmpc.launch.role import RoleContext
 
 
 class TurbineAgent:
@@ -53,7 +31,7 @@ class TurbineAgent:
     def __init__(self, ctx: RoleContext, turbine: int) -> None:
         n = ctx.n_turbines
         if not 0 <= turbine < n:
-            raise ValueError(f"turbine index {turbine} is out of range (allowed: 0..{n - 1})")
+            raise ValueError(f"--turbine {turbine} is out of range (allowed: 0..{n - 1})")
         self.ctx, self.turbine = ctx, turbine
         self.params = qp_parameters(ctx.scenario)
         self.estimator_settings = estimator_settings(ctx.scenario)
@@ -68,7 +46,7 @@ class TurbineAgent:
         self.iterations = 0
         self.estimates_rejected = 0
 
-    def on_measurement(self, m: Measurement) -> list[tuple[str, Message]]:
+    def on_measurement(self, m: Measurement) -> list[tuple[str, object]]:
         """Filter the new readings and open the step's ADMM; returns messages to publish."""
         keys, p = self.ctx.keys, self.params
         if self.estimator is None:
@@ -91,10 +69,12 @@ class TurbineAgent:
             (keys.admm_iterate(self.turbine), iterate_to_bus(first, m.time_s, None)),
         ]
 
-    def on_broadcast(self, msg: AdmmBroadcast) -> list[tuple[str, Message]]:
+    def on_broadcast(self, msg: AdmmBroadcast, b: Broadcast | None = None
+                     ) -> list[tuple[str, object]]:
+        """Answer a broadcast; ``b``: its ADMM form, if the caller (a host) already made it."""
         if self.step is None or msg.step != self.step:
             return []  # a broadcast of a step this agent is not in (late join, stale)
-        keys, b = self.ctx.keys, broadcast_from_bus(msg)
+        keys, b = self.ctx.keys, b if b is not None else broadcast_from_bus(msg)
         if b.select_iteration == RESTART_STEP:
             # another agent left mid-step: open the step again over the new live set
             first = self.admm.begin_step(msg.step, self.U_mps, self.ct_filtered, self.ct_prev)
@@ -117,94 +97,3 @@ class TurbineAgent:
         self.iterations += 1
         return [(keys.admm_iterate(self.turbine),
                  iterate_to_bus(it, self.time_s, self.admm.iteration_commands(b.iteration)))]
-
-
-def run_agent(ctx: RoleContext, turbine: int) -> int:
-    """Serve the agent until STOP; after a stall longer than :func:`stall_limit_s` (the process
-    was frozen: the router has dropped its session for good after the lease) it opens a new
-    session and rejoins at the next step, instead of staying deaf for the rest of the run."""
-    agent = TurbineAgent(ctx, turbine)
-    stop = StopFlag()
-    keys = ctx.keys
-    guard = ControlGuard(keys, ctx.scenario.controlled_steps, ctx.scenario.plant.time.h)
-    errors = sessions = 0
-    while True:
-        sessions += 1
-        with ctx.endpoint("agent", turbine) as bus:
-            stalled_s, errors = _serve(ctx, agent, bus, stop, guard, errors)
-            if stalled_s is None:
-                write_role_report(ctx, agent_role_name(turbine), bus.counters(),
-                                  turbine=turbine, steps=agent.steps_done,
-                                  admm_local_solves=agent.iterations,
-                                  estimates_rejected=agent.estimates_rejected,
-                                  state_errors=errors, bus_sessions=sessions,
-                                  **guard.report(), wall_clock_end=time.time())
-                return 0
-        print(f"agent WT{turbine + 1}: stalled {stalled_s:.1f} s (frozen?): the router has "
-              "dropped the session; rejoining with a new one", flush=True)
-
-
-def stall_limit_s(ctx: RoleContext) -> float:
-    """A loop iteration longer than this means the process was stopped past its bus lease."""
-    return 3.0 * ctx.bus.lease_ms / 1000.0 + POLL_S
-
-
-def _serve(ctx: RoleContext, agent: TurbineAgent, bus: Endpoint, stop: StopFlag,
-           guard: ControlGuard, errors: int) -> tuple[float | None, int]:
-    """One bus session; returns (stall seconds, or None when the run is over; state errors)."""
-    keys, turbine = ctx.keys, agent.turbine
-    for sel, kind in keys.subscriptions("agent", (turbine,)):
-        bus.subscribe(sel, kind)
-    bus.announce()
-    print(f"agent WT{turbine + 1}: on the bus as farm '{keys.farm}'; waiting for its "
-          "measurements and the aggregator's broadcasts", flush=True)
-    limit_s, last = stall_limit_s(ctx), time.monotonic()
-    while not stop:
-        event = bus.recv(timeout_s=POLL_S)
-        now = time.monotonic()
-        if now - last > limit_s:
-            return now - last, errors
-        last = now
-        if event is None:
-            continue
-        if is_launcher_gone(event, ctx):
-            print(f"agent WT{turbine + 1}: the launcher left; stopping", flush=True)
-            break
-        if not isinstance(event, Received):
-            continue
-        msg = event.message
-        if isinstance(msg, Control):
-            if guard.admit(event.key, msg) and msg.command is Command.STOP:
-                # the run is over (plant/end) or aborted (control)
-                print(f"agent WT{turbine + 1}: STOP after {agent.steps_done} steps", flush=True)
-                break
-            continue
-        try:
-            if isinstance(msg, Measurement) and msg.turbine == turbine:
-                guard.seen(msg.step)
-                out = agent.on_measurement(msg)
-            elif isinstance(msg, AdmmBroadcast):
-                out = agent.on_broadcast(msg)
-            else:
-                continue
-        except ValueError as exc:  # a message that does not fit this agent's state
-            errors += 1
-            print(f"agent WT{turbine + 1}: dropped {type(msg).__name__}: {exc}", flush=True)
-            continue
-        for key, message in out:
-            bus.publish(key, message)
-    return None, errors
-
-
-def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("agent", help="run one turbine agent (Kalman filter + ADMM) on the bus")
-    p.add_argument("--turbine", type=int, required=True, metavar="NUMBER",
-                   help="the turbine this agent controls, counted from 1 as in the paper "
-                   "(WT1 = 1)")
-    add_role_arguments(p)
-    p.set_defaults(func=_run_from_args)
-
-
-def _run_from_args(args: argparse.Namespace) -> int:
-    ctx = role_context(args)
-    return run_agent(ctx, turbine_index(args.turbine, ctx.n_turbines))

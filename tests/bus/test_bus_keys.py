@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 import zenoh
 
-from wfdmpc.bus.keys import PER_TURBINE_TOPICS, ROLES, TOPICS, FarmKeys
+from wfdmpc.bus.keys import INDEXED_TOPICS, PER_HOST_TOPICS, ROLES, TOPICS, FarmKeys
 
 KEYS = FarmKeys("farm-A_1")
 
@@ -16,7 +16,7 @@ def _matches(selector: str, key: str) -> bool:
 
 @pytest.mark.parametrize("topic", sorted(TOPICS))
 def test_every_topic_key_parses_back_and_is_matched_by_its_selector(topic: str) -> None:
-    turbines = [0, 7, 63, 1000] if topic in PER_TURBINE_TOPICS else [None]
+    turbines = [0, 7, 63, 1000] if topic in INDEXED_TOPICS else [None]
     for turbine in turbines:
         key = KEYS.topic_key(topic, turbine)
         assert key.startswith("wfdmpc/farm-A_1/")
@@ -26,7 +26,11 @@ def test_every_topic_key_parses_back_and_is_matched_by_its_selector(topic: str) 
         assert _matches(KEYS.topic_all(topic), key)
         assert _matches(KEYS.everything(), key)
         if turbine is not None:
-            assert KEYS.turbine_of(key) == turbine
+            if topic in PER_HOST_TOPICS:  # the index is a host's id, not a turbine
+                with pytest.raises(ValueError, match="not a per-turbine key"):
+                    KEYS.turbine_of(key)
+            else:
+                assert KEYS.turbine_of(key) == turbine
             assert not _matches(KEYS.topic_key(topic, turbine + 1), key)
 
 

@@ -21,7 +21,8 @@ def test_every_message_kind_has_a_topic_with_a_publisher_and_a_subscriber() -> N
     assert kinds == set(SPECS)
     for t in TOPICS:
         assert t.publishers and t.subscribers, t.name
-        assert t.name in key_table() or t.path.replace("{i}", "<i>") in key_table()
+        index = "<h>" if t.per_host else "<i>"  # a per-host key's index is the host's id
+        assert t.name in key_table() or t.path.replace("{i}", index) in key_table()
 
 
 def test_subscriptions_follow_the_table_and_a_turbine_role_gets_its_own_keys_only() -> None:
@@ -52,9 +53,9 @@ def test_the_acl_grants_what_the_table_says_and_nothing_more(cn: str) -> None:
     role = "agent" if cn.startswith("agent-") else cn
     own = int(cn.removeprefix("agent-")) if role == "agent" else None
     for t in TOPICS:
-        for i in (range(N) if t.per_turbine else [None]):
+        for i in (range(N) if t.indexed else [None]):  # per-host keys: host ids 0..N-1
             key = KEYS.topic_key(t.name, i)
-            mine = own is None or i is None or i == own
+            mine = own is None or not t.per_turbine or i == own
             pub = role in t.publishers and mine
             sub = role in t.subscribers and mine
             assert _allowed(acl, cn, "put", "ingress", key) is pub, (cn, key)
@@ -123,5 +124,19 @@ def test_an_agent_host_gets_exactly_its_own_turbines_keys() -> None:
     assert _allowed(acl, "host-1", "liveliness_token", "ingress", KEYS.alive("host", 1))
     assert not _allowed(acl, "host-1", "liveliness_token", "ingress", KEYS.alive("host", 0))
     assert not _allowed(acl, "host-1", "put", "ingress", KEYS.control())
+    # its own batch key, not another host's; the aggregator is delivered every host's batch
+    assert _allowed(acl, "host-1", "put", "ingress", KEYS.host_iterates(1))
+    assert not _allowed(acl, "host-1", "put", "ingress", KEYS.host_iterates(0))
+    assert not _allowed(acl, "agent-2", "put", "ingress", KEYS.host_iterates(1))
+    for h in hosts:
+        assert _allowed(acl, "aggregator", "put", "egress", KEYS.host_iterates(h))
+        assert _allowed(acl, "aggregator", "declare_subscriber", "ingress",
+                        KEYS.host_iterates(h))
+    assert not _allowed(acl, "host-1", "put", "egress", KEYS.host_iterates(0))
+    for i in range(N):  # its agents' own log and result keys, no other turbine's
+        assert _allowed(acl, "host-1", "put", "ingress", KEYS.result("agent", i)) is (
+            i in hosts[1]), i
+    assert _allowed(acl, "host-1", "put", "ingress", KEYS.log("host", 1))
+    assert not _allowed(acl, "host-1", "put", "ingress", KEYS.log("host", 0))
     with pytest.raises(ValueError, match="agent host"):
         build_acl("tt", N, {0: (0, 1), 1: (1, 2)})  # a turbine in two hosts

@@ -51,6 +51,7 @@ class Kind(enum.IntEnum):
     CONTROL = 8
     ADMM_DONE = 9
     FAULT_EVENT = 10
+    HOST_ITERATES = 11
 
 
 class Command(enum.IntEnum):
@@ -129,6 +130,26 @@ class AdmmIterate:
     mean_force_N: np.ndarray  # (M,) the agent's copy m_i of the mean force
     ct: np.ndarray  # (M,) commanded C'_T c_i(k), k = 0..M-1
     extras: np.ndarray  # (0..MAX_EXTRAS,) algorithm-defined scalars (e.g. residual parts)
+
+
+@dataclass(frozen=True, eq=False)
+class HostIterates:
+    """Agent host → aggregator: the ADMM iterates of K of its agents for one iteration, in one
+    message (one put, one decode instead of K). ``turbine`` carries the host's id; agent j of
+    the batch is turbine ``turbines[j]``, its arrays are rows j of the (K, M) blocks, and its
+    extras are the next ``extras_len[j]`` values of ``extras`` (the AdmmIterate layout)."""
+
+    KIND: ClassVar[Kind] = Kind.HOST_ITERATES
+    step: int
+    iteration: int
+    time_s: float
+    turbine: int  # the host id
+    turbines: np.ndarray  # (K,) 0-based turbine ids, as floats on the wire
+    power_W: np.ndarray  # (K·M,) row-major
+    mean_force_N: np.ndarray  # (K·M,)
+    ct: np.ndarray  # (K·M,)
+    extras_len: np.ndarray  # (K,)
+    extras: np.ndarray  # (Σ extras_len,)
 
 
 @dataclass(frozen=True, eq=False)
@@ -218,9 +239,11 @@ FAULT_CODES: tuple[str, ...] = ("kill", "freeze", "thaw", "restart")
 STATUS_CODES: tuple[str, ...] = ("optimal", "optimal_inaccurate", "max_iterations", "time_limit",
                                  "infeasible", "error")
 MAX_TURBINES = 100_000
+MAX_BATCH = 4096  # agents in one HostIterates
+BATCH_HORIZON = 64  # longest horizon a HostIterates batch is sized for
 
 Message = (Measurement | Setpoint | Reference | StepData | AdmmIterate | AdmmBroadcast
-           | Verification | Control | AdmmDone | FaultEvent)
+           | Verification | Control | AdmmDone | FaultEvent | HostIterates)
 
 
 # ---- the table -------------------------------------------------------------------------------
@@ -292,6 +315,15 @@ SPECS: dict[Kind, KindSpec] = {
         ArraySpec("mean_force_N", -THRUST_MAX_N * 10, THRUST_MAX_N * 10, "N"),
         ArraySpec("ct", -CT_MAX, CT_MAX),
         ArraySpec("extras", -ITERATE_MAX, ITERATE_MAX, "", (0, MAX_EXTRAS)),
+    )),
+    Kind.HOST_ITERATES: KindSpec(HostIterates, "required", True, (), arrays=(
+        ArraySpec("turbines", 0.0, MAX_TURBINES - 1, "", (1, MAX_BATCH)),
+        ArraySpec("power_W", -POWER_MAX_W, POWER_MAX_W, "W", (1, MAX_BATCH * BATCH_HORIZON)),
+        ArraySpec("mean_force_N", -THRUST_MAX_N * 10, THRUST_MAX_N * 10, "N",
+                  (1, MAX_BATCH * BATCH_HORIZON)),
+        ArraySpec("ct", -CT_MAX, CT_MAX, "", (1, MAX_BATCH * BATCH_HORIZON)),
+        ArraySpec("extras_len", 0.0, MAX_EXTRAS, "", (1, MAX_BATCH)),
+        ArraySpec("extras", -ITERATE_MAX, ITERATE_MAX, "", (0, MAX_BATCH * MAX_EXTRAS)),
     )),
     Kind.ADMM_BROADCAST: KindSpec(AdmmBroadcast, "none", True, (
         ScalarSpec("done", 0.0, 1.0, "", "bool"),

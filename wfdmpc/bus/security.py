@@ -7,7 +7,9 @@ link, so the bus only carries what a role is entitled to publish.
 
 Who may put and subscribe to what comes from the topic table (:mod:`wfdmpc.bus.topics`), per
 certificate CN: ``plant``, ``aggregator``, ``reference``, ``launcher``, ``operator``, ``recorder``,
-``monitor`` (subscribe only) and ``agent-<i>`` (its own turbine's per-turbine keys only). A role
+``monitor`` (subscribe only), ``agent-<i>`` (its own turbine's per-turbine keys only) and
+``host-<h>`` (an agent host: its own turbines' per-turbine keys and tokens, and its own batch
+key ``admm/host/<h>``, nothing of another host's or turbine's). A role
 may put the topics it publishes (and its own log/result keys), declare its own liveliness token,
 declare subscribers on and be delivered the topics it subscribes to, and watch every token;
 everything else is denied (and, with ``--deny-log``, logged by the router): a link with an
@@ -332,16 +334,22 @@ def acl_rights(keys: FarmKeys, cn: str, n_agents: int,
     that read them. Every member may watch liveliness (``alive/**``).
     """
     role, turbines = cn_identity(cn, n_agents, agent_hosts)
+    host = int(cn.removeprefix("host-")) if role == "host" else None
     p = keys.prefix
-    puts = [sel for t in published_by(role) for sel in keys.topic_selectors(t.name, turbines)]
+    puts = [sel for t in published_by(role)
+            for sel in keys.topic_selectors(t.name, turbines, host)]
     match = [keys.topic_all(t.name) for t in published_by(role)]
-    subs = [sel for t in subscribed_by(role) for sel in keys.topic_selectors(t.name, turbines)]
+    subs = [sel for t in subscribed_by(role)
+            for sel in keys.topic_selectors(t.name, turbines, host)]
     own = "*" if turbines is None else None
     if role != "monitor":  # the monitor publishes nothing, not even logs
         ids = [own] if own else [cn.removeprefix("host-")] if role == "host" else \
             [str(i) for i in turbines or ()]
         puts += [f"{p}/{name}/{role}/{i}" for name in TEXT_TOPICS for i in ids]
         match += [f"{p}/{name}/{role}/*" for name in TEXT_TOPICS]
+        if role == "host":  # its agents speak as agent i (their own log/result keys)
+            puts += [f"{p}/{name}/agent/{i}" for name in TEXT_TOPICS for i in turbines or ()]
+            match += [f"{p}/{name}/agent/*" for name in TEXT_TOPICS]
     if role in TEXT_SUBSCRIBERS:
         subs += [f"{p}/{name}/**" for name in TEXT_TOPICS]
     tokens = [] if role not in TOKEN_ROLES else (
@@ -428,18 +436,35 @@ def role_settings(cert_dir: str | Path, cn: str, connect: Sequence[str]) -> BusS
 
 
 # ---- router process --------------------------------------------------------------------------
-def run_router(settings: BusSettings) -> None:
-    """Open a router session; print ``READY <zid>``; serve until SIGTERM or SIGINT."""
+def run_router(settings: BusSettings, deny_log: str | Path | None = None) -> None:
+    """Open a router session; print ``READY <zid> router listening on …``; serve until SIGTERM
+    or SIGINT; with ``deny_log``, every ACL denial is kept there (:mod:`wfdmpc.bus.acl_log`).
+    The one router runner (``wfdmpc router`` and ``python -m wfdmpc.bus.security router`` both
+    end here)."""
     import zenoh
 
-    # Block the signals first so they wait for sigwait instead of killing the process mid-open.
-    signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGTERM, signal.SIGINT})
-    session = zenoh.open(settings.to_zenoh())
+    from wfdmpc.bus.acl_log import DenialLog
+
+    if deny_log is not None and settings.access_control_file is None:
+        raise ValueError("router: a deny log needs an ACL (--secure DIR or --acl FILE)")
+    # The denial log's helper process is started first: it must not inherit the blocked mask.
+    denials = DenialLog(deny_log) if deny_log is not None else None
+    if denials is not None:
+        denials.start()
     try:
-        print(f"READY {session.info.zid()}", flush=True)
-        signal.sigwait({signal.SIGTERM, signal.SIGINT})
+        # Block the signals first so they wait for sigwait instead of killing the process
+        # mid-open.
+        signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGTERM, signal.SIGINT})
+        session = zenoh.open(settings.to_zenoh())
+        try:
+            print(f"READY {session.info.zid()} router listening on "
+                  f"{', '.join(settings.listen)}", flush=True)
+            signal.sigwait({signal.SIGTERM, signal.SIGINT})
+        finally:
+            session.close()
     finally:
-        session.close()
+        if denials is not None:
+            denials.close()
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -463,6 +488,8 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("dir", help="directory written by gen-certs")
     run.add_argument("--listen", action="append", required=True, help="tls/<host>:<port>")
     run.add_argument("--no-acl", action="store_true", help="TLS only, no access control")
+    run.add_argument("--deny-log", type=Path, default=None,
+                     help="keep every ACL denial in this file (JSON lines with counts)")
     acl = sub.add_parser("acl", help="print the router's access_control block as JSON")
     acl.add_argument("--farm", required=True)
     acl.add_argument("--agents", type=int, required=True)
@@ -483,7 +510,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(json.dumps(build_acl(args.farm, args.agents), indent=2))
         else:
             acl_file = None if args.no_acl else Path(args.dir) / "acl.json"
-            run_router(router_settings(args.dir, tuple(args.listen), acl_file))
+            run_router(router_settings(args.dir, tuple(args.listen), acl_file), args.deny_log)
     except ValueError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2

@@ -13,7 +13,7 @@ import sys
 import traceback
 from types import ModuleType
 
-from agents import aggregator, reference_role, turbine_agent
+from agents import agent_host, aggregator, reference_role
 from wfdmpc import __version__
 from wfdmpc.cli import (
     bench,
@@ -29,6 +29,7 @@ from wfdmpc.cli import (
     sweep,
 )
 from wfdmpc.config.base import UsageError
+from wfdmpc.io.lifeline import follow_parent_from_env
 from wfdmpc.launch import router
 
 DEBUG_ENV = "WFDMPC_DEBUG"  # "1": every error shows its traceback (as --debug); set for roles
@@ -41,7 +42,7 @@ COMMANDS: dict[str, ModuleType] = {
     "compare": compare,
     "launch": launch,
     "monitor": monitor,
-    "agent": turbine_agent,
+    "agent": agent_host,
     "aggregator": aggregator,
     "reference": reference_role,
     "router": router,
@@ -73,6 +74,7 @@ def main(argv: list[str] | None = None) -> int:
     (:class:`UsageError`: a file, field, option or endpoint, named in one line); 130 Ctrl-C.
     An unexpected error (a bug) exits 1 with one line; ``--debug`` shows its traceback.
     """
+    follow_parent_from_env()  # a role of a deployment dies with its launcher (no orphans)
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):

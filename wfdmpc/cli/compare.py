@@ -11,7 +11,12 @@ import argparse
 import json
 
 from wfdmpc.cli.monitor import add_monitor_arguments, monitor_plan
-from wfdmpc.cli.run import add_out_arguments, add_scenario_arguments, scenario_from_args
+from wfdmpc.cli.run import (
+    add_distributed_arguments,
+    add_out_arguments,
+    add_scenario_arguments,
+    scenario_from_args,
+)
 from wfdmpc.closedloop import run_closed_loop
 from wfdmpc.io.rundir import prepare_run_dir
 from wfdmpc.io.summary import write_json_atomic
@@ -24,6 +29,7 @@ from wfdmpc.signals.preflight import check_before_start
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("compare", help="run centralized and distributed on the same scenario")
     add_scenario_arguments(p)
+    add_distributed_arguments(p)
     add_out_arguments(p, "SCENARIO-compare")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     add_monitor_arguments(p)

@@ -7,12 +7,13 @@ import json
 from pathlib import Path
 
 from wfdmpc.cli.monitor import add_monitor_arguments, monitor_plan
-from wfdmpc.cli.run import add_out_arguments
-from wfdmpc.config import ScenarioError
+from wfdmpc.cli.run import add_out_arguments, distributed_sets
+from wfdmpc.config import ScenarioError, with_overrides
 from wfdmpc.io.rundir import prepare_run_dir
 from wfdmpc.launch import run_distributed
 from wfdmpc.launch.config import load_launch_config
-from wfdmpc.launch.faults import parse_faults
+from wfdmpc.launch.faults import FaultKind, parse_faults, parse_host_fault
+from wfdmpc.launch.plan import agent_host_count
 from wfdmpc.signals.preflight import check_before_start
 
 
@@ -23,14 +24,26 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     add_out_arguments(p, "launch")
     add_monitor_arguments(p)
+    p.add_argument("--agents-per-process", type=int, metavar="A",
+                   help="turbine agents per OS process (overrides the launch file)")
+    p.add_argument("--real-time", action="store_true", help="deployment (real-time) mode")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     cfg, scenario = load_launch_config(args.config)
+    sets = distributed_sets(args)
+    scenario = with_overrides(scenario, sets) if sets else scenario
     try:
         faults = parse_faults(cfg.faults.kill, cfg.faults.freeze, cfg.faults.restart,
                               scenario.plant.turbines.count, scenario.run.duration_s)
+        hosts = agent_host_count(scenario)
+        host_flags: list[tuple[FaultKind, list[str]]] = [
+            ("kill-host", list(cfg.faults.kill_host)),
+            ("freeze-host", list(cfg.faults.freeze_host))]
+        for kind, texts in host_flags:
+            faults += [parse_host_fault(kind, t, hosts, scenario.run.duration_s) for t in texts]
+        faults.sort()
     except ValueError as err:
         raise ScenarioError(f"{args.config}: faults: {err}") from None
     check_before_start(scenario)
@@ -40,5 +53,6 @@ def run(args: argparse.Namespace) -> int:
                               farm=cfg.farm, monitor=monitor_plan(args))
     print(json.dumps({k: summary.get(k) for k in (
         "status", "steps", "agent_processes", "admm_iterations_mean", "max_ct_gap_vs_centralized",
-        "step_wall_s_median", "agents_dropped", "agents_rejoined")}, indent=2))
+        "step_wall_s_median", "agents_dropped", "agents_rejoined", "agents_per_process",
+        "startup_s")}, indent=2))
     return 0 if summary.get("status") == "complete" else 1

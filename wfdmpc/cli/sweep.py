@@ -8,7 +8,7 @@ import shlex
 import sys
 from pathlib import Path
 
-from wfdmpc.cli.run import scenario_from_args
+from wfdmpc.cli.run import add_distributed_arguments, distributed_sets, scenario_from_args
 
 SWEEP_MODES = ("centralized", "distributed")
 
@@ -39,6 +39,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--jobs", type=int, metavar="J",
                    help=f"runs at once (default: the number of cores, {os.cpu_count()})")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_distributed_arguments(p)
     p.set_defaults(func=run)
 
 
@@ -52,7 +53,8 @@ def run(args: argparse.Namespace) -> int:
     if args.seeds < 1:
         print(f"wfdmpc sweep: --seeds must be ≥ 1; got {args.seeds}", file=sys.stderr)
         return 2
-    bases = [scenario_from_args(argparse.Namespace(scenario=name, set=args.set,
+    bases = [scenario_from_args(argparse.Namespace(scenario=name,
+                                                   set=[*args.set, *distributed_sets(args)],
                                                    duration=args.duration), args.mode)
              for name in (args.scenarios or list(DEFAULT_SCENARIOS))]
     grid = claim_grid() if args.points == "claims" else paper_grid()
@@ -84,5 +86,9 @@ def sweep_command(args: argparse.Namespace) -> str:
         parts += ["--points", args.points]
     if getattr(args, "seeds", 1) != 1:
         parts += ["--seeds", str(args.seeds)]
+    if args.agents_per_process is not None:
+        parts += ["--agents-per-process", str(args.agents_per_process)]
+    if args.real_time:
+        parts.append("--real-time")
     parts += ["--out", str(args.out)]
     return shlex.join(parts)

@@ -36,10 +36,12 @@ HEARTBEAT_STALE_S = 900.0
 # the keys ``wfdmpc run`` prints and the report's headline table shows, in that order
 HEADLINE_KEYS = ("status", "mode", "turbines", "steps", "rms_tracking_error_W", "dF_N", "eF_N",
                  "del_m4_N", "del_m10_N", "ct_bound_violations", "ct_rate_violations",
-                 "mpc_solve_s_median", "agent_processes", "admm_iterations_mean",
+                 "mpc_solve_s_median", "agent_processes", "agents_per_process", "startup_s",
+                 "admm_status_counts", "admm_iterations_median", "admm_iterations_mean",
                  "admm_iterations_max", "max_ct_gap_vs_centralized", "max_rel_objective_gap",
                  "verified_steps", "step_wall_s_median", "step_wall_s_max", "agents_dropped",
-                 "agents_rejoined", "steps_missed", "bad_messages_dropped", "wall_s")
+                 "agents_rejoined", "rejoin_latency_steps_max", "steps_cut_by_deadline",
+                 "steps_missed", "bad_messages_dropped", "wall_s")
 
 # old key -> new key (schema_version 1 → 2)
 RENAMED_KEYS = {"u_inf_ms": "u_inf_mps"}
@@ -126,7 +128,18 @@ class RunSummary(BaseModel):
     step_wall_s_median: float | None = _f("wall time per distributed step, median", "s")
     step_wall_s_max: float | None = _f("wall time per distributed step, maximum", "s")
     # --- the launcher's merge of the role results (distributed)
-    agent_processes: int | None = _f("distinct turbine-agent processes that reported")
+    agent_processes: int | None = _f("turbine-agent processes started (lone agents or hosts)")
+    agents_per_process: int | None = _f("most agents in one process (the packing in use)")
+    startup_s: float | None = _f("first role started → every role's liveliness token", "s")
+    admm_wall_s_median: float | None = _f("ADMM wall time per step, median", "s")
+    iteration_breakdown_ms: dict[str, float] | None = _f(
+        "mean ADMM iteration split: aggregator, agents, bus, waiting, total (and iterations)",
+        "ms")
+    steps_cut_by_deadline: int | None = _f("real time: steps the wall-time cap ended early")
+    cut_steps_max_ct_gap: float | None = _f("real time: largest C'_T gap of a cut step")
+    rejoin_latency_steps_max: float | None = _f(
+        "longest restart → rejoin (control steps; inf: never rejoined)")
+    rejoin_latency_s_max: float | None = _f("longest restart → rejoin (wall; inf: never)", "s")
     admm_iterations_mean: float | None = _f("ADMM iterations per step, mean")
     admm_iterations_median: float | None = _f("ADMM iterations per step, median")
     admm_iterations_max: int | None = _f("ADMM iterations per step, maximum")
