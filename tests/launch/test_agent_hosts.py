@@ -37,7 +37,7 @@ def test_agents_in_hosts_fault_alone_and_together(tmp_path, monkeypatch):
     sc = with_overrides(load_scenario("wfsim-9turb"),
                         [f"run.duration_s={float(STEPS)}", "plant.time.spinup_s=150.0",
                          "distributed.agents_per_process=5"])
-    faults = sorted([*parse_faults(["2@2"], ["7@3:3"], ["2@5"], 9, float(STEPS)),
+    faults = sorted([*parse_faults(["3@2"], ["8@3:3"], ["3@5"], 9, float(STEPS)),  # WT3, WT8
                      parse_host_fault("kill-host", "1@9", 2, float(STEPS))])
     s = run_distributed(sc, tmp_path / "run", progress=False, faults=faults)
     assert s["status"] == "complete" and s["steps"] == STEPS

@@ -418,7 +418,8 @@ def _rejoin_latency(out_dir: Path, rejoined: list[dict]) -> dict:
         return {"rejoin_latency_steps_max": None, "rejoin_latency_s_max": None}
     steps, secs = [], []
     for f in restarts:
-        back = [r for r in rejoined if r["turbine"] == f["turbine"] and r["step"] >= f["step"]
+        index = f.get("turbines", [f["turbine"]])[0]  # "turbines": bus indices; "turbine": WT no.
+        back = [r for r in rejoined if r["turbine"] == index and r["step"] >= f["step"]
                 and r.get("wall_time", math.inf) >= f["wall_time"] - 1e-3]
         first = min(back, key=lambda r: r["step"]) if back else None
         steps.append(first["step"] - f["step"] if first else math.inf)

@@ -68,11 +68,15 @@ class RunFiles:
         self.events: dict[int, list[tuple[str, int, float]]] = defaultdict(list)
         h = self.scenario.plant.time.h
         for f in _jsonl(run_dir / "logs" / "faults.jsonl"):
-            self.events[int(f["step"])].append((f["kind"], int(f["turbine"]),
-                                                float(f["duration_s"])))
-            if f["kind"] == "freeze":
-                thaw = round((f["at_s"] + f["duration_s"]) / h)
-                self.events[thaw].append(("thaw", int(f["turbine"]), 0.0))
+            # "turbines": the bus indices a fault hit (a host fault: all of them); older logs
+            # have only "turbine", the turbine number (WT1 = 1)
+            hit = f.get("turbines") or [int(f["turbine"]) - 1]
+            kind = str(f["kind"]).removesuffix("-host")
+            for index in hit:
+                self.events[int(f["step"])].append((kind, int(index), float(f["duration_s"])))
+                if kind == "freeze":
+                    thaw = round((f["at_s"] + f["duration_s"]) / h)
+                    self.events[thaw].append(("thaw", int(index), 0.0))
         agg_path = run_dir / "roles" / "aggregator.json"
         agg = json.loads(agg_path.read_text()) if agg_path.exists() else {}
         self.liveness: dict[int, list[tuple[int, bool]]] = defaultdict(list)
