@@ -35,6 +35,7 @@ from wfdmpc.admm.wire import broadcast_from_bus, pack_iterates
 from wfdmpc.bus.control_guard import ControlGuard
 from wfdmpc.bus.endpoint import BusCounters, Endpoint, Received
 from wfdmpc.bus.schema import AdmmBroadcast, AdmmIterate, Command, Control, Measurement
+from wfdmpc.config.base import UsageError
 from wfdmpc.launch.role import (
     RoleContext,
     StopFlag,
@@ -272,6 +273,10 @@ def run_host(ctx: RoleContext, turbines: list[int], host: int | None,
             bus.subscribe(sel, kind)
         for hosted in state.agents.values():  # tokens after the subscriptions (no race)
             hosted.announce()
+        who = (f"agent WT{turbines[0] + 1}" if host is None else
+               f"host {host} (WT{turbines[0] + 1}..WT{turbines[-1] + 1})")
+        print(f"{who}: on the bus as farm '{keys.farm}'; waiting for measurements and the "
+              "aggregator's broadcasts", flush=True)
         if commands_stdin:
             threading.Thread(target=_read_commands, args=(bus, set(turbines)), daemon=True,
                              name="host-commands").start()
@@ -321,10 +326,12 @@ def _run(args: argparse.Namespace) -> int:
     try:
         turbines = ([turbine_index(args.turbine, ctx.n_turbines)] if args.turbines is None
                     else parse_turbines(args.turbines, ctx.n_turbines))
+    except UsageError:
+        raise
     except ValueError as err:
-        raise SystemExit(str(err)) from None
+        raise UsageError(str(err)) from None
     if args.host is not None and args.host < 0:
-        raise SystemExit(f"--host {args.host} is out of range (allowed: ≥ 0)")
+        raise UsageError(f"--host {args.host} is out of range (allowed: ≥ 0)")
     return run_host(ctx, turbines, args.host, args.commands_stdin)
 
 

@@ -41,7 +41,10 @@ def live_run(tmp_path_factory):
     mp.setenv("WFDMPC_CACHE", str(root / "cache"))
     sc = with_overrides(load_scenario("wfsim-9turb"), [
         f"run.duration_s={float(STEPS)}", "plant.time.spinup_s=150.0",
-        "distributed.min_step_wall_s=0.4"])  # paced so the poller sees every phase
+        # paced (a real-time deployment) so the poller sees every phase
+        # one process per agent: the faults are signals and every agent writes its own log
+        "distributed.real_time=true", "distributed.min_step_wall_s=0.4",
+        "distributed.agents_per_process=1"])
     faults = parse_faults([f"{KILL + 1}@6"], [f"{FREEZE + 1}@10:4"], [], 9, float(STEPS))
     port = free_loopback_port()
     snaps: list[dict] = []

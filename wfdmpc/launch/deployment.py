@@ -232,11 +232,13 @@ class Faulter:
                  start: Callable[[RoleSpec], None], scenario: Scenario) -> None:
         self.group, self.bus, self.start = group, bus, start
         self.hold_enabled = not scenario.distributed.real_time
+        self.h_s = scenario.plant.time.h
         self.hold_timeout_s = scenario.distributed.startup_timeout_s
         self.home: dict[int, RoleSpec] = {t: r for r in roles for t in r.turbines}
         self.hosts: list[RoleSpec] = [r for r in roles if r.turbines]
         self.restarts: dict[int, int] = {}
         self.thaw: list[tuple[int, Callable[[], object]]] = []  # (step, action)
+        self.thaw_events: list[tuple[int, list[int]]] = []  # (step, turbines thawed then)
         # turbine -> (hold token or None, monotonic s, wall time, step) of a pending restart
         self.holds: dict[int, tuple[Any, float, float, int]] = {}
         self.rejoins: list[dict] = []  # restart → announced: steps and wall seconds
@@ -251,6 +253,8 @@ class Faulter:
     def inject(self, f: Fault, step: int, h: float) -> None:
         g = self.group
         thaw_step = round((f.at_s + f.duration_s) / h)
+        if f.kind in ("freeze", "freeze-host"):  # the monitor hears the thaw on the bus too
+            self.thaw_events.append((thaw_step, self.turbines_of(f)))
         if f.host is not None:
             name = self.hosts[f.host].name
             if f.kind == "kill-host":
@@ -294,6 +298,12 @@ class Faulter:
         for at, action in [x for x in self.thaw if x[0] <= step]:
             action()
             self.thaw.remove((at, action))
+        for event in [x for x in self.thaw_events if x[0] <= step]:
+            self.thaw_events.remove(event)
+            for turbine in event[1]:
+                self.bus.publish(self.bus.keys.fault_event(), FaultEvent(
+                    step=step, time_s=step * self.h_s, turbine=turbine,
+                    fault=FAULT_CODES.index("thaw"), duration_s=0.0))
 
     def on_liveness(self, ev, step: int) -> None:
         """A restarted agent's token: release the plant's clock, note the rejoin latency."""
@@ -347,6 +357,10 @@ def _drive(bus, group: ProcessGroup, scenario: Scenario, faults: list[Fault],
             faulter.inject(f, step, h)
             _log_fault(group.log_dir, f, step, faulter.turbines_of(f), injected_at)
             _announce_fault(bus, f, step, step * h, faulter.turbines_of(f))
+            if progress:
+                who = f"host {f.host}" if f.host is not None else f"WT{f.number}"
+                bar.write(f"fault: step {step}: {f.kind} {who}'s agent"
+                          f"{'s' if f.host is not None else ''}")
 
     try:
         status, _ = follow(bus, steps, h_s=h, on_start=on_start, on_step=on_step,
