@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import pytest
@@ -31,18 +30,14 @@ def run_dir_fixture(steps: int, impairment: Impairment | None):
     @pytest.fixture(scope="module")
     def run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Scenario, dict, Path]:
         base = tmp_path_factory.mktemp("netns-run")
-        old = os.environ.get("WFDMPC_CACHE")
-        os.environ["WFDMPC_CACHE"] = str(shared_cache(tmp_path_factory))  # roles inherit it
         topology.down()
-        try:
-            sc = scenario(steps)
-            summary = run_netns_deployment(sc, base / "run", impairment=impairment)
-        finally:
-            topology.down()
-            if old is None:
-                os.environ.pop("WFDMPC_CACHE", None)
-            else:
-                os.environ["WFDMPC_CACHE"] = old
+        with pytest.MonkeyPatch.context() as mp:  # the roles inherit the cache; restored after
+            mp.setenv("WFDMPC_CACHE", str(shared_cache(tmp_path_factory)))
+            try:
+                sc = scenario(steps)
+                summary = run_netns_deployment(sc, base / "run", impairment=impairment)
+            finally:
+                topology.down()
         return sc, summary, base / "run"
 
     return run

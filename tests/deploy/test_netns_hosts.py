@@ -8,8 +8,6 @@ where ``ip netns add`` is not permitted; the topology is gone afterwards, also o
 
 from __future__ import annotations
 
-import os
-
 import pytest
 from deploy_runs import shared_cache
 
@@ -23,21 +21,17 @@ STEPS = 5
 
 
 def test_64_agents_in_4_hosts_over_4_namespaces(tmp_path_factory) -> None:
-    old = os.environ.get("WFDMPC_CACHE")
-    os.environ["WFDMPC_CACHE"] = str(shared_cache(tmp_path_factory))  # roles inherit it
     out = tmp_path_factory.mktemp("netns-hosts") / "run"
     sc = with_overrides(load_scenario("paper-9ms"),
                         [f"run.duration_s={float(STEPS)}", "distributed.agents_per_process=16"])
     topology.down()
-    try:
-        summary = run_netns_deployment(sc, out, timeout_s=400.0,
-                                       agent_namespaces=topology.AGENT_NAMESPACES)
-    finally:
-        topology.down()
-        if old is None:
-            os.environ.pop("WFDMPC_CACHE", None)
-        else:
-            os.environ["WFDMPC_CACHE"] = old
+    with pytest.MonkeyPatch.context() as mp:  # the roles inherit the cache; restored after
+        mp.setenv("WFDMPC_CACHE", str(shared_cache(tmp_path_factory)))
+        try:
+            summary = run_netns_deployment(sc, out, timeout_s=400.0,
+                                           agent_namespaces=topology.AGENT_NAMESPACES)
+        finally:
+            topology.down()
     assert topology.existing_namespaces() == set()
     assert summary["status"] == "complete" and summary["steps"] == STEPS, summary["netns"]
     assert summary["agent_processes"] == 4 and summary["agents_per_process"] == 16

@@ -300,10 +300,7 @@ class Faulter:
             self.thaw.remove((at, action))
         for event in [x for x in self.thaw_events if x[0] <= step]:
             self.thaw_events.remove(event)
-            for turbine in event[1]:
-                self.bus.publish(self.bus.keys.fault_event(), FaultEvent(
-                    step=step, time_s=step * self.h_s, turbine=turbine,
-                    fault=FAULT_CODES.index("thaw"), duration_s=0.0))
+            _publish_fault_events(self.bus, "thaw", event[1], step, step * self.h_s)
 
     def on_liveness(self, ev, step: int) -> None:
         """A restarted agent's token: release the plant's clock, note the rejoin latency."""
@@ -375,10 +372,16 @@ def _drive(bus, group: ProcessGroup, scenario: Scenario, faults: list[Fault],
 def _announce_fault(bus, f: Fault, step: int, t_s: float, turbines: list[int]) -> None:
     """Publish an injected fault on ``fault`` (a monitor subscribes to it), one event per
     turbine it hits (a host's fault: every agent of the host)."""
-    code = FAULT_CODES.index(f.kind.removesuffix("-host"))
+    _publish_fault_events(bus, f.kind.removesuffix("-host"), turbines, step, t_s, f.duration_s)
+
+
+def _publish_fault_events(bus, kind: str, turbines: list[int], step: int, t_s: float,
+                          duration_s: float = 0.0) -> None:
+    """One FAULT_EVENT of ``kind`` (a FAULT_CODES name) per turbine index, on ``fault``."""
+    code = FAULT_CODES.index(kind)
     for turbine in turbines:
         bus.publish(bus.keys.fault_event(), FaultEvent(
-            step=step, time_s=t_s, turbine=turbine, fault=code, duration_s=f.duration_s))
+            step=step, time_s=t_s, turbine=turbine, fault=code, duration_s=duration_s))
 
 
 def _write_rejoins(log_dir: Path, rejoins: list[dict]) -> None:
