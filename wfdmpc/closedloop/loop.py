@@ -55,7 +55,9 @@ def run_closed_loop(scenario: Scenario, out_dir: Path, *, mode: str | None = Non
     wall0 = time.perf_counter()
     params = qp_parameters(scenario)
     # spun up, warmed up: the scenario's common start
-    start = starting_state(scenario, on_progress=StepsBar(f"{scenario.name} spin-up", progress))
+    start = starting_state(
+        scenario, on_progress=StepsBar(f"{scenario.name} spin-up", progress),
+        on_warmup=StepsBar(f"{scenario.name} warm-up", progress))
     farm, available_W = start.farm, start.available_power_W
     n = farm.n_turbines
     h = scenario.plant.time.h

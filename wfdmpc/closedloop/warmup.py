@@ -95,8 +95,10 @@ def _read(path: Path, key: str) -> dict[str, np.ndarray] | None:
         return None
 
 
-def _warm_up(scenario: Scenario, farm: WindFarm, available_W: float) -> StartState:
-    """Run the common warm-up on ``farm`` (in place) and return the state it ends in."""
+def _warm_up(scenario: Scenario, farm: WindFarm, available_W: float,
+             on_progress: Callable[[int, int], None] | None = None) -> StartState:
+    """Run the common warm-up on ``farm`` (in place) and return the state it ends in;
+    ``on_progress(done, total)`` after every step."""
     ws = warmup_scenario(scenario)
     params = qp_parameters(ws)
     h, M = ws.plant.time.h, params.horizon
@@ -106,7 +108,10 @@ def _warm_up(scenario: Scenario, farm: WindFarm, available_W: float) -> StartSta
     sensors = Sensors(ws.sensors)
     meas = farm.measure()
     ct_prev = np.asarray(meas.ct_command, dtype=float).copy()
-    for t in range(round(ws.run.warmup_s / h)):
+    steps = round(ws.run.warmup_s / h)
+    for t in range(steps):
+        if on_progress is not None:
+            on_progress(t + 1, steps)
         readings = sensors.read(meas.power_W, meas.thrust_N, meas.U_disk_mps, meas.ct_applied,
                                 meas.ct_command)
         obs = observer.observe(t * h, readings, ct_prev)
@@ -118,7 +123,8 @@ def _warm_up(scenario: Scenario, farm: WindFarm, available_W: float) -> StartSta
 
 
 def starting_state(scenario: Scenario, cache_dir: Path | None = None,
-                   on_progress: Callable[[int, int], None] | None = None) -> StartState:
+                   on_progress: Callable[[int, int], None] | None = None,
+                   on_warmup: Callable[[int, int], None] | None = None) -> StartState:
     """The state the scenario's measured window starts from (see module doc).
 
     Without a warm-up (``run.warmup_s = 0``): the spun-up farm and its greedy available power.
@@ -137,7 +143,7 @@ def starting_state(scenario: Scenario, cache_dir: Path | None = None,
                               _prefixed(arrays, _OBSERVER) or None, _prefixed(arrays, _SENSORS))
         except (ValueError, KeyError):
             farm = spun_up_farm(scenario.plant, cache_dir)  # a failed restore: start over
-    start = _warm_up(scenario, farm, available_W)
+    start = _warm_up(scenario, farm, available_W, on_warmup)
     arrays = {"cache_key": np.frombuffer(key.encode(), dtype=np.uint8),
               "available_power_W": np.array(available_W)}
     arrays.update({_PLANT + k: v for k, v in farm.snapshot().items()})

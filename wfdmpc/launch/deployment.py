@@ -131,7 +131,9 @@ def run_distributed(scenario: Scenario, out_dir: Path, *, progress: bool = True,
     scenario_path = out_dir / "scenario.toml"
     scenario_path.write_text(scenario_to_toml(scenario))
     # fill the spin-up and warm-up caches once, before the roles read them
-    starting_state(scenario, on_progress=StepsBar(f"{scenario.name} spin-up", progress))
+    starting_state(
+        scenario, on_progress=StepsBar(f"{scenario.name} spin-up", progress),
+        on_warmup=StepsBar(f"{scenario.name} warm-up", progress))
     n = scenario.plant.turbines.count
     plan = bus_plan or DeploymentBus.loopback()
     common = common_role_args(str(scenario_path), plan.connect, farm, str(out_dir))
