@@ -120,3 +120,19 @@ def test_registered_as_admm_method() -> None:
     sol = solver.solve(d)
     c_ref, _ = reference_solve(p, d)
     assert sol.status is SolveStatus.OPTIMAL and np.max(np.abs(sol.ct - c_ref)) <= 1e-3
+
+
+def test_a_turbine_estimated_at_zero_wind_is_solved_with_the_others() -> None:
+    """U = 0 (the schema's lower end; deep in a 16 × 16 farm an estimate may reach it): the
+    turbine makes no power (α = 0, price gain 0), and ADMM still finds the centralized optimum
+    (the 256-agent benchmark crashed here with a division by zero)."""
+    p = QPParameters(w=1e3, s=0.5)
+    d = random_instance(p, 9, seed=11)
+    U = d.U_mps.copy()
+    U[4] = 0.0
+    d0 = QPStepData(U_mps=U, ct_filtered=d.ct_filtered, ct_prev=d.ct_prev, p_ref_W=d.p_ref_W)
+    c_ref, J_ref = reference_solve(p, d0)
+    sol = InProcessADMM(p, 9, SETTINGS).solve(d0)
+    assert sol.status is SolveStatus.OPTIMAL
+    assert np.max(np.abs(sol.ct - c_ref)) <= 1e-3
+    assert (objective_reference(p, d0, sol.ct) - J_ref) / J_ref <= 1e-5

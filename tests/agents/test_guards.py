@@ -45,6 +45,17 @@ def test_claimed_power_outside_the_measured_envelope_is_implausible() -> None:
     assert lo < KAPPA * U**3 * 0.1 and hi > KAPPA * U**3 * 2.0
 
 
+@pytest.mark.parametrize("U_meas, U_est", [(1.5, 1.77), (2.0, 2.3), (9.0, 9.45), (9.0, 8.6)])
+def test_an_honest_estimate_deep_in_a_wake_is_plausible(U_meas: float, U_est: float) -> None:
+    """Deep in the 256-turbine farm (rotors at 1.3–4 m/s) the filter overshot the measured speed
+    by up to 0.27 m/s (+42 % in U³): an honest agent planning at ct_max there is not a liar."""
+    env = PowerEnvelope(kappa_P=KAPPA, ct_min=0.1, ct_max=2.0)
+    ct = 1.5
+    P_meas = KAPPA * U_meas**3 * ct
+    for plan_ct in (0.1, 2.0):
+        assert env.plausible(np.full(10, KAPPA * U_est**3 * plan_ct), U_meas, P_meas, ct)
+
+
 def test_an_agent_is_excluded_at_its_lie_limit_once() -> None:
     book = LiarBook()
     hits = [book.lied(4) for _ in range(LIE_LIMIT + 2)]

@@ -130,8 +130,10 @@ class AdmmCoordinator:
             if any(it.evaluated for it in its):
                 raise ValueError("mixed initial and evaluated iterates")
             self.mixer.reset(T_sum)
-            self.stats.mean_rho = float(np.mean([it.gain_power_W**2 / UNIT_W**2 / it.price_gain
-                                                 for it in its]))
+            # ρ_i = α_i²/(α_i²/ρ_i); a turbine estimated at U = 0 (α = 0) carries no ρ here
+            rhos = [it.gain_power_W**2 / UNIT_W**2 / it.price_gain for it in its
+                    if it.price_gain > 0]
+            self.stats.mean_rho = float(np.mean(rhos)) if rhos else math.nan
             return self._broadcast(T_sum, np.zeros(0), restart=False)
         self._k += 1
         k, st = self._k, self.stats
