@@ -4,7 +4,10 @@ Per step t: announce the step (Control STEP on ``plant/step``), publish every tu
 measurement, wait for the setpoints of step t — in simulation until the step's ADMM is done, in
 real time (``real_time``) until ``step_timeout_s`` (a turbine with no fresh setpoint holds its
 last one: counted in ``steps_missed`` when its agent is alive) —, advance the flow by h, and
-append the step to ``timeseries.nc``; ``summary.json`` is refreshed as the run goes, so a killed
+append the step to ``timeseries.nc`` with the reference the reference role published for its
+end time (t + 1)·h: that message comes with step t + 1 (the run's last one after ``plant/end``),
+so each record is written one step late; a record whose reference was lost on the bus gets the
+plant's own evaluation of the same signal, counted in ``reference_rows_recomputed``; ``summary.json`` is refreshed as the run goes, so a killed
 run leaves readable results up to its last completed step. Every setpoint passes the plant's
 guard (:mod:`agents.setpoint_guard`) before it is applied; a STOP on ``control`` (launcher or
 operator, :mod:`wfdmpc.bus.control_guard`) aborts the run, which its summary says
@@ -23,7 +26,7 @@ import numpy as np
 from agents.setpoint_guard import SetpointGuard
 from wfdmpc.bus.control_guard import ControlGuard
 from wfdmpc.bus.endpoint import Endpoint, Liveness, Received
-from wfdmpc.bus.schema import AdmmDone, Command, Control, Measurement, Setpoint
+from wfdmpc.bus.schema import AdmmDone, Command, Control, Measurement, Reference, Setpoint
 from wfdmpc.closedloop.flowfile import write_end_flow
 from wfdmpc.closedloop.series import RUN_SERIES
 from wfdmpc.closedloop.summary import run_base
@@ -42,6 +45,9 @@ from wfdmpc.launch.role import (
 from wfdmpc.signals import GridReference
 
 SUBSCRIBER_WAIT_S = 30.0
+# how long a record waits for its reference beyond the step that brings it (it travels from
+# another publisher, so it may land just after the step's setpoints)
+REFERENCE_WAIT_S = 1.0
 
 
 class PlantServer:
@@ -58,9 +64,12 @@ class PlantServer:
         self.sensors = Sensors(sc.sensors)
         if start.sensors_state is not None:
             self.sensors.set_state(start.sensors_state)
-        # The reference role publishes P_ref for control; the plant evaluates the same
-        # deterministic signal only to record P_ref(t + h) beside the power it made.
+        # The plant records the reference it receives; it evaluates the same deterministic
+        # signal only for a record whose reference message was lost (counted).
         self.reference = GridReference.for_scenario(sc, self.available_W)
+        self.references: dict[int, Reference] = {}  # step -> its reference, until recorded
+        self.pending: tuple[int, dict] | None = None  # step t's record, waiting for t + 1's
+        self.reference_rows_recomputed = 0
         meas = self.farm.measure()
         self.meas = meas
         self.p_star = self.farm.kappa_P * meas.U_disk_mps**3 * meas.ct_command
@@ -94,7 +103,8 @@ class PlantServer:
             "setpoint_rate_violations": self.setpoint_rate_violations,
             "implied_ct_step_max": self.implied_ct_step_max,
             "applied_ct_step_max": self.applied_ct_step_max,
-            "setpoints_outside_live_set": self.setpoints_outside_live_set}
+            "setpoints_outside_live_set": self.setpoints_outside_live_set,
+            "reference_rows_recomputed": self.reference_rows_recomputed}
         if self.aborted:
             out.update(status="aborted", aborted=self.aborted)
         if history.steps:
@@ -124,6 +134,8 @@ class PlantServer:
             m = event.message
             if isinstance(m, Setpoint) and m.step == step:
                 self.fresh[m.turbine] = m
+            elif isinstance(m, Reference) and (self.pending is None or m.step > self.pending[0]):
+                self.references[m.step] = m
             elif isinstance(m, AdmmDone) and m.step == step:
                 self.decided = {int(i) for i in m.live if 0 <= int(i) < self.n}
             elif isinstance(m, Control) and self.control.admit(event.key, m):
@@ -217,15 +229,39 @@ class PlantServer:
         pace = t_pub + d.min_step_wall_s - time.monotonic()
         if d.real_time and pace > 0:  # real-time pacing: the wall clock gates the next step
             self.stop.wait(pace)
-        ref = self.reference.at(t0_s + self.h)
         return {
             "power_W": self.meas.power_W, "thrust_N": self.meas.thrust_N,
             "ct_applied": self.meas.ct_applied, "ct_command": self.ct_cmd.copy(),
             "power_setpoint_W": self.p_star.copy(), "U_disk_mps": self.meas.U_disk_mps,
             "U_est_mps": np.full(self.n, np.nan), "farm_power_W": float(np.sum(self.meas.power_W)),
-            "p_ref_W": ref.p_ref_W, "p_cmd_W": ref.p_cmd_W, "f_Hz": ref.f_meas_Hz,
             "u_inflow_mps": self.meas.u_inflow_mps, "solve_s": control_s, "plant_step_s": plant_s,
         }
+
+    def record_pending(self, recorder: RunRecorder, wait: bool = True) -> None:
+        """Write the pending record of step t with the reference received for (t + 1)·h
+        (``wait``: up to REFERENCE_WAIT_S for it); lost: the plant's own evaluation, counted."""
+        if self.pending is None:
+            return
+        t, row = self.pending
+        deadline = time.monotonic() + (REFERENCE_WAIT_S if wait else 0.0)
+        while t + 1 not in self.references and not self.stop and time.monotonic() < deadline:
+            event = self.bus.recv(timeout_s=max(deadline - time.monotonic(), 0.0))
+            if event is not None:
+                self._handle(event, t)
+        self.pending = None
+        got = self.references.pop(t + 1, None)
+        for old in [s for s in self.references if s <= t + 1]:
+            del self.references[old]
+        if got is not None:
+            p_ref, p_cmd, f = got.p_ref_now_W, got.p_cmd_W, got.f_Hz
+        else:
+            self.reference_rows_recomputed += 1
+            print(f"plant: step {t}: the reference for t = {(t + 1) * self.h:g} s did not "
+                  "arrive; recording the plant's own evaluation of it", flush=True)
+            ref = self.reference.at((t + 1) * self.h)
+            p_ref, p_cmd, f = ref.p_ref_W, ref.p_cmd_W, ref.f_meas_Hz
+        recorder.record((t + 1) * self.h, {**row, "p_ref_W": p_ref, "p_cmd_W": p_cmd,
+                                           "f_Hz": f})
 
 
 def run_plant_server(ctx: RoleContext, start_now: bool = False) -> int:
@@ -257,25 +293,41 @@ def run_plant_server(ctx: RoleContext, start_now: bool = False) -> int:
         recorder = RunRecorder(run_dir, RUN_SERIES, server.n, server.params, base,
                                extra=server.counters, wall0_s=wall0,
                                x_m=sc.plant.turbines.x, y_m=sc.plant.turbines.y)
+        ended = False
         try:
             with recorder:  # stopped early (STOP, SIGTERM/SIGINT via the StopFlag): interrupted
-                for t in range(sc.controlled_steps):
-                    if stop:
-                        break
-                    recorder.record((t + 1) * server.h, server.step(t))
+                try:
+                    for t in range(sc.controlled_steps):
+                        if stop:
+                            break
+                        row = server.step(t)
+                        server.record_pending(recorder)  # step t − 1, with step t's reference
+                        server.pending = (t, row)
+                    if not stop and server.pending is not None:
+                        # the end: the reference role answers with the end time's reference
+                        _publish_end(bus, keys, sc.controlled_steps, server.h)
+                        ended = True
+                        server.record_pending(recorder)
+                finally:  # an interrupted run keeps its last step too
+                    server.record_pending(recorder, wait=False)
             if recorder.status == "complete":
                 write_end_flow(server.farm, run_dir)
         finally:
             steps = recorder.history.steps
-            bus.publish(keys.plant_end(), Control(step=max(steps - 1, 0),
-                                                  time_s=max(steps - 1, 0) * server.h,
-                                                  command=Command.STOP))
+            if not ended:
+                _publish_end(bus, keys, steps, server.h)
             write_role_report(ctx, "plant", bus.counters(), steps=steps,
                               steps_missed=server.steps_missed,
                               setpoints_clamped=server.setpoints_clamped,
                               aborted=server.aborted, **server.control.report(),
                               admm_done_received=bus.counters().received[keys.admm_done()])
     return 0 if recorder.status == "complete" else 1
+
+
+def _publish_end(bus: Endpoint, keys, steps: int, h: float) -> None:
+    """``plant/end``: the run is over after ``steps`` steps (STOP at its last step)."""
+    last = max(steps - 1, 0)
+    bus.publish(keys.plant_end(), Control(step=last, time_s=last * h, command=Command.STOP))
 
 
 def register_serve(actions: argparse._SubParsersAction) -> None:

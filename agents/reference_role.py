@@ -2,8 +2,11 @@
 
 On every step announcement of the plant (``plant/step``, checked by
 :mod:`wfdmpc.bus.control_guard`: a step out of order or out of the run is dropped and counted)
-it publishes P_ref(k), k = 1..M, with the dispatch command and the measured frequency. The
-farm's available power comes from the same starting state the plant uses (the spin-up and
+it publishes P_ref(k), k = 1..M, with the dispatch command, the measured frequency and P_ref
+at the step's own time. When the plant announces the end of a complete run (``plant/end`` at
+the last step) it publishes one more, for the run's end time: the plant records each step's
+power beside the reference it received for the next step's time, the last step's included.
+The farm's available power comes from the same starting state the plant uses (the spin-up and
 warm-up caches), so every role sees the same signal.
 """
 
@@ -50,19 +53,29 @@ def run_reference(ctx: RoleContext) -> int:
             if not guard.admit(event.key, msg):
                 continue
             if msg.command is Command.STOP:
+                run_end = ctx.keys.parse(event.key).topic == "plant_end" \
+                    and msg.step == sc.controlled_steps - 1
+                if run_end:  # the reference at the end time, for the plant's last record
+                    bus.publish(ctx.keys.reference(), _reference(reference, msg.step + 1, h, M))
+                    published += 1
                 print(f"reference: STOP after {published} references", flush=True)
                 break
             if msg.command is not Command.STEP:
                 continue
-            t_s = msg.step * h
-            now = reference.at(t_s)
-            bus.publish(ctx.keys.reference(), Reference(
-                step=msg.step, time_s=t_s, p_ref_W=reference.horizon(t_s, M, h),
-                p_cmd_W=now.p_cmd_W, f_Hz=now.f_meas_Hz, dfdt_Hz_per_s=now.dfdt_Hz_per_s))
+            bus.publish(ctx.keys.reference(), _reference(reference, msg.step, h, M))
             published += 1
         write_role_report(ctx, "reference", bus.counters(), published=published,
                           **guard.report())
     return 0
+
+
+def _reference(reference: GridReference, step: int, h: float, M: int) -> Reference:
+    """Step ``step``'s message: the horizon control plans on and the values at t = step·h."""
+    t_s = step * h
+    now = reference.at(t_s)
+    return Reference(step=step, time_s=t_s, p_ref_W=reference.horizon(t_s, M, h),
+                     p_cmd_W=now.p_cmd_W, f_Hz=now.f_meas_Hz, dfdt_Hz_per_s=now.dfdt_Hz_per_s,
+                     p_ref_now_W=now.p_ref_W)
 
 
 def register(sub: argparse._SubParsersAction) -> None:

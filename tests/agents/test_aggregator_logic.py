@@ -56,7 +56,7 @@ class Harness:
             for out in self.agents[i].on_measurement(m):
                 self.agg.on_message(decode(encode(out[1], self.ctx.limits), self.ctx.limits))
         self.agg.on_message(Reference(step=step, time_s=float(step), p_ref_W=p_ref, p_cmd_W=0.0,
-                                      f_Hz=50.0, dfdt_Hz_per_s=0.0))
+                                      f_Hz=50.0, dfdt_Hz_per_s=0.0, p_ref_now_W=0.0))
         for _ in range(400):
             self.agg.tick(0.0)
             if not self.outbox:

@@ -25,7 +25,7 @@ def sample_messages() -> dict[schema.Kind, schema.Message]:
             step=12, time_s=12.0, turbine=0, power_setpoint_W=3.3e6, ct_command=1.25),
         schema.Kind.REFERENCE: schema.Reference(
             step=5, time_s=5.0, p_ref_W=1.2e7 + 1e5 * rng.standard_normal(M), p_cmd_W=1.19e7,
-            f_Hz=49.93, dfdt_Hz_per_s=-0.011),
+            f_Hz=49.93, dfdt_Hz_per_s=-0.011, p_ref_now_W=1.21e7),
         schema.Kind.STEP_DATA: schema.StepData(
             step=7, time_s=7.5, turbine=2, U_mps=9.25, ct_filtered=1.61, ct_prev=1.58),
         schema.Kind.ADMM_ITERATE: schema.AdmmIterate(

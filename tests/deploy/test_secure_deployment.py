@@ -115,7 +115,7 @@ def _forged(keys: FarmKeys, n: int, m: int, step: int) -> list[tuple[str, object
         step=step, iteration=0, time_s=MARK_T_S, done=True, restart=False, select_iteration=0,
         price=z, mean_force_N=z, mix=np.zeros(0))),
         (keys.reference(), Reference(step=step + 3, time_s=MARK_T_S, p_ref_W=z, p_cmd_W=0.0,
-                                     f_Hz=50.0, dfdt_Hz_per_s=0.0)),
+                                     f_Hz=50.0, dfdt_Hz_per_s=0.0, p_ref_now_W=0.0)),
         (keys.admm_done(), AdmmDone(step=step, iteration=1, time_s=MARK_T_S, status=0,
                                     live=np.zeros(0)))]
     return out

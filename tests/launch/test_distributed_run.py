@@ -96,3 +96,22 @@ def test_time_series_readable(runs):
     with xr.open_dataset(base / "distributed" / "timeseries.nc") as ds:
         assert ds.sizes["time"] == STEPS
         assert np.all(np.isfinite(ds["power_W"].values))
+
+
+def test_plant_records_the_reference_it_received(runs):
+    """The plant records, beside each step's power, the reference the reference role published
+    for that time (one step later on the bus, the last one after plant/end), not its own
+    evaluation: equal to what the centralized loop records, and nothing recomputed."""
+    import xarray as xr
+
+    _, dist, _, base, _ = runs
+    assert dist["reference_rows_recomputed"] == 0
+    plant = json.loads((base / "distributed" / "roles" / "plant.json").read_text())
+    reference = json.loads((base / "distributed" / "roles" / "reference.json").read_text())
+    assert reference["published"] == STEPS + 1  # one per step and the end time's
+    with xr.open_dataset(base / "distributed" / "timeseries.nc") as d, \
+            xr.open_dataset(base / "centralized" / "timeseries.nc") as c:
+        assert d.sizes["time"] == STEPS
+        np.testing.assert_allclose(d["p_ref_W"].values, c["p_ref_W"].values, rtol=1e-12)
+        np.testing.assert_allclose(d["f_Hz"].values, c["f_Hz"].values, rtol=1e-12)
+    assert plant["bad_messages_dropped"] >= 4  # the hostile payloads on 'reference' reach it

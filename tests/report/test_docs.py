@@ -62,3 +62,27 @@ def test_design_names_files_that_exist() -> None:
     assert len(named) > 40
     missing = sorted(n for n in named if not (ROOT / n).exists())
     assert not missing, f"docs/design.md names files that do not exist: {missing}"
+
+
+def test_no_merge_conflict_remnants() -> None:
+    """A merge once left ``=======`` lines in docs/architecture.md: no text file of the
+    repository may carry conflict markers (a heading's ``=======`` underline is fine)."""
+    marker = re.compile(r"^(<{7}|>{7})( |$)")
+    bad = []
+    for folder in (*SOURCE_DIRS, ".ci"):
+        for path in (ROOT / folder).rglob("*"):
+            if path.suffix not in (".py", ".md", ".toml", ".json5", ".txt", "") or \
+                    not path.is_file():
+                continue
+            try:
+                lines = path.read_text().splitlines()
+            except UnicodeDecodeError:
+                continue
+            for n, line in enumerate(lines):
+                lone = line == "=======" and (n == 0 or lines[n - 1].strip() in ("", "======="))
+                if marker.match(line) or lone:
+                    bad.append(f"{path.relative_to(ROOT)}:{n + 1}")
+    for name in ("README.md", "pyproject.toml"):
+        lines = (ROOT / name).read_text().splitlines()
+        bad += [f"{name}:{n + 1}" for n, line in enumerate(lines) if re.match(r"^(<{7}|>{7}) ", line)]
+    assert not bad, f"conflict markers at {bad}"

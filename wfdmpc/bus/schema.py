@@ -22,7 +22,7 @@ from typing import ClassVar, Literal
 
 import numpy as np
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2  # 2: Reference carries p_ref_now_W
 
 # ---- bounds shared by several fields (one place each) ------------------------------------------
 TIME_BOUND_S = 1e9  # |time_s| ≤ 1e9 s (~31 years); negative allowed for spin-up clocks
@@ -93,7 +93,12 @@ class Setpoint:
 
 @dataclass(frozen=True, eq=False)
 class Reference:
-    """Reference role → aggregator/agents: the farm power reference over the horizon."""
+    """Reference role → aggregator/plant: the farm power reference over the horizon.
+
+    ``p_ref_W`` (M,) is what control plans against (P_ref(t + k·h), k = 1..M, or P_ref(t) held,
+    by the scenario's preview); ``p_ref_now_W``, ``p_cmd_W``, ``f_Hz`` and ``dfdt_Hz_per_s`` are
+    the frequency block's values at the step's own time t (the plant records them beside the
+    power it made at t)."""
 
     KIND: ClassVar[Kind] = Kind.REFERENCE
     step: int
@@ -102,6 +107,7 @@ class Reference:
     p_cmd_W: float
     f_Hz: float
     dfdt_Hz_per_s: float
+    p_ref_now_W: float
 
 
 @dataclass(frozen=True, eq=False)
@@ -302,6 +308,7 @@ SPECS: dict[Kind, KindSpec] = {
         ScalarSpec("p_cmd_W", -FARM_POWER_MAX_W, FARM_POWER_MAX_W, "W"),
         ScalarSpec("f_Hz", 0.0, 100.0, "Hz"),
         ScalarSpec("dfdt_Hz_per_s", -100.0, 100.0, "Hz/s"),
+        ScalarSpec("p_ref_now_W", -FARM_POWER_MAX_W, FARM_POWER_MAX_W, "W"),
     ), arrays=(ArraySpec("p_ref_W", -FARM_POWER_MAX_W, FARM_POWER_MAX_W, "W"),)),
     Kind.STEP_DATA: KindSpec(StepData, "required", False, (
         ScalarSpec("U_mps", 0.0, WIND_MAX_MS, "m/s"),

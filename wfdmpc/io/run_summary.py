@@ -125,6 +125,9 @@ class RunSummary(BaseModel):
     applied_ct_step_max: float | None = _f("largest C'_T step the plant applied (guarded)")
     setpoints_outside_live_set: int | None = _f(
         "fresh setpoints of turbines outside the step's ADMM, not applied")
+    reference_rows_recomputed: int | None = _f(
+        "steps recorded with the plant's own evaluation of P_ref: the reference role's message "
+        "for that time was lost (0 in a healthy run)")
     step_wall_s_median: float | None = _f("wall time per distributed step, median", "s")
     step_wall_s_max: float | None = _f("wall time per distributed step, maximum", "s")
     # --- the launcher's merge of the role results (distributed)
