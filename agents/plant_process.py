@@ -7,8 +7,8 @@ last one: counted in ``steps_missed`` when its agent is alive) —, advance the 
 append the step to ``timeseries.nc`` with the reference the reference role published for its
 end time (t + 1)·h: that message comes with step t + 1 (the run's last one after ``plant/end``),
 so each record is written one step late; a record whose reference was lost on the bus gets the
-plant's own evaluation of the same signal, counted in ``reference_rows_recomputed``; ``summary.json`` is refreshed as the run goes, so a killed
-run leaves readable results up to its last completed step. Every setpoint passes the plant's
+plant's own evaluation of the same signal, counted in ``reference_rows_recomputed``.
+``summary.json`` is refreshed as the run goes, so a killed run leaves readable results up to its last completed step. Every setpoint passes the plant's
 guard (:mod:`agents.setpoint_guard`) before it is applied; a STOP on ``control`` (launcher or
 operator, :mod:`wfdmpc.bus.control_guard`) aborts the run, which its summary says
 (``status = "aborted"``); the end of the run is announced on ``plant/end``.
