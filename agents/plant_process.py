@@ -2,16 +2,16 @@
 
 Per step t: announce the step (Control STEP on ``plant/step``), publish every turbine's (noisy)
 measurement, wait for the setpoints of step t — in simulation until the step's ADMM is done, in
-real time (``real_time``) until ``step_timeout_s`` (a turbine with no fresh setpoint holds its
-last one: counted in ``steps_missed`` when its agent is alive) —, advance the flow by h, and
-append the step to ``timeseries.nc`` with the reference the reference role published for its
-end time (t + 1)·h: that message comes with step t + 1 (the run's last one after ``plant/end``),
-so each record is written one step late; a record whose reference was lost on the bus gets the
-plant's own evaluation of the same signal, counted in ``reference_rows_recomputed``.
-``summary.json`` is refreshed as the run goes, so a killed run leaves readable results up to its last completed step. Every setpoint passes the plant's
-guard (:mod:`agents.setpoint_guard`) before it is applied; a STOP on ``control`` (launcher or
-operator, :mod:`wfdmpc.bus.control_guard`) aborts the run, which its summary says
-(``status = "aborted"``); the end of the run is announced on ``plant/end``.
+real time (``real_time``) until ``step_timeout_s`` (a turbine with no fresh setpoint holds its last
+one: counted in ``steps_missed`` when its agent is alive) —, advance the flow by h, and append the
+step to ``timeseries.nc`` with the reference the reference role published for its end time (t +
+1)·h: that message comes with step t + 1 (the run's last one after ``plant/end``), so each record
+is written one step late; a record whose reference was lost on the bus gets the plant's own
+evaluation of the same signal, counted in ``reference_rows_recomputed``. ``summary.json`` is
+refreshed as the run goes, so a killed run leaves readable results up to its last completed step.
+Every setpoint passes the plant's guard (:mod:`agents.setpoint_guard`) before it is applied; a STOP
+on ``control`` (launcher or operator, :mod:`wfdmpc.bus.control_guard`) aborts the run, which its
+summary says (``status = "aborted"``); the end of the run is announced on ``plant/end``.
 """
 
 from __future__ import annotations

@@ -1,18 +1,18 @@
 """The aggregator's plausibility check of an agent's claimed powers, and its liar count.
 
-An agent's local QP models its turbine's power as ``P(k) = κ_P U³ ĉ(k)`` with ĉ between ct_min
-and ct_max, so a claimed power outside
-``[(1 − rel) κ_P (U_lo − δ)³ ct_min − abs, (1 + rel) κ_P (U_hi + δ)³ ct_max + abs]`` is not an honest iterate: it is dropped and counted. U_lo and U_hi come from what
-the *plant* published for that turbine (an agent cannot change them): its measured disk speed
+An agent's local QP models its turbine's power as ``P(k) = κ_P U³ ĉ(k)`` with ĉ between ct_min and
+ct_max, so a claimed power outside ``[(1 − rel) κ_P (U_lo − δ)³ ct_min − abs, (1 + rel) κ_P (U_hi +
+δ)³ ct_max + abs]`` is not an honest iterate: it is dropped and counted. U_lo and U_hi come from
+what the *plant* published for that turbine (an agent cannot change them): its measured disk speed
 and the speed its measured power implies at the applied C'_T, ``(P_meas / (κ_P ĉ))^(1/3)`` (the
-reading the agent's estimator uses); they are the smaller and the larger of the two. Rated
-power is no bound here: an ADMM iterate's power may exceed it while the price has not yet
-enforced the cap. δ (:data:`SPEED_TOLERANCE_MPS`) is the estimator's honest error in speed:
-on wfsim-9turb (Û/U)³ ranged 0.92..1.02, but deep in the 256-turbine farm, where rotors see
-1.3–4 m/s, the filter overshot the larger of the two measured speeds by up to 0.27 m/s, which
-is +42 % in U³ (a purely relative tolerance there dropped honest agents); ``rel`` covers the
-power sensor's noise (1 %) with margin, ``abs`` the solver's tolerance. Each lie takes the
-agent out of the step at once, as if it had left (the step re-opens over the others); with :data:`LIE_LIMIT` lies it is excluded for the
+reading the agent's estimator uses); they are the smaller and the larger of the two. Rated power is
+no bound here: an ADMM iterate's power may exceed it while the price has not yet enforced the cap.
+δ (:data:`SPEED_TOLERANCE_MPS`) is the estimator's honest error in speed: on wfsim-9turb (Û/U)³
+ranged 0.92..1.02, but deep in the 256-turbine farm, where rotors see 1.3–4 m/s, the filter
+overshot the larger of the two measured speeds by up to 0.27 m/s, which is +42 % in U³ (a purely
+relative tolerance there dropped honest agents); ``rel`` covers the power sensor's noise (1 %) with
+margin, ``abs`` the solver's tolerance. Each lie takes the agent out of the step at once, as if it
+had left (the step re-opens over the others); with :data:`LIE_LIMIT` lies it is excluded for the
 rest of the run (its turbine holds its last setpoint); an agent that lies once in a while still
 cannot move the farm, since every lie is dropped.
 """

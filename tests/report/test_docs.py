@@ -84,5 +84,6 @@ def test_no_merge_conflict_remnants() -> None:
                     bad.append(f"{path.relative_to(ROOT)}:{n + 1}")
     for name in ("README.md", "pyproject.toml"):
         lines = (ROOT / name).read_text().splitlines()
-        bad += [f"{name}:{n + 1}" for n, line in enumerate(lines) if re.match(r"^(<{7}|>{7}) ", line)]
+        bad += [f"{name}:{n + 1}" for n, line in enumerate(lines)
+                if re.match(r"^(<{7}|>{7}) ", line)]
     assert not bad, f"conflict markers at {bad}"
