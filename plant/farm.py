@@ -95,7 +95,8 @@ class WindFarm:
         self.rotor = None  # the paper's turbine (plant.rotor) instead of the C'_T lag
         if turb.model == "rotor":
             self.rotor = RotorTurbines(turb.rotor, self.n_turbines, self.kappa_P,
-                                       turb.diameter / 2, turb.rated_power_W, tc.h)
+                                       turb.diameter / 2, turb.rated_power_W, tc.h, turb.ct_min,
+                                       self.lag_a)
         self._rotor_power_W: np.ndarray | None = None  # the rotor's power over the last step
         self.time_s = 0.0
         self.unknowns = self.grid.unknowns
@@ -231,9 +232,11 @@ class WindFarm:
 
     def available_power_W(self) -> np.ndarray:
         """Greedy power now: ``κ_P U_disk³ ct_max`` (a rotor turbine: its greedy C'_T instead
-        of ct_max), rated-capped (W), shape (N,)."""
+        of ct_max and its generator efficiency η, as its power is electrical), rated-capped (W),
+        shape (N,)."""
         t = self.config.turbines
-        ct = t.ct_max if self.rotor is None else min(t.ct_max, greedy_ct_prime())
+        ct = t.ct_max if self.rotor is None else \
+            min(t.ct_max, greedy_ct_prime()) * t.rotor.generator_efficiency
         P = self.kappa_P * self._sample().mean_U3 * ct
         return rated_cap_W(P, t.rated_power_W)
 

@@ -7,13 +7,31 @@ U_d (from the flow, held over the step):
   ``P_aero = κ_P C'_P U_d³``, thrust coefficient ``C'_T`` for the flow's actuator force and the
   reported thrust (κ_P = powerscale ½ρA, as the lag-only turbine; see :func:`disk_tables`);
 - drive train, one mass: ``J_eq dω/dt = P_aero/ω − n T_g``, ``J_eq = J_rotor + n² J_gen``;
-- torque (the converter, first-order lag τ_c): ``T_g* = min(P*/(η ω_g), K ω_g²)`` — the
-  central command P*, capped by the MPPT torque law (the paper's switch SW: a turbine asked for
-  more than it can give runs at its best tip-speed ratio instead of stalling);
-- pitch: a gain-scheduled PI speed controller on the generator-speed error against the rated
-  speed, rate-limited, in [0, 90]°: with T_g following P*, a surplus of aerodynamic power
-  accelerates the rotor until the pitch loop holds it at rated speed and sheds the surplus, so
-  the turbine tracks P* below as above rated wind, and never exceeds its speed or power rating.
+- power reference: the central command P*, limited to the turbine's range at its own disk
+  speed, ``η κ_P U_d³ [C'_T,min, C'_T,greedy]``, and the rating (as the lag turbine clips its
+  C'_T command), then through the first-order lag τ the farm controller's model has
+  (``turbines.tau_s``): the turbine responds to P* as the model's ĉ does;
+- torque (the converter, first-order lag τ_c): ``T_g* = min(P_ref/(η ω_g), K ω_g²)`` — capped
+  by the MPPT torque law with NREL's regions 1½ and 2½ (the paper's switch SW: a turbine asked
+  for more than it can give runs at its best tip-speed ratio instead of stalling);
+- pitch: a gain-scheduled PI speed controller on the generator-speed error against a speed
+  reference — 5 % above the torque law's greedy speed in the (lagged) disk wind, at most rated
+  speed — on top of a feedforward pitch from the C'_P table, the pitch at which the rotor's
+  aerodynamic power is P_ref/η at its present tip-speed ratio; rate-limited, in [0, 90]°. A
+  derated turbine sheds the surplus by pitch near its greedy speed (as derated turbines do), so
+  its thrust follows its power within τ; above rated wind the PI holds rated speed.
+
+Why (issue 11, diagnosed on the 64-turbine farm and a 3 × 8 farm at 9 m/s): the first version
+held P* through the torque at once and shed surplus power only by letting the rotor run up to
+rated speed (≈ 20 MJ of rotor kinetic energy: tens of seconds), so power jumped to P* while
+C'_T, hence thrust, followed tens of seconds later. The farm's Kalman filters, whose model is
+P = κ_P ĉ U³ and F = κ_F ĉ U² with ĉ lagging the command by τ, then read the mismatch as
+wind-speed changes; their estimates ran off (to 0, negative, or tens of m/s), and the
+controller's setpoints P* = κ_P Û³ c followed them. A setpoint of 0 (Û = 0) idled the rotor
+with zero torque and, at the tip-speed ratio it ran up to, zero C'_T: zero power and zero
+thrust, readings that agree with Û = 0 whatever U is — each turbine that got there stayed
+there (the farm made 9 of 65 MW). Below the lowest rotor speed the torque was switched off
+outright (a bang-bang limit cycle), now region 1½'s ramp.
 
 The paper puts the speed PI on the generator torque and leaves the pitch loop to the limits; we
 follow the NREL 5-MW baseline controller's arrangement instead (torque: power law, pitch: speed
@@ -53,6 +71,17 @@ NREL5MW_CP_MAX = 0.482  # Jonkman et al. 2009 §7.3
 NREL5MW_TSR_OPT = 7.55
 RPM = 2.0 * math.pi / 60.0  # rad/s per rpm
 REGION_25_SLIP = 0.1  # NREL 5-MW region 2½: generator slip of the torque line (Jonkman §7.4)
+# NREL 5-MW region 1½: the torque rises linearly from 0 at the lowest generator speed (670 rpm) to
+# the region-2 law at 871 rpm, 30 % above it (Jonkman et al. 2009 §7.4)
+REGION_15_SPAN = 0.3
+# The pitch loop's speed reference below rated: this far above the torque law's greedy speed, so
+# that turbulence around a greedy turbine does not pitch it (U_d changes by ~3 % per step)
+PITCH_SPEED_MARGIN = 0.05
+# Bump when the rotor model's results change: snapshots of another version (spin-up and warm-up
+# caches) are refused on restore and rebuilt. 4: region 1½ torque ramp, setpoint limited to
+# [C'_T,min, greedy], power reference lagged by τ, pitch speed reference below rated, pitch
+# feedforward (1: the first release, snapshots without a version)
+ROTOR_MODEL_VERSION = 4
 BETA_GRID_DEG = np.linspace(0.0, 40.0, 81)
 TSR_DISK_GRID = np.linspace(0.5, 30.0, 296)
 
@@ -116,6 +145,21 @@ def greedy_ct_prime() -> float:
     return float(np.max(4 * a / (1 - a)))
 
 
+def mppt_tsr_disk(kappa_P: float, radius_m: float, K_opt: float, gearbox_ratio: float) -> float:
+    """The disk tip-speed ratio λ' at which the torque law K ω_g² (K in N m/(rad/s)², high-speed
+    shaft) balances the aerodynamic torque at zero pitch: κ_P C'_P(λ') R³ = K n³ λ'³ (the
+    torque law's greedy operating point; past the C'_P peak, where it is stable)."""
+    cpp, _ = disk_tables()
+    lam = np.linspace(2.0, 25.0, 4601)
+    f = kappa_P * cpp(np.column_stack([lam, np.zeros_like(lam)])) * radius_m**3 \
+        - K_opt * gearbox_ratio**3 * lam**3
+    above = np.nonzero(f >= 0)[0]
+    if above.size == 0:
+        raise ValueError("optimal_torque_Nm_per_rpm2 is too large for this rotor: its torque "
+                         "law stalls the rotor at every tip-speed ratio")
+    return float(lam[above[-1]])
+
+
 class RotorTurbines:
     """All turbines' rotor, torque and pitch states (shapes (N,)); see module doc.
 
@@ -124,8 +168,10 @@ class RotorTurbines:
     """
 
     def __init__(self, cfg: RotorConfig, n: int, kappa_P: float, radius_m: float,
-                 rated_power_W: float, h_s: float) -> None:
+                 rated_power_W: float, h_s: float, ct_min: float = 0.0,
+                 lag_a: float = 0.0) -> None:
         self.cfg, self.n, self.kappa_P, self.R = cfg, n, kappa_P, radius_m
+        self.ct_min, self.lag_a = ct_min, lag_a
         self.rated_power_W = rated_power_W
         self.dt_s = h_s / cfg.substeps
         self.J = cfg.rotor_inertia_kgm2 + cfg.gearbox_ratio**2 * cfg.generator_inertia_kgm2
@@ -137,6 +183,9 @@ class RotorTurbines:
         self.torque_Nm = np.zeros(n)  # generator torque on the high-speed shaft (N m)
         self.beta_deg = np.zeros(n)
         self.pitch_int = np.zeros(n)  # integral of the generator-speed error (rad)
+        self.tsr_mppt = mppt_tsr_disk(kappa_P, radius_m, self.K_opt, cfg.gearbox_ratio)
+        self.power_ref_W = np.full(n, np.nan)  # the torque loop's lagged power reference (W)
+        self.U_ref_mps = np.full(n, np.nan)  # lagged disk speed of the pitch speed reference
 
     def coefficients(self, U_disk_mps: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(C'_P, C'_T) now at disk speeds ``U_disk_mps``."""
@@ -150,31 +199,73 @@ class RotorTurbines:
         c = self.cfg
         n_g = c.gearbox_ratio
         U3 = np.maximum(U_disk_mps, 0.0) ** 3
+        # the turbine's response time: its power reference, and the wind speed its speed
+        # reference is set from, follow through the lag the controller's model has (τ)
+        p_cmd = self.power_command_W(power_setpoint_W, U_disk_mps)
+        a = self.lag_a
+        self.power_ref_W = np.where(np.isnan(self.power_ref_W), p_cmd,
+                                    a * self.power_ref_W + (1 - a) * p_cmd)
+        self.U_ref_mps = np.where(np.isnan(self.U_ref_mps), U_disk_mps,
+                                  a * self.U_ref_mps + (1 - a) * U_disk_mps)
+        w_ref = self.speed_reference(self.U_ref_mps)
+        beta_ff = self.pitch_feedforward_deg(
+            self.power_ref_W / (c.generator_efficiency * self.kappa_P * np.maximum(U3, 1e-3)),
+            U_disk_mps)
         p_sum, ct_sum = np.zeros(self.n), np.zeros(self.n)
         for _ in range(c.substeps):
             cp, ct = self.coefficients(U_disk_mps)
             w = np.maximum(self.omega, 0.05 * self.w_rated)
             w_g = n_g * w
-            t_cmd = np.minimum(power_setpoint_W / (c.generator_efficiency * w_g),
+            t_cmd = np.minimum(self.power_ref_W / (c.generator_efficiency * w_g),
                                self._mppt_torque(w_g))
-            if self.rated_power_W > 0:
-                t_cmd = np.minimum(t_cmd, self.rated_power_W / (c.generator_efficiency * w_g))
-            t_cmd = np.where(self.omega <= self.w_min, 0.0, t_cmd)  # below its range: let it go
             self.torque_Nm += self.dt_s / c.converter_tau_s * (t_cmd - self.torque_Nm)
             aero_Nm = self.kappa_P * cp * U3 / w
             self.omega = np.maximum(
                 self.omega + self.dt_s * (aero_Nm - n_g * self.torque_Nm) / self.J, 0.0)
-            self._pitch(n_g * (self.omega - self.w_rated))
+            self._pitch(n_g * (self.omega - w_ref), beta_ff)
             p_sum += c.generator_efficiency * self.torque_Nm * n_g * self.omega
             ct_sum += ct
         return p_sum / c.substeps, ct_sum / c.substeps
 
+    def speed_reference(self, U_disk_mps: np.ndarray) -> np.ndarray:
+        """The pitch loop's rotor speed reference (rad/s), shape (N,): a margin above the
+        speed the torque law settles at in wind U_d, in [1.3 ω_min, ω_rated]. A turbine
+        given less than it can produce sheds the surplus by pitch at about its greedy speed,
+        as a real derated turbine does, instead of running its rotor up to rated speed: the
+        rotor's kinetic energy (≈ 20 MJ) would otherwise take tens of seconds to change and its
+        thrust would follow the setpoint that slowly, not with the response time τ the farm
+        controller's model has; with no surplus the rotor runs below the reference and the
+        pitch stays at 0."""
+        w_greedy = (1.0 + PITCH_SPEED_MARGIN) * self.tsr_mppt * U_disk_mps / self.R
+        return np.clip(w_greedy, (1.0 + REGION_15_SPAN) * self.w_min, self.w_rated)
+
+    def power_command_W(self, power_setpoint_W: np.ndarray,
+                        U_disk_mps: np.ndarray) -> np.ndarray:
+        """The electrical power (W) the torque loop is given for setpoints P* (W), shape (N,):
+        P* limited to the turbine's C'_T range (C'_T,min to its greedy C'_T) and rating, as the
+        lag turbine limits its C'_T command (:func:`plant.actuator.ct_from_power`, with its own
+        disk speed U_d). The floor
+        ``η κ_P C'_T,min U_d³`` is the electrical power of the rotor held at C'_T,min
+        (momentum theory: C'_P = C'_T); without it a setpoint of 0 idles the rotor with no
+        torque and, at the high tip-speed ratio it runs up to, no thrust either — readings of
+        zero power and zero thrust, from which no filter can tell the wind speed, so the
+        controller's P* = κ_P Û³ c stays 0 whatever c: the farm locks itself out."""
+        eta_U3 = self.cfg.generator_efficiency * self.kappa_P * np.maximum(U_disk_mps, 0.0) ** 3
+        p = np.clip(power_setpoint_W, eta_U3 * self.ct_min, eta_U3 * greedy_ct_prime())
+        return np.minimum(p, self.rated_power_W) if self.rated_power_W > 0 else p
+
     def _mppt_torque(self, w_g: np.ndarray) -> np.ndarray:
-        """The greedy torque law (N m, HSS): K ω_g² (region 2), then NREL's region 2½, a line
-        of 10 % slip up to rated torque at rated speed (Jonkman et al. 2009 §7.4)."""
+        """The greedy torque law (N m, HSS), NREL 5-MW's (Jonkman et al. 2009 §7.4): 0 at the
+        lowest speed, a line up to K ω_g² at 30 % above it (region 1½: the rotor is never
+        braked below its lowest speed; it idles there), K ω_g² (region 2), then region 2½, a
+        line of 10 % slip up to rated torque at rated speed."""
         c = self.cfg
         w_rated_g = c.gearbox_ratio * self.w_rated
+        w_min_g = c.gearbox_ratio * self.w_min
+        w_15_g = (1.0 + REGION_15_SPAN) * w_min_g
         region2 = self.K_opt * w_g**2
+        ramp = self.K_opt * w_15_g**2 * (w_g - w_min_g) / max(w_15_g - w_min_g, 1e-9)
+        region2 = np.maximum(np.minimum(region2, ramp), 0.0)
         if self.rated_power_W <= 0:
             return region2
         t_rated = self.rated_power_W / (c.generator_efficiency * w_rated_g)
@@ -182,28 +273,60 @@ class RotorTurbines:
         line = t_rated * (w_g - w_sync) / (w_rated_g - w_sync)
         return np.minimum(np.maximum(region2, line), t_rated)
 
-    def _pitch(self, err_g: np.ndarray) -> None:
-        """Gain-scheduled PI on the generator-speed error (rad/s), rate- and range-limited."""
+    def pitch_feedforward_deg(self, cp_target: np.ndarray, U_disk_mps: np.ndarray) -> np.ndarray:
+        """The pitch (deg) at which the rotor, at its present tip-speed ratio, has the disk power
+        coefficient ``cp_target`` (C'_P = C'_T): the smallest table pitch with C'_P ≤ target,
+        0 when even zero pitch gives less. With it the aerodynamic power (and thrust) follow the
+        power reference as the reference moves, not only after the rotor has run off its speed
+        reference; the speed PI corrects what the tables miss."""
+        lam = self.omega * self.R / np.maximum(U_disk_mps, 0.1)
+        pts = np.column_stack([np.repeat(lam, BETA_GRID_DEG.size),
+                               np.tile(BETA_GRID_DEG, self.n)])
+        cp = self.cpp(pts).reshape(self.n, BETA_GRID_DEG.size)
+        below = cp <= cp_target[:, None]
+        j = np.where(below.any(axis=1), np.argmax(below, axis=1), BETA_GRID_DEG.size - 1)
+        # linear between the table pitch above the target and the one below it
+        j0 = np.maximum(j - 1, 0)
+        c0, c1 = cp[np.arange(self.n), j0], cp[np.arange(self.n), j]
+        frac = np.clip((c0 - cp_target) / np.maximum(c0 - c1, 1e-12), 0.0, 1.0)
+        beta = BETA_GRID_DEG[j0] + frac * (BETA_GRID_DEG[j] - BETA_GRID_DEG[j0])
+        return np.where(j == 0, 0.0, beta)
+
+    def _pitch(self, err_g: np.ndarray, beta_ff_deg: np.ndarray) -> None:
+        """Gain-scheduled PI on the generator-speed error (rad/s) above a feedforward pitch
+        (deg), rate- and range-limited."""
         c = self.cfg
         gk = 1.0 / (1.0 + self.beta_deg / c.pitch_schedule_deg)
         self.pitch_int += self.dt_s * err_g
         # anti-windup: the integral never asks for pitch outside [0, 90]°
         hi = math.radians(90.0) / max(c.pitch_ki, 1e-12)
         self.pitch_int = np.clip(self.pitch_int, 0.0, hi / np.maximum(gk, 1e-6))
-        cmd = np.degrees(gk * (c.pitch_kp_s * err_g + c.pitch_ki * self.pitch_int))
+        cmd = np.maximum(np.degrees(gk * (c.pitch_kp_s * err_g + c.pitch_ki * self.pitch_int)),
+                         beta_ff_deg)
         rate = c.pitch_rate_deg_per_s * self.dt_s
         self.beta_deg = np.clip(np.clip(cmd, self.beta_deg - rate, self.beta_deg + rate),
                                 0.0, 90.0)
 
     def state(self) -> dict[str, np.ndarray]:
         return {"rotor_omega": self.omega.copy(), "rotor_torque": self.torque_Nm.copy(),
-                "rotor_beta": self.beta_deg.copy(), "rotor_pitch_int": self.pitch_int.copy()}
+                "rotor_beta": self.beta_deg.copy(), "rotor_pitch_int": self.pitch_int.copy(),
+                "rotor_power_ref": self.power_ref_W.copy(), "rotor_U_ref": self.U_ref_mps.copy(),
+                "rotor_model_version": np.array(ROTOR_MODEL_VERSION)}
 
     def set_state(self, snap: dict[str, np.ndarray]) -> None:
-        for key in ("rotor_omega", "rotor_torque", "rotor_beta", "rotor_pitch_int"):
+        """Continue from :meth:`state`; a snapshot of another rotor model version (or none) is
+        refused (ValueError), so a cache built by an older model is rebuilt."""
+        version = snap.get("rotor_model_version")
+        if version is None or int(version) != ROTOR_MODEL_VERSION:
+            raise ValueError(f"snapshot of rotor model version {version}, this is "
+                             f"{ROTOR_MODEL_VERSION}")
+        for key in ("rotor_omega", "rotor_torque", "rotor_beta", "rotor_pitch_int",
+                    "rotor_power_ref", "rotor_U_ref"):
             if np.shape(snap[key]) != (self.n,):
                 raise ValueError(f"snapshot {key!r} does not have {self.n} entries")
         self.omega = np.array(snap["rotor_omega"], dtype=float)
         self.torque_Nm = np.array(snap["rotor_torque"], dtype=float)
         self.beta_deg = np.array(snap["rotor_beta"], dtype=float)
         self.pitch_int = np.array(snap["rotor_pitch_int"], dtype=float)
+        self.power_ref_W = np.array(snap["rotor_power_ref"], dtype=float)
+        self.U_ref_mps = np.array(snap["rotor_U_ref"], dtype=float)

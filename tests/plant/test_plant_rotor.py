@@ -67,3 +67,65 @@ def test_snapshot_continues_exactly(make_plant):
         ma, mb = a.step_power(np.array([1.0e6, 0.9e6])), b.step_power(np.array([1.0e6, 0.9e6]))
     np.testing.assert_array_equal(ma.power_W, mb.power_W)
     np.testing.assert_array_equal(a.rotor.beta_deg, b.rotor.beta_deg)
+
+
+def _greedy(farm, steps=250):
+    for _ in range(steps):
+        m = farm.step_power(np.array([1e9, 1e9]))
+    return m
+
+
+def test_waked_rotor_tracks_a_derated_setpoint_with_thrust_that_matches_its_power(make_plant):
+    """The farm controller's model of a turbine is P = κ_P ĉ U³, F = κ_F ĉ U² with one ĉ: a
+    rotor turbine's thrust must follow its power (C'_P = C'_T, electrical power η C'_P), also
+    for the waked turbine (here at U_d ≈ 5–6 m/s), once the setpoint has settled."""
+    farm = _farm(make_plant)
+    m = _greedy(farm)
+    assert 4.0 < m.U_disk_mps[1] < 7.0  # the second turbine stands in the first one's wake
+    target = 0.5 * m.power_W
+    for _ in range(60):
+        m = farm.step_power(target)
+    np.testing.assert_allclose(m.power_W, target, rtol=0.02)
+    eta = farm.config.turbines.rotor.generator_efficiency
+    ct_from_power = m.power_W / (eta * farm.kappa_P * m.U_disk_mps**3)
+    np.testing.assert_allclose(m.ct_applied, ct_from_power, rtol=0.05)
+
+
+def test_rotor_thrust_follows_a_setpoint_step_within_the_controllers_response_time(make_plant):
+    """After a step of P* the rotor's C'_T is within 15 % of the one its new power stands for
+    after 3 τ (τ = 5 s, the response the farm controller plans with), not tens of seconds later
+    as when the rotor sheds the surplus only by running up to its rated speed."""
+    farm = _farm(make_plant)
+    m0 = _greedy(farm)
+    target = 0.6 * m0.power_W
+    for _ in range(15):
+        m = farm.step_power(target)
+    eta = farm.config.turbines.rotor.generator_efficiency
+    ct_target = target / (eta * farm.kappa_P * m.U_disk_mps**3)
+    np.testing.assert_allclose(m.ct_applied, ct_target, rtol=0.15)
+
+
+def test_rotor_given_zero_keeps_its_lowest_ct_so_its_readings_still_tell_the_wind(make_plant):
+    """P* = 0 must not idle the rotor into zero power and zero thrust (no filter can then tell
+    U, and the controller's P* = κ_P Û³ c stays 0: the farm locks out); like the lag turbine it
+    holds C'_T,min: power η κ_P C'_T,min U_d³ and thrust κ_F C'_T,min U_d²."""
+    farm = _farm(make_plant)
+    _greedy(farm)
+    for _ in range(120):
+        m = farm.step_power(np.zeros(2))
+    t = farm.config.turbines
+    eta = t.rotor.generator_efficiency
+    # 10 %: the power reference lags U_d by τ while the first rotor's wake recovers
+    np.testing.assert_allclose(m.power_W, eta * farm.kappa_P * t.ct_min * m.U_disk_mps**3,
+                               rtol=0.1)
+    np.testing.assert_allclose(m.ct_applied, t.ct_min, rtol=0.2)
+    assert np.all(farm.rotor.omega >= farm.config.turbines.rotor.min_rotor_speed_rpm * RPM * 0.99)
+
+
+def test_snapshot_of_another_rotor_model_version_is_refused(make_plant):
+    a = _farm(make_plant)
+    a.step_power(np.array([1e6, 1e6]))
+    snap = a.snapshot()
+    snap["rotor_model_version"] = np.array(-1)
+    with pytest.raises(ValueError, match="rotor model version"):
+        _farm(make_plant).restore(snap)
