@@ -178,16 +178,18 @@ class WindFarm:
         turbine is given the power of that command, ``κ_P c U_disk³``, as its setpoint."""
         c = self._vector(ct_command, "ct_command", "")
         if self.rotor is not None:
-            return self._step_rotor(self.kappa_P * c * self._sample().mean_U3, c)
+            return self._step_rotor(self.kappa_P * c * self._sample().mean_U3)
         self.ct_command = c.copy()
         self.ct_applied = self.lag_a * self.ct_applied + (1.0 - self.lag_a) * c
         sample = self._sample()
         return self._advance(sample)
 
-    def _step_rotor(self, power_setpoint_W: np.ndarray, ct_command: np.ndarray) -> PlantMeasurement:
+    def _step_rotor(self, power_setpoint_W: np.ndarray) -> PlantMeasurement:
+        """A rotor turbine's step; its ``ct_command`` is the C'_T its limited setpoint stands
+        for (:meth:`RotorTurbines.ct_command`), the input of its response lag, in its range."""
         assert self.rotor is not None
         sample = self._sample()
-        self.ct_command = ct_command.copy()
+        self.ct_command = self.rotor.ct_command(power_setpoint_W, sample.U_disk_mps)
         power, self.ct_applied = self.rotor.step(power_setpoint_W, sample.U_disk_mps)
         return self._advance(sample, power)
 
@@ -221,8 +223,7 @@ class WindFarm:
     def step_power(self, power_setpoint_W: np.ndarray | float) -> PlantMeasurement:
         """One step with power setpoints P* (W) through the turbine-level controller."""
         if self.rotor is not None:
-            P = self._vector(power_setpoint_W, "power_setpoint_W", "W")
-            return self._step_rotor(P, self.ct_command_from_power(P))
+            return self._step_rotor(self._vector(power_setpoint_W, "power_setpoint_W", "W"))
         return self.step_ct(self.ct_command_from_power(power_setpoint_W))
 
     def measure(self) -> PlantMeasurement:

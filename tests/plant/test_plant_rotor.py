@@ -129,3 +129,15 @@ def test_snapshot_of_another_rotor_model_version_is_refused(make_plant):
     snap["rotor_model_version"] = np.array(-1)
     with pytest.raises(ValueError, match="rotor model version"):
         _farm(make_plant).restore(snap)
+
+
+@pytest.mark.xfail(strict=True, reason="issue 11: Heier's fit collapses above λ ≈ 10, where "
+                   "waked rotors held at their lowest speed run; a BEM table of the 5-MW blade "
+                   "is the fix (results/ablation/README.md)")
+def test_cp_table_keeps_the_nrel_5mw_plateau_where_waked_rotors_run():
+    """NREL's CCBlade table of the 5-MW rotor (ROSCO, Test_Cases/NREL-5MW/Cp_Ct_Cq.NREL5MW.txt,
+    β = 0) has C_P 0.43, 0.40, 0.37 at λ = 10, 11, 12; the 5-MW cuts in at 3 m/s at its lowest
+    speed 6.9 rpm, i.e. at λ ≈ 15, so its C_P must stay positive up to there."""
+    lam = np.array([10.0, 11.0, 12.0])
+    np.testing.assert_allclose(nrel5mw_cp(lam, np.zeros(3)), [0.43, 0.40, 0.37], atol=0.05)
+    assert nrel5mw_cp(np.array([15.0]), np.zeros(1))[0] > 0.0
