@@ -63,6 +63,7 @@ class AdmmAgent:
         self.admm_rho = (s_set.admm_rho0 if s_set.admm_rho0 > 0
                     else s_set.admm_rho_factor * curvature_rho(self.qp, np.array([self.beta])))
         self.admm_rho_m = mean_force_penalty(p, s_set)
+        self._price_gain = self.alpha**2 / self.admm_rho  # α²/ρ, the sharing step needs its sum
         self.qp.setup(self.alpha, self.beta, ct_filtered, ct_prev, self.admm_rho, self.admm_rho_m)
         M = self.M
         if warm and self._state is not None and self.settings.warm_start:
@@ -90,7 +91,7 @@ class AdmmAgent:
             step=self.step, iteration=-1, turbine=self.turbine, evaluated=False,
             power_W=np.full(M, np.nan), mean_force_N=np.full(M, np.nan),
             state_power_W=self.alpha * sP * UNIT_W, state_force_N=sm * UNIT_N,
-            gain_power_W=self.alpha * UNIT_W, price_gain=self.alpha**2 / self.admm_rho)
+            gain_power_W=self.alpha * UNIT_W, price_gain=self._price_gain)
 
     # -- one iteration ----------------------------------------------------------------------
     def iterate(self, broadcast: Broadcast) -> LocalIterate:
@@ -100,35 +101,37 @@ class AdmmAgent:
             raise ValueError(f"broadcast for step {b.step}, agent is at step {self.step}")
         if b.done:
             raise ValueError("iterate() got a 'done' broadcast; pass it to finish()")
-        M, s_set = self.M, self.settings
+        M = self.M
         if b.restart:
             self.secants.clear()
-        s = self.secants.mix(np.asarray(b.mix, dtype=float))
+        s = self.secants.mix(b.mix)
         sP, sm = s[:M], s[M:]
-        price = np.asarray(b.price, dtype=float)
-        m = np.asarray(b.mean_force_N, dtype=float) / UNIT_N
-        # aggregator's prox at s, evaluated locally from the broadcast (sharing closed form)
-        y = sP + self.alpha * price / self.admm_rho
-        c, x, m_i = self.qp.solve(2.0 * y - sP, 2.0 * m - sm)
-        r = np.concatenate([x - y, m_i - m])  # primal residual A x + B z
-        f = s_set.over_relaxation * r
+        m = b.mean_force_N * (1.0 / UNIT_N)
+        # aggregator's prox at s, evaluated locally from the broadcast (sharing closed form):
+        # y = s_P + (α/ρ) λ, so the scaled dual u_P = s_P − y is −(α/ρ) λ
+        u_P = -(self.alpha / self.admm_rho) * b.price
+        y = sP - u_P
+        ym = np.concatenate([y, m])  # the aggregator's point z
+        c, x, m_i = self.qp.solve(y + y - sP, m + m - sm)
+        r = np.concatenate([x, m_i]) - ym  # primal residual A x + B z
+        f = r if self.settings.over_relaxation == 1.0 else self.settings.over_relaxation * r
         T = s + f
         row, rhs = self.secants.push(T, f)
-        self._history[b.iteration] = (c, T, np.concatenate([y, m]))
-        u_P, u_m = sP - y, sm - m  # scaled duals
+        self._history[b.iteration] = (c, T, ym)
+        u_m = sm - m  # scaled duals
         admm_rho, admm_rho_m = self.admm_rho, self.admm_rho_m
-        GtrP = self.qp.G.T @ r[:M]
-        Gtu = self.qp.G.T @ u_P
+        Gt_rP, Gt_u = (self.qp.Gt @ np.stack([r[:M], u_P], axis=1)).T  # Gᵀ r_P, Gᵀ u_P
+        r_m = r[M:]
         return LocalIterate(
             step=self.step, iteration=b.iteration, turbine=self.turbine, evaluated=True,
-            power_W=self.alpha * x * UNIT_W, mean_force_N=m_i * UNIT_N,
-            state_power_W=self.alpha * T[:M] * UNIT_W, state_force_N=T[M:] * UNIT_N,
-            gain_power_W=self.alpha * UNIT_W, price_gain=self.alpha**2 / self.admm_rho,
+            power_W=(self.alpha * UNIT_W) * x, mean_force_N=m_i * UNIT_N,
+            state_power_W=(self.alpha * UNIT_W) * T[:M], state_force_N=T[M:] * UNIT_N,
+            gain_power_W=self.alpha * UNIT_W, price_gain=self._price_gain,
             gram_row=row, gram_rhs=rhs,
             residual_sq=float(r @ r),
-            dual_sq=float(admm_rho**2 * (GtrP @ GtrP) + admm_rho_m**2 * (r[M:] @ r[M:])),
-            x_sq=float(x @ x + m_i @ m_i), z_sq=float(y @ y + m @ m),
-            dual_var_sq=float(admm_rho**2 * (Gtu @ Gtu) + admm_rho_m**2 * (u_m @ u_m)),
+            dual_sq=float(admm_rho**2 * (Gt_rP @ Gt_rP) + admm_rho_m**2 * (r_m @ r_m)),
+            x_sq=float(x @ x + m_i @ m_i), z_sq=float(ym @ ym),
+            dual_var_sq=float(admm_rho**2 * (Gt_u @ Gt_u) + admm_rho_m**2 * (u_m @ u_m)),
             fixed_point_sq=float(f @ (self.secants.weight * f)))
 
     def _finish(self, b: Broadcast) -> None:

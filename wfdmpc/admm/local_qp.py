@@ -69,8 +69,16 @@ class LocalQP:
         a_pow, L = lag_matrices(params)
         self.a_pow = a_pow[1:]  # (M,) a^k, k = 1..M
         self.G = L[1:, :]  # (M, M) x = a_pow ĉ0 + G c
+        self.Gt = np.ascontiguousarray(self.G.T)
         self.E = _first_difference(m)
         self.EG = self.E @ self.G
+        # the step-independent pieces of the Hessians (a step only rescales them by β², ρ)
+        self.EGtEG = self.EG.T @ self.EG
+        self.EtE = self.E.T @ self.E
+        self.GtG = self.G.T @ self.G
+        Ginv = np.linalg.inv(self.G)
+        self._curv_dyn = Ginv.T @ self.EGtEG @ Ginv  # ĉ-unit curvature of the dynamic term
+        self._curv_r = Ginv.T @ self.EtE @ Ginv  # ... of the command-change term
         self.p_rated_MW = p_rated_MW(params)
         rows = [np.eye(m), -np.eye(m), self.E, -self.E]
         if self.p_rated_MW is not None:
@@ -89,10 +97,10 @@ class LocalQP:
 
     def hessian_x(self, beta_MN: float) -> np.ndarray:
         """Curvature (M, M) of the turbine's own cost as a function of x = ĉ(1..M)."""
-        w = self.weights
-        Ginv = np.linalg.inv(self.G)
-        H_c = 2.0 * (w.w_dynamic * beta_MN**2 * self.EG.T @ self.EG + w.r * self.E.T @ self.E)
-        return Ginv.T @ H_c @ Ginv + 2.0 * w.w_equalise * beta_MN**2 * np.eye(self.G.shape[0])
+        w, b2 = self.weights, beta_MN**2
+        H = 2.0 * (w.w_dynamic * b2 * self._curv_dyn + w.r * self._curv_r)
+        H[np.diag_indices_from(H)] += 2.0 * w.w_equalise * b2
+        return H
 
     def setup(self, power_gain_MW: float, thrust_gain_MN: float, ct_filtered: float,
               ct_prev: float, admm_rho: float, admm_rho_m: float) -> None:
@@ -108,13 +116,18 @@ class LocalQP:
         we = w.w_equalise
         # min_m w_e‖y − m‖² + ρ_m/2‖m − t‖² = κ_m‖y − t‖², minimiser (2 w_e y + ρ_m t)/(2 w_e + ρ_m)
         self.kappa_m = we * admm_rho_m / (2.0 * we + admm_rho_m) if we > 0 else 0.0
-        GtG = self.G.T @ self.G
-        H = 2.0 * (w.w_dynamic * beta**2 * self.EG.T @ self.EG + w.r * self.E.T @ self.E
+        GtG = self.GtG
+        H = 2.0 * (w.w_dynamic * beta**2 * self.EGtEG + w.r * self.EtE
                    + self.kappa_m * beta**2 * GtG) + admm_rho * GtG
         dyn_off = self.E @ g - e1 * ct_filtered
         self.h0 = (2.0 * w.w_dynamic * beta**2 * self.EG.T @ dyn_off
                    - 2.0 * w.r * self.E.T @ (e1 * ct_prev)
-                   + 2.0 * self.kappa_m * beta**2 * self.G.T @ g + admm_rho * self.G.T @ g)
+                   + (2.0 * self.kappa_m * beta**2 + admm_rho) * (self.Gt @ g))
+        # solve's linear term: h0 − Gᵀ(ρ t_P + 2 κ_m β t_m)
+        self._lin_m = 2.0 * self.kappa_m * beta
+        we = w.w_equalise
+        self._m_x = 2.0 * we * beta / (2.0 * we + admm_rho_m) if we > 0 else 0.0
+        self._m_t = admm_rho_m / (2.0 * we + admm_rho_m) if we > 0 else 1.0
         rate = np.full(m, p.dct_max)
         b = [np.full(m, p.ct_max), np.full(m, -p.ct_min), rate + e1 * ct_prev,
              rate - e1 * ct_prev]
@@ -153,8 +166,7 @@ class LocalQP:
         """
         if self.solver is None and self.daqp is None:
             raise RuntimeError("LocalQP.solve called before setup")
-        lin = self.h0 - self.G.T @ (self.admm_rho * target_x
-                                    + 2.0 * self.kappa_m * self.beta * target_m_MN)
+        lin = self.h0 - self.Gt @ (self.admm_rho * target_x + self._lin_m * target_m_MN)
         if self.daqp is not None:
             self.daqp.update(f=lin)
             c, _, exitflag, _ = self.daqp.solve()
@@ -170,20 +182,20 @@ class LocalQP:
                 raise LocalInfeasible(f"local QP status {status}")
             c = np.asarray(sol.x, dtype=float)
         x = self.g + self.G @ c
-        we = self.weights.w_equalise
-        if we > 0:
-            m_i = ((2.0 * we * self.beta * x + self.admm_rho_m * target_m_MN)
-                   / (2.0 * we + self.admm_rho_m))
-        else:
-            m_i = np.array(target_m_MN, dtype=float)
+        # m_i = (2 w_e β x + ρ_m t_m)/(2 w_e + ρ_m); the target itself when w_e = 0
+        m_i = self._m_x * x + self._m_t * target_m_MN
         return c, x, m_i
 
 
 def curvature_rho(qp: LocalQP, thrust_gains_MN: np.ndarray) -> float:
     """ρ from the local curvature: the geometric mean of the extreme eigenvalues of the
     turbines' own Hessian in ĉ units, averaged over the turbines (≥ 1e-9)."""
+    betas = np.asarray(thrust_gains_MN, dtype=float)
+    if betas.size == 1:  # an agent's own ρ (once per step): no de-duplication needed
+        ev = np.linalg.eigvalsh(qp.hessian_x(float(betas[0])))
+        return max(float(np.sqrt(max(ev[0], 1e-12) * ev[-1])), 1e-9)
     lo, hi = [], []
-    for beta in np.unique(np.round(np.asarray(thrust_gains_MN, dtype=float), 6)):
+    for beta in np.unique(np.round(betas, 6)):
         ev = np.linalg.eigvalsh(qp.hessian_x(float(beta)))
         lo.append(max(ev[0], 1e-12))
         hi.append(ev[-1])

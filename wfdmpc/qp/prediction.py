@@ -10,6 +10,7 @@ quantities have shape (N, M+1) for k = 0..M (column 0 is the present, fixed by t
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -21,14 +22,21 @@ def lag_matrices(params: QPParameters) -> tuple[np.ndarray, np.ndarray]:
     """The first-order C'_T lag in closed form: ĉ(k) = a^k ĉ(0) + Σ_j L[k, j] c(j).
 
     Returns ``a_pow`` of shape (M+1,) with a^k, and ``L`` of shape (M+1, M) with
-    L[k, j] = (1 − a) a^(k−1−j) for j < k and 0 otherwise (row 0 is zero).
+    L[k, j] = (1 − a) a^(k−1−j) for j < k and 0 otherwise (row 0 is zero). Read-only arrays,
+    built once per (a, M): every agent's step set-up needs them (the rated bound).
     """
-    a, m = params.lag_a, params.horizon
+    return _lag_matrices(params.lag_a, params.horizon)
+
+
+@functools.lru_cache(maxsize=64)
+def _lag_matrices(a: float, m: int) -> tuple[np.ndarray, np.ndarray]:
     k = np.arange(m + 1)
     a_pow = a**k
     lag = k[:, None] - 1 - np.arange(m)[None, :]  # k - 1 - j
     # 0 ** 0 = 1 handles tau = 0 (a = 0): the filter passes c(k-1) straight through.
     L = np.where(lag >= 0, (1.0 - a) * a ** np.maximum(lag, 0), 0.0)
+    a_pow.flags.writeable = False
+    L.flags.writeable = False
     return a_pow, L
 
 
