@@ -194,7 +194,8 @@ class PlantServer:
             bus.publish(keys.measurement(i), Measurement(
                 step=t, time_s=t0_s, turbine=i, power_W=float(r.power_W[i]),
                 thrust_N=float(r.thrust_N[i]), ct_applied=float(r.ct_applied[i]),
-                ct_command=float(r.ct_command[i]), U_disk_mps=float(r.U_disk_mps[i])))
+                ct_command=float(r.ct_command[i]), U_disk_mps=float(r.U_disk_mps[i]),
+                ct_held=float(self.ct_cmd[i])))
         t_pub = time.monotonic()
         # real time: a deadline per step; simulation: wait for the step's end (ADMM done, or
         # the aggregator gone), then at most step_timeout_s for the setpoints it announced
@@ -208,7 +209,10 @@ class PlantServer:
             # until then every agent that is alive
             owed = self.agents_alive if self.decided is None else self.decided & self.agents_alive
             waiting = owed - set(self.fresh)
-            if not waiting:
+            # simulation: the step ends once the aggregator has named its live set (the
+            # setpoints may all be in first: their publishers race the aggregator's message)
+            known = d.real_time or self.decided is not None or self.aggregator_gone
+            if not waiting and known:
                 break
             now = time.monotonic()
             if now >= deadline:

@@ -54,7 +54,9 @@ class TurbineAgent:
                                               U0=max(m.U_disk_mps, 0.5), ct0=m.ct_applied)
             # the paper's protocol: continue from the common warm-up's filter state
             restore_estimator(self.ctx.scenario, self.turbine, self.estimator)
-            self.ct_prev = float(m.ct_command)
+        # the rate limit's base is the command the plant holds: the agent's own last command
+        # when its setpoint was applied, the older one when it was not (dropped mid-step)
+        self.ct_prev = float(m.ct_held)
         est = self.estimator.step(m.ct_command, **readings_for(
             self.estimator_settings, m.power_W, m.thrust_N, m.ct_applied, m.U_disk_mps))
         self.estimates_rejected += int(est.rejected)

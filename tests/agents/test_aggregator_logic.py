@@ -49,7 +49,7 @@ class Harness:
             m = Measurement(step=step, time_s=float(step), turbine=i,
                             power_W=float(2e6 + 1e5 * i), thrust_N=float(3e5 + 1e4 * i),
                             ct_applied=float(ct[i]), ct_command=float(ct[i]),
-                            U_disk_mps=float(U[i]))
+                            U_disk_mps=float(U[i]), ct_held=float(ct[i]))
             self.agg.on_message(m)
             if i not in alive:
                 continue

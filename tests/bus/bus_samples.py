@@ -20,7 +20,7 @@ def sample_messages() -> dict[schema.Kind, schema.Message]:
     return {
         schema.Kind.MEASUREMENT: schema.Measurement(
             step=12, time_s=12.0, turbine=3, power_W=4.1e6, thrust_N=5.3e5, ct_applied=1.7,
-            ct_command=1.9, U_disk_mps=8.6),
+            ct_command=1.9, U_disk_mps=8.6, ct_held=1.85),
         schema.Kind.SETPOINT: schema.Setpoint(
             step=12, time_s=12.0, turbine=0, power_setpoint_W=3.3e6, ct_command=1.25),
         schema.Kind.REFERENCE: schema.Reference(

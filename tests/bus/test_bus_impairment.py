@@ -30,7 +30,8 @@ SIGMAS = 5.0  # binomial bounds: a correct implementation fails about once in 1.
 
 def _measurement(step: int, turbine: int) -> Measurement:
     return Measurement(step=step, time_s=float(step), turbine=turbine, power_W=1e6 + step,
-                       thrust_N=2e5, ct_applied=1.5, ct_command=1.5, U_disk_mps=8.0)
+                       thrust_N=2e5, ct_applied=1.5, ct_command=1.5, U_disk_mps=8.0,
+                       ct_held=1.5)
 
 
 @pytest.fixture

@@ -110,7 +110,7 @@ def _forged(keys: FarmKeys, n: int, m: int, step: int) -> list[tuple[str, object
             ct=z, extras=np.zeros(0))))
         out.append((keys.measurement(i), Measurement(
             step=step, time_s=MARK_T_S, turbine=i, power_W=0.0, thrust_N=0.0,
-            ct_applied=0.1, ct_command=0.1, U_disk_mps=1.0)))
+            ct_applied=0.1, ct_command=0.1, U_disk_mps=1.0, ct_held=0.1)))
     out += [(keys.admm_broadcast(), AdmmBroadcast(
         step=step, iteration=0, time_s=MARK_T_S, done=True, restart=False, select_iteration=0,
         price=z, mean_force_N=z, mix=np.zeros(0))),

@@ -22,7 +22,7 @@ from typing import ClassVar, Literal
 
 import numpy as np
 
-SCHEMA_VERSION = 2  # 2: Reference carries p_ref_now_W
+SCHEMA_VERSION = 2  # 2: Reference carries p_ref_now_W, Measurement ct_held
 
 # ---- bounds shared by several fields (one place each) ------------------------------------------
 TIME_BOUND_S = 1e9  # |time_s| ≤ 1e9 s (~31 years); negative allowed for spin-up clocks
@@ -66,7 +66,12 @@ class Command(enum.IntEnum):
 # ---- message types (immutable; arrays are read-only float64 views after decoding) -------------
 @dataclass(frozen=True, eq=False)
 class Measurement:
-    """Plant → agent i: what turbine i measured at the end of step ``step``."""
+    """Plant → agent i: what turbine i measured at the end of step ``step``.
+
+    ``ct_command`` is the C'_T the turbine is commanded now (its converter's reading of the power
+    setpoint, the filter's input); ``ct_held`` is the last command the plant admitted for it,
+    the base of the rate limit the plant checks the next setpoint against (an agent whose
+    setpoint was not applied — dropped mid-step, clamped — resynchronises on it)."""
 
     KIND: ClassVar[Kind] = Kind.MEASUREMENT
     step: int
@@ -77,6 +82,7 @@ class Measurement:
     ct_applied: float
     ct_command: float
     U_disk_mps: float
+    ct_held: float
 
 
 @dataclass(frozen=True, eq=False)
@@ -297,6 +303,7 @@ SPECS: dict[Kind, KindSpec] = {
         ScalarSpec("ct_applied", *_CT),
         ScalarSpec("ct_command", *_CT),
         ScalarSpec("U_disk_mps", 0.0, WIND_MAX_MS, "m/s"),
+        ScalarSpec("ct_held", *_CT),
     )),
     Kind.SETPOINT: KindSpec(Setpoint, "required", False, (
         ScalarSpec("power_setpoint_W", 0.0, POWER_MAX_W, "W"),
