@@ -36,7 +36,8 @@ class AdmmConfig(Section):
         0.0, doc="power-coupling penalty ρ in (ĉ units)⁻²; 0: from each turbine's local "
         "curvature (wfdmpc.admm.local_qp.curvature_rho) times admm_rho_factor", ge=0.0, le=1e12)
     admm_rho_factor: float = field(0.2, doc="multiplier on the curvature-based ρ when admm_rho0 "
-                                   "is 0 (0.2: fewest iterations on real runs, see module doc)", gt=0.0, le=1e6)
+                                   "is 0 (0.2: fewest iterations on real runs, see module doc)",
+                                   gt=0.0, le=1e6)
     admm_rho_m_factor: float = field(1.0, doc="mean-force penalty ρ_m as a multiple of 2 w_e "
                                      "(unused at w_e = 0)", gt=0.0, le=1e6)
     over_relaxation: float = field(1.0, doc="relaxation α of the Douglas–Rachford/ADMM step",
