@@ -150,6 +150,7 @@ class HostedAgent:
                           turbine=self.turbine,
                           steps=a.steps_done, admm_local_solves=a.iterations,
                           estimates_rejected=a.estimates_rejected, state_errors=self.errors,
+                          filter_restarts=a.filter_restarts,
                           wall_clock_end=time.time(), **extra)
 
 

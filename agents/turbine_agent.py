@@ -45,15 +45,25 @@ class TurbineAgent:
         self.steps_done = 0
         self.iterations = 0
         self.estimates_rejected = 0
+        self.last_measured_step: int | None = None
+        self.filter_restarts = 0  # filters started again from a reading after missed steps
 
     def on_measurement(self, m: Measurement) -> list[tuple[str, object]]:
         """Filter the new readings and open the step's ADMM; returns messages to publish."""
         keys, p = self.ctx.keys, self.params
-        if self.estimator is None:
+        missed = self.last_measured_step is not None and m.step > self.last_measured_step + 1
+        if self.estimator is None or missed:
+            # a filter that slept through steps (a frozen or stalled agent) or that starts in
+            # the middle of a run (a restarted one) starts again from this reading: its old
+            # state, or the run start's snapshot, is far from the flow now (in the soak, such
+            # agents planned from stale speeds and were excluded as liars)
             self.estimator = TurbineEstimator(p, self.estimator_settings,
                                               U0=max(m.U_disk_mps, 0.5), ct0=m.ct_applied)
-            # the paper's protocol: continue from the common warm-up's filter state
-            restore_estimator(self.ctx.scenario, self.turbine, self.estimator)
+            if m.step == 0:  # the paper's protocol: continue from the common warm-up's filter
+                restore_estimator(self.ctx.scenario, self.turbine, self.estimator)
+            else:
+                self.filter_restarts += 1
+        self.last_measured_step = m.step
         # the rate limit's base is the command the plant holds: the agent's own last command
         # when its setpoint was applied, the older one when it was not (dropped mid-step)
         self.ct_prev = float(m.ct_held)
