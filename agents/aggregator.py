@@ -16,7 +16,14 @@ measurement cannot produce is dropped and counted, and an agent that keeps lying
 like a dropped one, for good (:mod:`agents.plausibility`); malformed extras are dropped and
 counted; control messages pass :mod:`wfdmpc.bus.control_guard`. A verified step whose
 distributed answer is farther than ``VERIFY_GAP_CT`` from the centralized one is counted
-(``verify_gap_steps``) and reported with the agent whose commands were farthest off.
+(``verify_gap_steps``, with the turbine whose commands were farthest off — no evidence of who
+lied: a lie on the consensus moves every honest agent). A converged gap step is then audited
+(:mod:`agents.audit`): every live agent's part of it is replayed with the agents' own code from
+what that agent published and what was broadcast, and an agent whose reports the replay
+contradicts is excluded for good ("failed the audit"), counted (``audited_steps``,
+``excluded_by_audit``) and logged. A step cut by a cap is counted only (the cut explains its
+gap). The audit's material — each finished step's consumed iterates, StepData and broadcasts —
+is kept until the step's verification is in, for at most ``AUDIT_KEEP_STEPS`` steps.
 """
 
 from __future__ import annotations
@@ -31,7 +38,8 @@ from pathlib import Path
 
 import numpy as np
 
-from agents.plausibility import LiarBook, PowerEnvelope
+from agents.audit import AgentTrace, AuditResult, StepTrace, audit_step
+from agents.plausibility import AUDIT_REASON, LIES_REASON, LiarBook, PowerEnvelope
 from agents.verifier import Verifier, VerifyResult, VerifyTask
 from wfdmpc.admm.coordinator import AdmmCoordinator
 from wfdmpc.admm.messages import Broadcast, LocalIterate
@@ -72,6 +80,10 @@ from wfdmpc.qp.instance import SolveStatus
 
 POLL_S = 0.02
 VERIFY_GAP_CT = 1e-2  # a verified step farther than this (C'_T) from the centralized answer
+# finished steps whose iterates are kept for an audit until their verification is in: the
+# verifier answers within a step or two; beyond this the oldest is dropped (and its gap, if any,
+# counted as unaudited)
+AUDIT_KEEP_STEPS = 4
 
 
 @dataclass
@@ -90,6 +102,11 @@ class StepState:
     # agents whose answers to the abandoned run may still be in flight: their evaluated
     # iterates are ignored until their new start-of-step iterate (sent after, same key) is in
     stale: set[int] = field(default_factory=set)
+    # for the audit: the step's broadcasts in order (not the 'done' one) and, per iteration,
+    # the live agents' iterates exactly as the coordinator consumed them
+    broadcasts: list[Broadcast] = field(default_factory=list)
+    consumed: dict[int, dict[int, tuple[LocalIterate, np.ndarray | None]]] = field(
+        default_factory=dict)
 
 
 # In simulation a step iterates to the tolerance: the wall-time cap is set beyond any step
@@ -173,6 +190,13 @@ class Aggregator:
         self.messages_dropped: Counter[str] = Counter()  # reason -> count
         self.verify_gap_steps: list[dict] = []
         self.clock = IterationClock()
+        # the audit of gap steps (agents.audit): the agents' own settings, the kept steps
+        self.audit_gap_ct = VERIFY_GAP_CT  # converged steps beyond this gap are audited
+        self.agent_settings = AdmmSettings.of(self.d.admm)
+        self.traces: dict[int, StepTrace] = {}
+        self.audited_steps: list[dict] = []
+        self.excluded_by_audit: list[dict] = []
+        self.gap_steps_unaudited = 0
 
     # -- arrivals -----------------------------------------------------------------------
     def _state(self, step: int) -> StepState | None:
@@ -226,7 +250,7 @@ class Aggregator:
         # like an agent that fell silent: out of this step at once (no wait for a timeout);
         # back at its next start-of-step iterate, unless it has now lied LIE_LIMIT times
         banned = self.liars.lied(i)
-        self._drop(i, "implausible iterates" if banned else "implausible iterate",
+        self._drop(i, LIES_REASON if banned else "implausible iterate",
                    time.monotonic())
         return False
 
@@ -277,6 +301,8 @@ class Aggregator:
                       mix=np.zeros(0), restart=True, done=False, select_iteration=RESTART_STEP)
         self.publish(self.ctx.keys.admm_broadcast(), broadcast_to_bus(b, self._time_s(s)))
         st.iterates.clear()
+        st.broadcasts.clear()
+        st.consumed.clear()
         st.stale = set(self.active_live)
         st.first_seen_s = now
         st.reopened += 1
@@ -324,6 +350,7 @@ class Aggregator:
         self.coordinator.begin_step(s, p_ref, live)
         self.active, self.active_live = s, live
         self.step_t0 = now
+        st.consumed[-1] = {i: first[i] for i in live}
         b = self.coordinator.update({i: first[i][0] for i in live})
         self._send(b, now)
         return True
@@ -345,6 +372,7 @@ class Aggregator:
                     self._drop(i, f"silent at iteration {self.waiting_iteration}", now)
                 return True
             return False
+        st.consumed[self.waiting_iteration] = {i: got[i] for i in self.active_live}
         b = self.coordinator.update({i: got[i][0] for i in self.active_live})
         self._send(b, now)
         return True
@@ -352,6 +380,8 @@ class Aggregator:
     def _send(self, b, now: float) -> None:
         time_s = self._time_s(self._running_step())
         self.publish(self.ctx.keys.admm_broadcast(), broadcast_to_bus(b, time_s))
+        if not b.done:
+            self.steps[self._running_step()].broadcasts.append(b)
         self.clock.on_broadcast(b.step, b.iteration, time.monotonic())
         if b.done:
             self._finish(b, now, published=True)
@@ -398,6 +428,7 @@ class Aggregator:
                 ct_prev=np.array([d.ct_prev for d in sd]),
                 p_ref_W=np.asarray(st.p_ref_live_W, dtype=float),
                 ct_dist=np.array([chosen[i][1] for i in live]), info=record))
+            self._keep_trace(s, live, st)
         else:
             record.update(verified=False)
             self.records.append(record)
@@ -405,6 +436,49 @@ class Aggregator:
         self.last_done_step = s
         for old in [k for k in self.steps if k <= s]:
             del self.steps[old]
+
+    def _keep_trace(self, s: int, live: list[int], st: StepState) -> None:
+        """Keep what an audit of step ``s`` needs until its verification is in (bounded)."""
+        first = st.consumed.get(-1, {})
+        agents = {i: AgentTrace(
+            turbine=i, U_mps=float(st.step_data[i].U_mps),
+            ct_filtered=float(st.step_data[i].ct_filtered),
+            ct_prev=float(st.step_data[i].ct_prev), start=first[i][0],
+            iterates={k: got[i] for k, got in st.consumed.items() if k >= 0 and i in got})
+            for i in live if i in first}
+        self.traces[s] = StepTrace(step=s, live=tuple(live), agents=agents,
+                                   broadcasts=tuple(st.broadcasts))
+        while len(self.traces) > AUDIT_KEEP_STEPS:
+            del self.traces[min(self.traces)]
+
+    def _audit(self, trace: StepTrace) -> dict:
+        """Replay the gap step's agents; exclude every agent the replay contradicts."""
+        t0 = time.perf_counter()
+        res: AuditResult = audit_step(self.params, self.agent_settings, self.n, trace)
+        wall_s = time.perf_counter() - t0
+        out = {"step": trace.step, "replayed_agents": len(res.passed) + len(res.failed),
+               "local_solves": res.local_solves, "replay_ms": 1e3 * wall_s,
+               "max_honest_deviation": res.max_honest_deviation,
+               "max_honest_field": res.max_honest_field,
+               "failed": sorted(res.failed), "unaudited": {str(i): why for i, why
+                                                           in res.unaudited.items()}}
+        self.audited_steps.append(out)
+        self.log(f"step {trace.step}: audit replayed {out['replayed_agents']} agents "
+                 f"({res.local_solves} local solves, {out['replay_ms']:.1f} ms); "
+                 f"failed: {[i + 1 for i in sorted(res.failed)] or 'none'} (WT numbers)")
+        for i, f in sorted(res.failed.items()):
+            if not self.liars.exclude(i, AUDIT_REASON):
+                continue  # excluded already (an earlier audit, or its implausible powers)
+            self.excluded_by_audit.append({
+                "turbine": i, "step": trace.step, "iteration": f.iteration, "field": f.field,
+                "deviation": f.deviation, "reported": f.reported, "replayed": f.replayed})
+            self.log(f"step {trace.step}: WT{i + 1}'s agent {AUDIT_REASON}: its {f.field} of "
+                     f"iteration {f.iteration} is {f.reported:.6g}, its replay "
+                     f"{f.replayed:.6g} (deviation {f.deviation:.3g}); excluded for good")
+            self._drop(i, AUDIT_REASON, time.monotonic())
+        for i, why in sorted(res.unaudited.items()):
+            self.log(f"step {trace.step}: WT{i + 1}'s agent not audited: {why}")
+        return out
 
     def on_verified(self, r: VerifyResult) -> Verification:
         rec = {**r.info, "verified": True, "max_ct_gap": r.max_ct_gap,
@@ -416,6 +490,17 @@ class Aggregator:
         if rec["verify_gap"]:
             self.verify_gap_steps.append({"step": r.step, "max_ct_gap": r.max_ct_gap,
                                           "farthest_turbine": r.farthest_turbine})
+        trace = self.traces.pop(r.step, None)
+        if np.isfinite(r.max_ct_gap) and r.max_ct_gap > self.audit_gap_ct:
+            if rec["status"] != SolveStatus.OPTIMAL.value:
+                rec["audit"] = "not audited: the step was cut, the cut explains its gap"
+            elif trace is None:
+                rec["audit"] = "not audited: its iterates were no longer kept"
+                self.gap_steps_unaudited += 1
+            else:
+                audit = self._audit(trace)
+                rec["audit"] = {k: audit[k] for k in ("failed", "local_solves", "replay_ms",
+                                                      "max_honest_deviation")}
         return Verification(
             step=r.step, iteration=int(rec["iterations"]), time_s=0.0,
             converged=rec["status"] == SolveStatus.OPTIMAL.value,
@@ -522,7 +607,10 @@ def run_aggregator(ctx: RoleContext) -> int:
                               messages_dropped=sum(agg.messages_dropped.values()),
                               messages_dropped_by_reason=dict(agg.messages_dropped),
                               excluded_liars=sorted(agg.liars.excluded),
-                              verify_gap_steps=agg.verify_gap_steps, **guard.report())
+                              verify_gap_steps=agg.verify_gap_steps,
+                              audited_steps=agg.audited_steps,
+                              excluded_by_audit=agg.excluded_by_audit,
+                              gap_steps_unaudited=agg.gap_steps_unaudited, **guard.report())
     finally:
         if verifier is not None:
             verifier.close(drain_s=0.0)

@@ -14,7 +14,9 @@ relative tolerance there dropped honest agents); ``rel`` covers the power sensor
 margin, ``abs`` the solver's tolerance. Each lie takes the agent out of the step at once, as if it
 had left (the step re-opens over the others); with :data:`LIE_LIMIT` lies it is excluded for the
 rest of the run (its turbine holds its last setpoint); an agent that lies once in a while still
-cannot move the farm, since every lie is dropped.
+cannot move the farm, since every lie is dropped. A lie this envelope cannot see (on the
+consensus: the agent's states, its residual scalars) shows as a verification gap, and the
+aggregator's audit (:mod:`agents.audit`) names and excludes its author.
 """
 
 from __future__ import annotations
@@ -28,6 +30,8 @@ REL_TOLERANCE = 0.1
 SPEED_TOLERANCE_MPS = 0.5
 ABS_TOLERANCE_W = 1e4
 LIE_LIMIT = 3
+LIES_REASON = "implausible iterates"  # excluded after LIE_LIMIT implausible iterates
+AUDIT_REASON = "failed the audit"  # its reports are not what its own replay gives
 
 
 @dataclass(frozen=True)
@@ -59,15 +63,25 @@ class PowerEnvelope:
 
 @dataclass
 class LiarBook:
-    """Implausible iterates per turbine; who has reached :data:`LIE_LIMIT` is excluded."""
+    """Implausible iterates per turbine; who has reached :data:`LIE_LIMIT` is excluded, and so
+    is at once an agent whose reports the aggregator's audit contradicts (:mod:`agents.audit`).
+    ``reasons``: why each excluded turbine is (:data:`LIES_REASON` or :data:`AUDIT_REASON`)."""
 
     lies: Counter[int] = field(default_factory=Counter)
     excluded: set[int] = field(default_factory=set)
+    reasons: dict[int, str] = field(default_factory=dict)
 
     def lied(self, turbine: int) -> bool:
         """Count one dropped iterate; True when this one makes ``turbine`` excluded."""
         self.lies[turbine] += 1
-        if self.lies[turbine] >= LIE_LIMIT and turbine not in self.excluded:
-            self.excluded.add(turbine)
-            return True
+        if self.lies[turbine] >= LIE_LIMIT:
+            return self.exclude(turbine, LIES_REASON)
         return False
+
+    def exclude(self, turbine: int, reason: str) -> bool:
+        """Exclude ``turbine`` for good; True if it was not excluded before."""
+        if turbine in self.excluded:
+            return False
+        self.excluded.add(turbine)
+        self.reasons[turbine] = reason
+        return True

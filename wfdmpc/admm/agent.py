@@ -158,3 +158,18 @@ class AdmmAgent:
         if iteration not in self._history:
             raise ValueError(f"no local iterate {iteration} in step {self.step}")
         return self._history[iteration][0].copy()
+
+    def restart_from(self, state_power_W: np.ndarray, state_force_N: np.ndarray) -> None:
+        """Take a reported start-of-step state in place of this step's own (call after
+        ``begin_step``): α_i s_P,i (W) and s_m,i (N), shape (M,) each, as a start-of-step
+        ``LocalIterate`` carries them. The aggregator's audit (``agents.audit``) replays an agent
+        from what it announced. Needs α_i > 0 (U > 0): at α_i = 0 s_P,i is not in the report."""
+        if not self.alpha > 0:
+            raise ValueError(f"alpha = {self.alpha!r}: a state reported at U = 0 carries no s_P")
+        state = np.concatenate([np.asarray(state_power_W, dtype=float) / (self.alpha * UNIT_W),
+                                np.asarray(state_force_N, dtype=float) / UNIT_N])
+        if state.shape != (2 * self.M,):
+            raise ValueError(f"state has {state.size} values, expected 2·M = {2 * self.M}")
+        self.secants.reset(state)
+        self._history = {}
+        self._commands = None
