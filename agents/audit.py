@@ -101,22 +101,25 @@ class AuditResult:
     local_solves: int
 
 
-def _deviation(reported: np.ndarray, replayed: np.ndarray, scale: float | np.ndarray
-               ) -> tuple[float, float, float]:
-    """(largest relative deviation, that entry as reported, as replayed); a size mismatch or a
-    non-finite entry counts as infinite."""
-    a = np.atleast_1d(np.asarray(reported, dtype=float))
-    b = np.atleast_1d(np.asarray(replayed, dtype=float))
-    if a.shape != b.shape:
-        return math.inf, float(a.size), float(b.size)
-    if a.size == 0:
-        return 0.0, 0.0, 0.0
-    if not (np.all(np.isfinite(a)) and np.all(np.isfinite(b))):
-        j = int(np.argmin(np.isfinite(a) & np.isfinite(b)))
-        return math.inf, float(a[j]), float(b[j])
-    dev = np.abs(a - b) / np.maximum(np.maximum(np.abs(a), np.abs(b)), scale)
-    j = int(np.argmax(dev))
-    return float(dev[j]), float(a[j]), float(b[j])
+def _array_deviation(reported: np.ndarray, replayed: np.ndarray, floor: float | np.ndarray
+                     ) -> tuple[float, int]:
+    """(largest relative deviation, its index): |a − b| / max(|a|, |b|, floor) entry by entry;
+    a size mismatch or a non-finite entry counts as infinite."""
+    if reported.shape != replayed.shape:
+        return math.inf, 0
+    if reported.size == 0:
+        return 0.0, 0
+    dev = np.abs(reported - replayed) / np.maximum(
+        np.maximum(np.abs(reported), np.abs(replayed)), floor)
+    j = int(np.argmax(dev))  # a NaN (from inf or NaN entries) is the maximum
+    d = float(dev[j])
+    return (d if d == d else math.inf), j
+
+
+def _scalar_deviation(reported: float, replayed: float, floor: float) -> float:
+    if not (math.isfinite(reported) and math.isfinite(replayed)):
+        return math.inf
+    return abs(reported - replayed) / max(abs(reported), abs(replayed), floor)
 
 
 def _norm(squared: float) -> float:
@@ -124,7 +127,7 @@ def _norm(squared: float) -> float:
     return math.sqrt(squared) if squared >= 0 else math.inf
 
 
-def _scales(agent: AdmmAgent, replayed: LocalIterate, secant_norms: np.ndarray
+def _floors(agent: AdmmAgent, replayed: LocalIterate, secant_norms: np.ndarray
             ) -> dict[str, float | np.ndarray]:
     """Each field's floor (its own units): what a rounding-sized error is measured against.
     ``secant_norms``: ‖ΔF_j‖_ρ of the differences the Gram row refers to (oldest first)."""
@@ -136,8 +139,6 @@ def _scales(agent: AdmmAgent, replayed: LocalIterate, secant_norms: np.ndarray
     x_rho = math.sqrt(rho) * x_norm
     f_norm = math.sqrt(max(replayed.fixed_point_sq, 0.0))
     d_new = secant_norms[-1] if secant_norms.size else 0.0
-    gram_row = x_rho * (secant_norms + d_new) + 1e-300
-    gram_rhs = x_rho * (secant_norms + f_norm) + 1e-300
     return {
         "ct": 1.0,
         "power_W": agent.alpha * UNIT_W, "state_power_W": agent.alpha * UNIT_W,
@@ -145,7 +146,8 @@ def _scales(agent: AdmmAgent, replayed: LocalIterate, secant_norms: np.ndarray
         "residual_sq": x_norm, "x_sq": x_norm, "z_sq": x_norm,
         "dual_sq": rho * x_norm, "dual_var_sq": rho * x_norm,
         "fixed_point_sq": math.sqrt(rho) * x_norm,
-        "gram_row": gram_row, "gram_rhs": gram_rhs,
+        "gram_row": x_rho * (secant_norms + d_new) + 1e-300,
+        "gram_rhs": x_rho * (secant_norms + f_norm) + 1e-300,
         "gain_power_W": agent.alpha * UNIT_W, "price_gain": abs(replayed.price_gain) or 1.0,
     }
 
@@ -153,27 +155,33 @@ def _scales(agent: AdmmAgent, replayed: LocalIterate, secant_norms: np.ndarray
 def _compare(agent: AdmmAgent, iteration: int, reported: LocalIterate, replayed: LocalIterate,
              ct_reported: np.ndarray | None, ct_replayed: np.ndarray | None,
              secant_norms: np.ndarray) -> tuple[float, str, Finding | None]:
-    """Largest deviation of one iterate and its field, and a Finding if it exceeds the
-    tolerance."""
-    scale = _scales(agent, replayed, secant_norms)
-    pairs: list[tuple[str, object, object]] = [
-        (f, getattr(reported, f), getattr(replayed, f)) for f in GAIN_FIELDS]
+    """Largest deviation of one iterate and its field, and a Finding for the worst entry if
+    it exceeds the tolerance."""
+    floor = _floors(agent, replayed, secant_norms)
+    # (deviation, field, reported entry, replayed entry) of every field
+    devs: list[tuple[float, str, float, float]] = []
+    scalars = [(f, float(getattr(reported, f)), float(getattr(replayed, f)))
+               for f in GAIN_FIELDS]
     if replayed.evaluated:
-        pairs += [(f, getattr(reported, f), getattr(replayed, f)) for f in ARRAY_FIELDS]
-        pairs += [(f, getattr(reported, f), getattr(replayed, f)) for f in GRAM_FIELDS]
         # squared norms are compared as norms: their rounding is relative to the norm
-        pairs += [(f, _norm(getattr(reported, f)), _norm(getattr(replayed, f)))
-                  for f in NORM_FIELDS]
-        pairs.append(("ct", np.full(agent.M, np.nan) if ct_reported is None else ct_reported,
-                      ct_replayed))
-    worst, worst_field = 0.0, ""
-    for name, a, b in pairs:
-        dev, va, vb = _deviation(np.asarray(a), np.asarray(b), scale[name])
-        if dev > REL_TOLERANCE:
-            return dev, name, Finding(agent.turbine, iteration, name, dev, va, vb)
-        if dev > worst:
-            worst, worst_field = dev, name
-    return worst, worst_field, None
+        scalars += [(f, _norm(getattr(reported, f)), _norm(getattr(replayed, f)))
+                    for f in NORM_FIELDS]
+        arrays = [(f, getattr(reported, f), getattr(replayed, f))
+                  for f in (*ARRAY_FIELDS, *GRAM_FIELDS)]
+        arrays.append(("ct", np.full(agent.M, np.nan) if ct_reported is None else ct_reported,
+                       ct_replayed))
+        for name, a, b in arrays:
+            va, vb = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+            d, j = _array_deviation(va, vb, floor[name])
+            same = va.shape == vb.shape and va.size > 0
+            devs.append((d, name, float(va.flat[j]) if same else float(va.size),
+                         float(vb.flat[j]) if same else float(vb.size)))
+    for name, a_s, b_s in scalars:
+        devs.append((_scalar_deviation(a_s, b_s, float(floor[name])), name, a_s, b_s))
+    dev, name, va_j, vb_j = max(devs, key=lambda t: t[0])
+    if dev > REL_TOLERANCE:
+        return dev, name, Finding(agent.turbine, iteration, name, dev, va_j, vb_j)
+    return dev, name, None
 
 
 def replay_agent(params: QPParameters, settings: AdmmSettings, n_turbines: int,

@@ -19,7 +19,13 @@ agent certificate. Three runs of wfsim-9turb, every role a real process:
   agent logic â€” agent 4 claims 5 MW more than its solve in every iterate, agent 6 sends power
   setpoints of 0 and 1 GW; an ``operator`` aborts the run at step ABORT_AT. Expected: agent 4's
   iterates dropped and counted, agent 4 excluded; agent 6's setpoints clamped and counted, no
-  applied C'_T step beyond the limit; the run says it was aborted.
+  applied C'_T step beyond the limit; the run says it was aborted;
+* **secure, agent 4 lies on the consensus** (:class:`ConsensusLiar`, its own fixture): its
+  process is killed at t = 0 and replaced by the attacker's, real agent logic whose
+  ``state_power_W`` is STATE_LIE_W more than its own in every evaluated iterate; the power it
+  claims is its own, so the plausibility envelope lets every iterate through. Expected: a
+  converged step verifies with a gap, the aggregator's audit replays the step's agents, finds
+  agent 4 and excludes it, nobody else; every step from its exclusion on verifies within 1e-3.
 """
 
 from __future__ import annotations
@@ -73,6 +79,8 @@ MARK_T_S = 12345.0  # time_s of every forged message (real ones carry step * h â
 MALFORMED = (b"", b"WFDM", b"\x00" * 40)
 ROUND_S = 0.1  # the attacker attacks once per ROUND_S for the whole run
 LIE_W = 5e6
+STATE_LIE_W = 1e6  # the consensus liar's extra state_power_W (its power_W stays its own)
+STEPS_C = 8
 METRICS = ("rms_tracking_error_W", "dF_N", "eF_N", "del_m4_N", "del_m10_N",
            "farm_power_mean_W")
 
@@ -335,6 +343,25 @@ class CompromisedAgents:
             t.join(timeout=10)
 
 
+class ConsensusLiar(CompromisedAgents):
+    """Agent LIAR replaced by the attacker's (real agent logic), its ``state_power_W`` (what
+    the aggregator's sums are made of) inflated by STATE_LIE_W in every evaluated iterate."""
+
+    def on_start(self, launcher: Endpoint) -> None:
+        t = threading.Thread(target=self._agent, args=(launcher, LIAR), daemon=True)
+        self.threads.append(t)
+        t.start()
+
+    def _tamper(self, msg: object) -> object:
+        if isinstance(msg, AdmmIterate) and msg.extras.size and msg.extras[0] == 1.0:
+            self.sent["lying iterate"] += 1
+            M = self.sc.control.horizon
+            extras = np.array(msg.extras)
+            extras[-2 * M:-M] += STATE_LIE_W  # state_power_W in the wire's layout
+            return dataclasses.replace(msg, extras=extras)
+        return msg
+
+
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
     base = tmp_path_factory.mktemp("secure")
@@ -502,3 +529,56 @@ def test_an_operator_abort_stops_the_farm_and_the_run_says_so(runs) -> None:
     assert attacked["status"] == "aborted"
     assert "STOP on control" in attacked["aborted"]
     assert ABORT_AT <= attacked["steps"] <= ABORT_AT + 2 < STEPS_B  # one step of reaction
+
+
+@pytest.fixture(scope="module")
+def consensus_lie(tmp_path_factory):
+    base = tmp_path_factory.mktemp("consensus")
+    old = os.environ.get("WFDMPC_CACHE")
+    os.environ["WFDMPC_CACHE"] = str(shared_cache(tmp_path_factory))
+    try:
+        sc = _scenario(STEPS_C, uncapped=True)
+        plan = secure_bus_plan(base / "certs", FARM, sc.plant.turbines.count)
+        liar = ConsensusLiar(base / "certs", plan.connect, sc)
+        try:
+            run = run_distributed(sc, base / "run", progress=False, farm=FARM, bus_plan=plan,
+                                  on_start=liar.on_start, faults=[Fault(0.0, "kill", LIAR)])
+        finally:
+            liar.finish()
+    finally:
+        if old is None:
+            os.environ.pop("WFDMPC_CACHE", None)
+        else:
+            os.environ["WFDMPC_CACHE"] = old
+    return run, liar, base / "run"
+
+
+def test_a_consensus_liar_fails_the_audit_and_only_it_is_excluded(consensus_lie) -> None:
+    run, liar, run_dir = consensus_lie
+    assert not liar.errors, liar.errors
+    assert liar.sent["lying iterate"] >= 3
+    assert run["status"] == "complete" and run["steps"] == STEPS_C
+    agg = _roles(run_dir)["aggregator"]
+    # the envelope saw nothing: the claimed powers were the agent's own
+    assert agg["messages_dropped_by_reason"].get("implausible iterate power", 0) == 0
+    assert run["verify_gap_steps"] >= 1
+    assert run["audited_steps"] >= 1
+    assert run["agents_excluded_by_audit"] == [LIAR]
+    assert run["agents_excluded_for_lying"] == [LIAR]
+    found = agg["excluded_by_audit"][0]
+    assert found["field"] == "state_power_W"
+    assert found["reported"] - found["replayed"] == pytest.approx(STATE_LIE_W, rel=1e-9)
+    for a in agg["audited_steps"]:  # the honest agents' replays: exact to rounding
+        assert a["failed"] in ([LIAR], []) and a["max_honest_deviation"] <= 1e-9, a
+    audit_drops = [d for d in agg["dropped"] if d["reason"] == "failed the audit"]
+    assert [d["turbine"] for d in audit_drops] == [LIAR]
+    assert {d["turbine"] for d in agg["dropped"]} == {LIAR}  # (its kill at t = 0, the audit)
+    excluded_at = audit_drops[0]["step"]
+    records = _records(run_dir)
+    gaps = {s for s, r in records.items() if r.get("verify_gap")}
+    assert gaps and max(gaps) < excluded_at, (gaps, excluded_at)
+    after = [r for s, r in records.items() if s >= excluded_at]
+    assert after, (excluded_at, sorted(records))
+    for r in after:  # without the liar the farm's answer is the centralized one again
+        assert r["verified"] and r["max_ct_gap"] <= 1e-3, r
+        assert LIAR + 1 not in r["live_turbines"], r

@@ -163,8 +163,13 @@ class RunSummary(BaseModel):
         "control messages the roles refused (wrong key for the command, implausible step)")
     aggregator_messages_dropped: int | None = _f(
         "iterates the aggregator refused (implausible power, excluded agent, bad extras)")
-    agents_excluded_for_lying: list[int] | None = _f("agents excluded for implausible iterates")
+    agents_excluded_for_lying: list[int] | None = _f(
+        "agents excluded for lying: implausible iterates or a failed audit")
     verify_gap_steps: int | None = _f("verified steps farther than 1e-2 (C'_T) from central")
+    audited_steps: int | None = _f("converged gap steps whose agents the aggregator replayed")
+    agents_excluded_by_audit: list[int] | None = _f(
+        "agents whose reports their replay contradicted (excluded)")
+    audit_replay_ms_max: float | None = _f("longest audit of a step (all its agents)", "ms")
     acl_denials: int | None = _f("messages the secure router denied (None: no ACL)")
     netns: dict[str, Any] | None = _f("network-namespace deployment: exit codes, placement, …")
 
