@@ -572,7 +572,10 @@ def test_a_consensus_liar_fails_the_audit_and_only_it_is_excluded(consensus_lie)
         assert a["failed"] in ([LIAR], []) and a["max_honest_deviation"] <= 1e-9, a
     audit_drops = [d for d in agg["dropped"] if d["reason"] == "failed the audit"]
     assert [d["turbine"] for d in audit_drops] == [LIAR]
-    assert {d["turbine"] for d in agg["dropped"]} == {LIAR}  # (its kill at t = 0, the audit)
+    # during the run only the liar left (its kill at t = 0, the audit); after the last step
+    # every agent leaves, which is no fault
+    assert {d["turbine"] for d in agg["dropped"] if d["step"] < STEPS_C} == {LIAR}
+    assert run["agents_dropped"] == 2
     excluded_at = audit_drops[0]["step"]
     records = _records(run_dir)
     gaps = {s for s, r in records.items() if r.get("verify_gap")}
