@@ -537,7 +537,10 @@ def consensus_lie(tmp_path_factory):
     old = os.environ.get("WFDMPC_CACHE")
     os.environ["WFDMPC_CACHE"] = str(shared_cache(tmp_path_factory))
     try:
-        sc = _scenario(STEPS_C, uncapped=True)
+        # paced (a step per wall second at least) so that the attacker, which starts only once
+        # agent 4 is killed, is in long before the end; caps far away: every step converges
+        sc = with_overrides(_scenario(STEPS_C, uncapped=True),
+                            ["distributed.real_time=true", "distributed.min_step_wall_s=1.0"])
         plan = secure_bus_plan(base / "certs", FARM, sc.plant.turbines.count)
         liar = ConsensusLiar(base / "certs", plan.connect, sc)
         try:
