@@ -350,7 +350,7 @@ class Aggregator:
         self.coordinator.begin_step(s, p_ref, live)
         self.active, self.active_live = s, live
         self.step_t0 = now
-        st.consumed[-1] = {i: first[i] for i in live}
+        st.consumed[-1] = dict(first)
         b = self.coordinator.update({i: first[i][0] for i in live})
         self._send(b, now)
         return True
@@ -372,7 +372,7 @@ class Aggregator:
                     self._drop(i, f"silent at iteration {self.waiting_iteration}", now)
                 return True
             return False
-        st.consumed[self.waiting_iteration] = {i: got[i] for i in self.active_live}
+        st.consumed[self.waiting_iteration] = dict(got)  # a later duplicate must not replace it
         b = self.coordinator.update({i: got[i][0] for i in self.active_live})
         self._send(b, now)
         return True

@@ -157,6 +157,7 @@ class Farm:
         self.agents = {i: TurbineAgent(self.ctx, i) for i in range(N)}
         self.liar = liar
         self.gone: set[int] = set()  # agents whose process has left
+        self.leave_mid_step: tuple[int, int, int] | None = None  # (step, iteration, turbine)
         self.ct = np.full(N, 1.6)
         self.results: dict[int, VerifyResult] = {}
         self.solvers: dict = {}
@@ -210,6 +211,12 @@ class Farm:
                 break
             msgs, self.outbox = self.outbox, []
             for b in msgs:
+                if self.leave_mid_step is not None and self.leave_mid_step[:2] == (
+                        b.step, b.iteration) and not b.done:
+                    gone = self.leave_mid_step[2]  # its process dies before it answers b
+                    self.gone.add(gone)
+                    self.agg.on_liveness(Liveness(key="k", role="agent", ident=str(gone),
+                                                  alive=False, t_recv_s=0.0), 0.0)
                 for i in sorted(set(range(N)) - self.gone):
                     for _key, out in self.agents[i].on_broadcast(b):
                         if isinstance(out, Setpoint):
@@ -273,3 +280,23 @@ def test_a_state_liar_makes_a_gap_fails_the_audit_and_is_excluded() -> None:
     for s in later:  # without the liar the farm's answer is the centralized one again
         assert liar + 1 not in farm.results[s].info["live_turbines"]  # WT numbers
         assert farm.results[s].max_ct_gap <= 1e-3, (s, farm.results[s].max_ct_gap)
+
+
+def test_a_step_reopened_mid_way_is_audited_over_its_second_run_and_excludes_nobody() -> None:
+    """An agent dies at iteration 3 of step 1: the step starts again over the others (a
+    restart broadcast, new start-of-step iterates); the audit replays the second run only."""
+    farm = Farm(audit_gap_ct=-1.0)
+    farm.leave_mid_step = (1, 3, 2)
+    for step in range(3):
+        farm.run_step(step)
+    farm.verify_pending()
+    agg = farm.agg
+    step1 = next(r for r in agg.records if r["step"] == 1)
+    assert step1["reopened"] == 1 and step1["live"] == N - 1, step1
+    assert agg.dropped[0]["turbine"] == 2 and agg.dropped[0]["step"] == 1
+    audited = {a["step"]: a for a in agg.audited_steps}
+    assert set(audited) == {0, 1, 2}, audited
+    assert audited[1]["replayed_agents"] == N - 1 and audited[1]["failed"] == []
+    assert audited[1]["local_solves"] == (N - 1) * step1["iterations"]
+    assert agg.excluded_by_audit == [] and agg.liars.excluded == set()
+    assert all(a["max_honest_deviation"] <= HONEST_DEVIATION_MAX for a in audited.values())
