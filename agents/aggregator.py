@@ -193,7 +193,7 @@ class Aggregator:
         # the audit of gap steps (agents.audit): the agents' own settings, the kept steps
         self.audit_gap_ct = VERIFY_GAP_CT  # converged steps beyond this gap are audited
         self.agent_settings = AdmmSettings.of(self.d.admm)
-        self.traces: dict[int, StepTrace] = {}
+        self.kept: dict[int, tuple[tuple[int, ...], StepState]] = {}  # step -> (live, state)
         self.audited_steps: list[dict] = []
         self.excluded_by_audit: list[dict] = []
         self.gap_steps_unaudited = 0
@@ -438,18 +438,23 @@ class Aggregator:
             del self.steps[old]
 
     def _keep_trace(self, s: int, live: list[int], st: StepState) -> None:
-        """Keep what an audit of step ``s`` needs until its verification is in (bounded)."""
+        """Keep what an audit of step ``s`` needs until its verification is in (bounded; the
+        trace itself is built only for a step that is audited)."""
+        self.kept[s] = (tuple(live), st)
+        while len(self.kept) > AUDIT_KEEP_STEPS:
+            del self.kept[min(self.kept)]
+
+    @staticmethod
+    def _trace(s: int, live: tuple[int, ...], st: StepState) -> StepTrace:
+        """Step ``s`` as the audit replays it: what each live agent published, the broadcasts."""
         first = st.consumed.get(-1, {})
         agents = {i: AgentTrace(
             turbine=i, U_mps=float(st.step_data[i].U_mps),
             ct_filtered=float(st.step_data[i].ct_filtered),
             ct_prev=float(st.step_data[i].ct_prev), start=first[i][0],
             iterates={k: got[i] for k, got in st.consumed.items() if k >= 0 and i in got})
-            for i in live if i in first}
-        self.traces[s] = StepTrace(step=s, live=tuple(live), agents=agents,
-                                   broadcasts=tuple(st.broadcasts))
-        while len(self.traces) > AUDIT_KEEP_STEPS:
-            del self.traces[min(self.traces)]
+            for i in live if i in first and i in st.step_data}
+        return StepTrace(step=s, live=live, agents=agents, broadcasts=tuple(st.broadcasts))
 
     def _audit(self, trace: StepTrace) -> dict:
         """Replay the gap step's agents; exclude every agent the replay contradicts."""
@@ -490,15 +495,15 @@ class Aggregator:
         if rec["verify_gap"]:
             self.verify_gap_steps.append({"step": r.step, "max_ct_gap": r.max_ct_gap,
                                           "farthest_turbine": r.farthest_turbine})
-        trace = self.traces.pop(r.step, None)
+        kept = self.kept.pop(r.step, None)
         if np.isfinite(r.max_ct_gap) and r.max_ct_gap > self.audit_gap_ct:
             if rec["status"] != SolveStatus.OPTIMAL.value:
                 rec["audit"] = "not audited: the step was cut, the cut explains its gap"
-            elif trace is None:
+            elif kept is None:
                 rec["audit"] = "not audited: its iterates were no longer kept"
                 self.gap_steps_unaudited += 1
             else:
-                audit = self._audit(trace)
+                audit = self._audit(self._trace(r.step, *kept))
                 rec["audit"] = {k: audit[k] for k in ("failed", "local_solves", "replay_ms",
                                                       "max_honest_deviation")}
         return Verification(

@@ -133,8 +133,8 @@ def test_a_faked_start_state_changes_nothing_but_a_hidden_one_is_found() -> None
 
 
 # -- the aggregator with real turbine agents through the codec ------------------------------
-def _ctx():
-    sc = _scenario()
+def _ctx(overrides: tuple[str, ...] = ()):
+    sc = with_overrides(_scenario(), list(overrides))
     return RoleContext(scenario=sc, keys=FarmKeys("t"), limits=Limits(N, sc.control.horizon),
                        bus=BusSettings(), run_dir=None, follow_launcher=False)
 
@@ -144,8 +144,9 @@ class Farm:
     the real centralized QP, its answer given to the aggregator one step late (as the worker
     process's answer arrives). ``liar``: an agent adding LIE_W to its state_power_W."""
 
-    def __init__(self, liar: int | None = None, audit_gap_ct: float | None = None) -> None:
-        self.ctx = _ctx()
+    def __init__(self, liar: int | None = None, audit_gap_ct: float | None = None,
+                 overrides: tuple[str, ...] = ()) -> None:
+        self.ctx = _ctx(overrides)
         self.limits = self.ctx.limits
         self.M = self.ctx.scenario.control.horizon
         self.tasks: list = []
@@ -300,3 +301,17 @@ def test_a_step_reopened_mid_way_is_audited_over_its_second_run_and_excludes_nob
     assert audited[1]["local_solves"] == (N - 1) * step1["iterations"]
     assert agg.excluded_by_audit == [] and agg.liars.excluded == set()
     assert all(a["max_honest_deviation"] <= HONEST_DEVIATION_MAX for a in audited.values())
+
+
+def test_a_gap_on_a_step_cut_by_the_iteration_cap_is_counted_not_audited() -> None:
+    """A cut step's gap is explained by the cut: no replay, nobody accused (the liar's lie
+    stays unpunished here, which the converged steps of a real run do not allow)."""
+    farm = Farm(liar=4, overrides=("distributed.admm.max_iterations=3",))
+    for step in range(3):
+        farm.run_step(step)
+    farm.verify_pending()
+    agg = farm.agg
+    assert {r["status"] for r in agg.records} == {"max_iterations"}
+    assert len(agg.verify_gap_steps) >= 1
+    assert agg.audited_steps == [] and agg.excluded_by_audit == [] and not agg.liars.excluded
+    assert all("cut" in r["audit"] for r in agg.records if r["verify_gap"])
