@@ -39,7 +39,13 @@ from pathlib import Path
 import numpy as np
 
 from agents.audit import AgentTrace, AuditResult, StepTrace, audit_step
-from agents.plausibility import AUDIT_REASON, LIES_REASON, LiarBook, PowerEnvelope
+from agents.plausibility import (
+    AUDIT_REASON,
+    LIES_REASON,
+    LiarBook,
+    PowerEnvelope,
+    impossible_iterate,
+)
 from agents.verifier import Verifier, VerifyResult, VerifyTask
 from wfdmpc.admm.coordinator import AdmmCoordinator
 from wfdmpc.admm.messages import Broadcast, LocalIterate
@@ -224,7 +230,7 @@ class Aggregator:
         """One agent's iterate of ``step`` (from its own key or out of its host's batch)."""
         if (st := self._state(step)) is None:
             return
-        if not self._credible(it.turbine, it.power_W, it.evaluated):
+        if not self._credible(it):
             return
         if it.turbine in st.stale:
             if it.evaluated:
@@ -236,23 +242,32 @@ class Aggregator:
             self._rejoin(it.turbine, step)
         st.iterates.setdefault(it.iteration, {})[it.turbine] = (it, ct)
 
-    def _credible(self, i: int, power_W: np.ndarray, evaluated: bool) -> bool:
-        """Drop (and count) an iterate of an excluded agent or with implausible powers (a
-        start-of-step iterate carries no powers yet: zeros, not data)."""
+    def _credible(self, it: LocalIterate) -> bool:
+        """Drop (and count) an iterate of an excluded agent, one no honest agent can send
+        (a negative squared norm or gain, a Gram row longer than the memory: they would crash
+        or poison the coordinator) or one with implausible powers (a start-of-step iterate
+        carries no powers yet: zeros, not data)."""
+        i = it.turbine
         if i in self.liars.excluded:
             self.messages_dropped["iterate of an excluded agent"] += 1
             return False
+        if impossible_iterate(it, self.agent_settings.anderson_memory) is not None:
+            self.messages_dropped["impossible iterate"] += 1
+            self._lied(i, "impossible iterate")
+            return False
         m = self.last_meas.get(i)
-        if not evaluated or m is None or self.envelope.plausible(
-                power_W, m.U_disk_mps, m.power_W, m.ct_applied):
+        if not it.evaluated or m is None or self.envelope.plausible(
+                it.power_W, m.U_disk_mps, m.power_W, m.ct_applied):
             return True
         self.messages_dropped["implausible iterate power"] += 1
-        # like an agent that fell silent: out of this step at once (no wait for a timeout);
-        # back at its next start-of-step iterate, unless it has now lied LIE_LIMIT times
-        banned = self.liars.lied(i)
-        self._drop(i, LIES_REASON if banned else "implausible iterate",
-                   time.monotonic())
+        self._lied(i, "implausible iterate")
         return False
+
+    def _lied(self, i: int, reason: str) -> None:
+        """Like an agent that fell silent: out of this step at once (no wait for a timeout);
+        back at its next start-of-step iterate, unless it has now lied LIE_LIMIT times."""
+        banned = self.liars.lied(i)
+        self._drop(i, LIES_REASON if banned else reason, time.monotonic())
 
     def on_liveness(self, ev: Liveness, now: float) -> None:
         if ev.role != "agent":
@@ -372,6 +387,11 @@ class Aggregator:
                     self._drop(i, f"silent at iteration {self.waiting_iteration}", now)
                 return True
             return False
+        if odd := _odd_anderson_lengths([got[i][0] for i in self.active_live]):
+            for i in odd:  # honest agents' Anderson parts have one length: the Gram size
+                self.messages_dropped["impossible iterate"] += 1
+                self._lied(i, "impossible iterate")
+            return True
         st.consumed[self.waiting_iteration] = dict(got)  # a later duplicate must not replace it
         b = self.coordinator.update({i: got[i][0] for i in self.active_live})
         self._send(b, now)
@@ -533,6 +553,15 @@ class HostBatches:
             raise ValueError(f"host {msg.turbine} sent iterates of turbines {stray[:5]}, which "
                              "are not its own")
         return items
+
+
+def _odd_anderson_lengths(its: list[LocalIterate]) -> list[int]:
+    """Turbines whose Anderson parts are not as long as most agents' (of one iteration)."""
+    lengths = Counter(it.gram_row.size for it in its)
+    if len(lengths) <= 1:
+        return []
+    common = lengths.most_common(1)[0][0]
+    return sorted(it.turbine for it in its if it.gram_row.size != common)
 
 
 def _finite(x: float) -> float:

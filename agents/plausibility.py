@@ -14,7 +14,9 @@ relative tolerance there dropped honest agents); ``rel`` covers the power sensor
 margin, ``abs`` the solver's tolerance. Each lie takes the agent out of the step at once, as if it
 had left (the step re-opens over the others); with :data:`LIE_LIMIT` lies it is excluded for the
 rest of the run (its turbine holds its last setpoint); an agent that lies once in a while still
-cannot move the farm, since every lie is dropped. A lie this envelope cannot see (on the
+cannot move the farm, since every lie is dropped. An iterate no honest agent can send
+(:func:`impossible_iterate`: a negative squared norm or gain, Anderson parts too long) is a lie
+of the same kind. A lie this envelope cannot see (on the
 consensus: the agent's states, its residual scalars) shows as a verification gap, and the
 aggregator's audit (:mod:`agents.audit`) names and excludes its author.
 """
@@ -25,6 +27,8 @@ from collections import Counter
 from dataclasses import dataclass, field
 
 import numpy as np
+
+from wfdmpc.admm.messages import LocalIterate
 
 REL_TOLERANCE = 0.1
 SPEED_TOLERANCE_MPS = 0.5
@@ -59,6 +63,25 @@ class PowerEnvelope:
         lo, hi = self.bounds_W(U_disk_mps, power_meas_W, ct_applied)
         p = np.asarray(power_W, dtype=float)
         return bool(np.all((p >= lo) & (p <= hi)))
+
+
+SQUARED_NORMS = ("residual_sq", "dual_sq", "x_sq", "z_sq", "dual_var_sq", "fixed_point_sq")
+
+
+def impossible_iterate(it: LocalIterate, anderson_memory: int) -> str | None:
+    """Why no honest agent can have sent ``it`` (None: it can): a negative squared norm (the
+    coordinator takes its square root), a negative gain α_i or α_i²/ρ_i (the price's
+    denominator 1 + 2q Σ α_i²/ρ_i must stay ≥ 1), or Anderson parts longer than the memory or
+    of two lengths (the coordinator's Gram matrix is that size)."""
+    for name in SQUARED_NORMS:
+        if getattr(it, name) < 0:
+            return f"{name} = {getattr(it, name)!r} < 0"
+    if it.gain_power_W < 0 or it.price_gain < 0:
+        return f"gains ({it.gain_power_W!r}, {it.price_gain!r}) must be ≥ 0"
+    if it.gram_row.size != it.gram_rhs.size or it.gram_row.size > anderson_memory:
+        return (f"Anderson parts of {it.gram_row.size} and {it.gram_rhs.size} values "
+                f"(allowed: equal, ≤ {anderson_memory})")
+    return None
 
 
 @dataclass

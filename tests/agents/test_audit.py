@@ -15,38 +15,26 @@ import dataclasses
 
 import numpy as np
 import pytest
+from farm_harness import Farm, N, Tamper, scenario
 
-from agents.aggregator import Aggregator
 from agents.audit import REL_TOLERANCE, AgentTrace, StepTrace, audit_step
 from agents.plausibility import AUDIT_REASON
-from agents.turbine_agent import TurbineAgent
-from agents.verifier import VerifyResult, verify
 from wfdmpc.admm.agent import AdmmAgent
 from wfdmpc.admm.coordinator import AdmmCoordinator
 from wfdmpc.admm.settings import AdmmSettings
-from wfdmpc.bus.codec import Limits, decode, encode
 from wfdmpc.bus.endpoint import Liveness
-from wfdmpc.bus.keys import FarmKeys
-from wfdmpc.bus.schema import AdmmIterate, Measurement, Reference, Setpoint
-from wfdmpc.bus.zconfig import BusSettings
-from wfdmpc.config import load_scenario, with_overrides
+from wfdmpc.bus.schema import AdmmIterate
 from wfdmpc.control.params import qp_parameters
-from wfdmpc.launch.role import RoleContext
 from wfdmpc.qp.instance import QPParameters
 
-N = 9
 LIE_W = 1e6  # what the liar adds to its state_power_W (no power_W: the envelope passes it)
 HONEST_DEVIATION_MAX = 1e-9  # an honest replay must come this close (REL_TOLERANCE = 1e-6)
-
-
-def _scenario():
-    return with_overrides(load_scenario("wfsim-9turb"), ["plant.turbines.rated_power_W=5e6"])
 
 
 def _inprocess_trace(settings: AdmmSettings, steps: int = 3
                      ) -> tuple[QPParameters, list[StepTrace]]:
     """Real agents and coordinator over ``steps`` warm-started steps; each step's trace."""
-    params = qp_parameters(_scenario())
+    params = qp_parameters(scenario())
     agents = [AdmmAgent(params, i, N, settings) for i in range(N)]
     coord = AdmmCoordinator(params, N, settings)
     traces = []
@@ -133,102 +121,16 @@ def test_a_faked_start_state_changes_nothing_but_a_hidden_one_is_found() -> None
 
 
 # -- the aggregator with real turbine agents through the codec ------------------------------
-def _ctx(overrides: tuple[str, ...] = ()):
-    sc = with_overrides(_scenario(), list(overrides))
-    return RoleContext(scenario=sc, keys=FarmKeys("t"), limits=Limits(N, sc.control.horizon),
-                       bus=BusSettings(), run_dir=None, follow_launcher=False)
-
-
-class Farm:
-    """The aggregator and N turbine agents, every message through the codec; verification by
-    the real centralized QP, its answer given to the aggregator one step late (as the worker
-    process's answer arrives). ``liar``: an agent adding LIE_W to its state_power_W."""
-
-    def __init__(self, liar: int | None = None, audit_gap_ct: float | None = None,
-                 overrides: tuple[str, ...] = ()) -> None:
-        self.ctx = _ctx(overrides)
-        self.limits = self.ctx.limits
-        self.M = self.ctx.scenario.control.horizon
-        self.tasks: list = []
-        self.outbox: list = []
-        self.agg = Aggregator(self.ctx, self._publish, None)
-        self.agg.verifier = self  # type: ignore[assignment]  # verified below, real central QP
-        if audit_gap_ct is not None:
-            self.agg.audit_gap_ct = audit_gap_ct
-        self.agents = {i: TurbineAgent(self.ctx, i) for i in range(N)}
-        self.liar = liar
-        self.gone: set[int] = set()  # agents whose process has left
-        self.leave_mid_step: tuple[int, int, int] | None = None  # (step, iteration, turbine)
-        self.ct = np.full(N, 1.6)
-        self.results: dict[int, VerifyResult] = {}
-        self.solvers: dict = {}
-
-    def submit(self, task) -> None:
-        self.tasks.append(task)
-
-    def _publish(self, key, msg) -> None:
-        self.outbox.append(self._wire(msg))
-
-    def _wire(self, msg):
-        return decode(encode(msg, self.limits), self.limits)
-
-    def _from_agent(self, i: int, msg):
-        if i == self.liar and isinstance(msg, AdmmIterate) and msg.extras[0] == 1.0:
+def _state_liar(liar: int) -> Tamper:
+    """Agent ``liar`` adds LIE_W to its state_power_W in every evaluated iterate."""
+    def tamper(i: int, msg: object) -> object:
+        if i == liar and isinstance(msg, AdmmIterate) and msg.extras[0] == 1.0:
+            M = msg.power_W.size
             extras = np.array(msg.extras)
-            extras[-2 * self.M:-self.M] += LIE_W  # state_power_W, the wire's layout
-            msg = dataclasses.replace(msg, extras=extras)
-        return self._wire(msg)
-
-    def verify_pending(self) -> None:
-        for task in self.tasks:
-            r = verify(qp_parameters(self.ctx.scenario), self.solvers, task)
-            self.results[task.step] = r
-            self.agg.on_verified(r)
-        self.tasks = []
-
-    def run_step(self, step: int) -> None:
-        U = np.linspace(6.0, 9.0, N) + 0.05 * np.sin(0.7 * step + np.arange(N))
-        p_ref = np.full(self.M, (0.7 + 0.02 * step) * np.sum(
-            self.agents[0].params.kappa_P * U**3 * 2.0))
-        pending, self.tasks = self.tasks, []
-        p = self.agents[0].params
-        for i in range(N):
-            m = Measurement(step=step, time_s=float(step), turbine=i,
-                            power_W=float(p.kappa_P * U[i]**3 * self.ct[i]),
-                            thrust_N=float(p.kappa_F * U[i]**2 * self.ct[i]),
-                            ct_applied=float(self.ct[i]),
-                            ct_command=float(self.ct[i]), U_disk_mps=float(U[i]))
-            self.agg.on_message(self._wire(m))
-            if i in self.gone:
-                continue
-            for _key, out in self.agents[i].on_measurement(m):
-                self.agg.on_message(self._from_agent(i, out))
-        self.agg.on_message(Reference(step=step, time_s=float(step), p_ref_W=p_ref,
-                                      p_cmd_W=0.0, f_Hz=50.0, dfdt_Hz_per_s=0.0,
-                                      p_ref_now_W=0.0))
-        for _ in range(2000):
-            self.agg.tick(0.0)
-            if not self.outbox:
-                break
-            msgs, self.outbox = self.outbox, []
-            for b in msgs:
-                if self.leave_mid_step is not None and self.leave_mid_step[:2] == (
-                        b.step, b.iteration) and not b.done:
-                    gone = self.leave_mid_step[2]  # its process dies before it answers b
-                    self.gone.add(gone)
-                    self.agg.on_liveness(Liveness(key="k", role="agent", ident=str(gone),
-                                                  alive=False, t_recv_s=0.0), 0.0)
-                for i in sorted(set(range(N)) - self.gone):
-                    for _key, out in self.agents[i].on_broadcast(b):
-                        if isinstance(out, Setpoint):
-                            self.ct[i] = out.ct_command
-                        else:
-                            self.agg.on_message(self._from_agent(i, out))
-        assert self.agg.last_done_step == step, "the step did not finish"
-        # last step's verification arrives now, during this one
-        self.tasks, new = pending, self.tasks
-        self.verify_pending()
-        self.tasks = new
+            extras[-2 * M:-M] += LIE_W  # state_power_W, the wire's layout
+            return dataclasses.replace(msg, extras=extras)
+        return msg
+    return tamper
 
 
 def test_an_audit_forced_on_every_honest_step_excludes_nobody() -> None:
@@ -257,7 +159,7 @@ def test_an_audit_forced_on_every_honest_step_excludes_nobody() -> None:
 
 def test_a_state_liar_makes_a_gap_fails_the_audit_and_is_excluded() -> None:
     liar = 4
-    farm = Farm(liar=liar)
+    farm = Farm(tamper=_state_liar(liar))
     for step in range(5):
         farm.run_step(step)
     farm.verify_pending()
@@ -306,7 +208,7 @@ def test_a_step_reopened_mid_way_is_audited_over_its_second_run_and_excludes_nob
 def test_a_gap_on_a_step_cut_by_the_iteration_cap_is_counted_not_audited() -> None:
     """A cut step's gap is explained by the cut: no replay, nobody accused (the liar's lie
     stays unpunished here, which the converged steps of a real run do not allow)."""
-    farm = Farm(liar=4, overrides=("distributed.admm.max_iterations=3",))
+    farm = Farm(tamper=_state_liar(4), overrides=("distributed.admm.max_iterations=3",))
     for step in range(3):
         farm.run_step(step)
     farm.verify_pending()
