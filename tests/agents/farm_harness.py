@@ -89,7 +89,8 @@ class Farm:
                             power_W=float(p.kappa_P * U[i]**3 * self.ct[i]),
                             thrust_N=float(p.kappa_F * U[i]**2 * self.ct[i]),
                             ct_applied=float(self.ct[i]),
-                            ct_command=float(self.ct[i]), U_disk_mps=float(U[i]))
+                            ct_command=float(self.ct[i]), U_disk_mps=float(U[i]),
+                            ct_held=float(self.ct[i]))
             self.agg.on_message(self._wire(m))
             if i in self.gone:
                 continue
