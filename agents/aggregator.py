@@ -239,6 +239,9 @@ class Aggregator:
         if it.turbine not in self.expected:
             if it.evaluated:
                 return
+            if self.liars.out_of(it.turbine, step):  # it lied in this step: back at the next
+                self.messages_dropped["iterate of an agent sitting out its lie's step"] += 1
+                return
             self._rejoin(it.turbine, step)
         st.iterates.setdefault(it.iteration, {})[it.turbine] = (it, ct)
 
@@ -265,8 +268,10 @@ class Aggregator:
 
     def _lied(self, i: int, reason: str) -> None:
         """Like an agent that fell silent: out of this step at once (no wait for a timeout);
-        back at its next start-of-step iterate, unless it has now lied LIE_LIMIT times."""
-        banned = self.liars.lied(i)
+        back at its next step's start-of-step iterate, unless it has now lied in LIE_LIMIT
+        steps in a row."""
+        step = self.active if self.active is not None else self.last_done_step + 1
+        banned = self.liars.lied(i, step)
         self._drop(i, LIES_REASON if banned else reason, time.monotonic())
 
     def on_liveness(self, ev: Liveness, now: float) -> None:
@@ -414,6 +419,8 @@ class Aggregator:
 
     def _finish(self, b, now: float, published: bool = False, aborted: str = "") -> None:
         s, live = self._running_step(), sorted(self.active_live)
+        for i in live:  # took part to the end without a lie
+            self.liars.clean(i)
         if not published:
             self.publish(self.ctx.keys.admm_broadcast(), broadcast_to_bus(b, self._time_s(s)))
         st = self.steps[s]

@@ -14,7 +14,10 @@ relative tolerance there dropped honest agents); ``rel`` covers the power sensor
 margin, ``abs`` the solver's tolerance. Each lie takes the agent out of the step at once, as if it
 had left (the step re-opens over the others); with :data:`LIE_LIMIT` lies it is excluded for the
 rest of the run (its turbine holds its last setpoint); an agent that lies once in a while still
-cannot move the farm, since every lie is dropped. An iterate no honest agent can send
+cannot move the farm, since every lie is dropped. A lie is one strike per step, and the agent
+sits out the rest of that step (the step's re-opening does not take it back); strikes count
+steps in a row (a step completed honestly clears them), so a passing bad estimate of an honest
+agent is not taken for lying. An iterate no honest agent can send
 (:func:`impossible_iterate`: a negative squared norm or gain, Anderson parts too long) is a lie
 of the same kind. A lie this envelope cannot see (on the
 consensus: the agent's states, its residual scalars) shows as a verification gap, and the
@@ -93,13 +96,29 @@ class LiarBook:
     lies: Counter[int] = field(default_factory=Counter)
     excluded: set[int] = field(default_factory=set)
     reasons: dict[int, str] = field(default_factory=dict)
+    benched: dict[int, int] = field(default_factory=dict)  # turbine -> step it is out of
 
-    def lied(self, turbine: int) -> bool:
-        """Count one dropped iterate; True when this one makes ``turbine`` excluded."""
+    def lied(self, turbine: int, step: int) -> bool:
+        """Count a dropped iterate of ``step``: one strike per step (the agent is out of the
+        rest of that step, see :meth:`out_of`); True when this one makes ``turbine`` excluded.
+        Strikes count steps in a row: a step the agent completes honestly clears them
+        (:meth:`clean`), so an honest agent with a passing bad estimate (a filter starting
+        again) is not excluded, while every lie is still dropped."""
+        if self.benched.get(turbine) == step:
+            return False
+        self.benched[turbine] = step
         self.lies[turbine] += 1
         if self.lies[turbine] >= LIE_LIMIT:
             return self.exclude(turbine, LIES_REASON)
         return False
+
+    def out_of(self, turbine: int, step: int) -> bool:
+        """True while ``turbine`` sits out the step in which it lied."""
+        return self.benched.get(turbine) == step
+
+    def clean(self, turbine: int) -> None:
+        """``turbine`` took part in a finished step without a lie: its strikes are cleared."""
+        self.lies.pop(turbine, None)
 
     def exclude(self, turbine: int, reason: str) -> bool:
         """Exclude ``turbine`` for good; True if it was not excluded before."""

@@ -58,7 +58,7 @@ def test_an_honest_estimate_deep_in_a_wake_is_plausible(U_meas: float, U_est: fl
 
 def test_an_agent_is_excluded_at_its_lie_limit_once() -> None:
     book = LiarBook()
-    hits = [book.lied(4) for _ in range(LIE_LIMIT + 2)]
+    hits = [book.lied(4, step) for step in range(LIE_LIMIT + 2)]
     assert hits == [False] * (LIE_LIMIT - 1) + [True, False, False]
     assert book.excluded == {4}
 
@@ -70,3 +70,20 @@ def test_the_first_setpoint_may_step_farther_but_not_far() -> None:
     assert GUARD.admit(p, U, spun_up).rate_violation  # the same step later is too far
     a = GUARD.admit(0.0, U, spun_up, first=True)
     assert a.bound_violation and a.rate_violation and a.ct == pytest.approx(1.8)
+
+
+def test_a_lie_is_one_strike_per_step_and_an_honest_step_clears_strikes() -> None:
+    """In the soak, thawed and restarted honest agents (stale filters) were struck three times
+    within one step — each re-opening took them back and they 'lied' again — and excluded for
+    good. A lie is one strike per step, the agent sits that step out, and only LIE_LIMIT steps
+    in a row with lies exclude it."""
+    book = LiarBook()
+    assert [book.lied(7, 10) for _ in range(5)] == [False] * 5  # one step, one strike
+    assert book.out_of(7, 10) and not book.out_of(7, 11)
+    for step in range(11, 11 + LIE_LIMIT - 2):
+        assert not book.lied(7, step)
+    book.clean(7)  # a step it completed honestly
+    assert not any(book.lied(7, step) for step in range(20, 20 + LIE_LIMIT - 1))
+    assert book.excluded == set()
+    assert book.lied(7, 20 + LIE_LIMIT - 1)  # LIE_LIMIT steps in a row
+    assert book.excluded == {7}

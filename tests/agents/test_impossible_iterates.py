@@ -73,7 +73,10 @@ def test_an_impossible_iterate_is_a_lie_not_a_crash(tamper) -> None:
         farm.run_step(step)
     farm.verify_pending()
     agg = farm.agg
-    assert agg.messages_dropped["impossible iterate"] == LIE_LIMIT
+    # one strike per step (every impossible message is dropped and counted): excluded in the
+    # LIE_LIMIT-th step in a row with lies
+    assert agg.messages_dropped["impossible iterate"] >= LIE_LIMIT
+    assert [d["step"] for d in agg.dropped if d["reason"] == LIES_REASON] == [LIE_LIMIT - 1]
     assert agg.liars.excluded == {LIAR} and agg.liars.reasons[LIAR] == LIES_REASON
     assert {d["turbine"] for d in agg.dropped} == {LIAR}
     assert agg.dropped[-1]["reason"] == LIES_REASON
