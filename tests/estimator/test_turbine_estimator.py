@@ -59,7 +59,7 @@ def run(settings: EstimatorSettings, steps: int, seed: int = 0, U0: float = 7.0,
 def test_converges_from_a_wrong_start_to_noise_limited_errors() -> None:
     s = EstimatorSettings()
     err, nees, _, est = run(s, 600)
-    assert abs(err[0, 0]) > 0.2  # the start is 1.5 m/s off
+    assert abs(err[0, 0]) > 0.1  # the start is 1.5 m/s off: one sample does not undo it
     late = err[100:]
     rms_U, rms_ct = np.sqrt(np.mean(late**2, axis=0))
     # noise-limited: P/F gives U to ~U·sqrt((σP/P)² + (σF/F)²) ≈ 0.13 m/s per sample; filtering

@@ -19,9 +19,12 @@ from wfdmpc.estimator import EstimatorSettings, TurbineEstimator
 from wfdmpc.qp.instance import QPParameters
 
 OBSERVERS = ("kalman", "measured")
-# ρ (thrust's square-mean over power's cube-mean rotor speed) drifts as wakes move: ~1 % per
-# 100 steps
-SHAPE_WALK = 1e-3
+# ρ (thrust's square-mean over power's cube-mean rotor speed) moves as wake edges cross the
+# rotors: ρ = (F / κ_F ĉ U_disk²)^½ read from the plant changes by a median 0.004 per step (std)
+# in paper-9ms and 0.007 in paper256-9ms (up to 0.02 deep in its wake). A walk of 1e-3, the
+# first guess, made the gate reject honest samples there (505 of 7424 in a replay of a
+# 256-turbine run, 83 with 5e-3). While a turbine is capped the filter holds ρ (see turbine.py).
+SHAPE_WALK = 5e-3
 
 
 class Observer(Protocol):
@@ -98,9 +101,9 @@ class KalmanObserver:
                                  U0=max(float(readings.U_disk_mps[i]), 0.5),
                                  ct0=float(readings.ct_applied[i])) for i in range(n)]
             if self._pending is not None:
-                if len(self._pending["x"]) != n:
-                    raise ValueError(f"observer state has {len(self._pending['x'])} turbines, "
-                                     f"the readings {n}")
+                n_state = len(next(iter(self._pending.values())))  # leading turbine axis
+                if n_state != n:
+                    raise ValueError(f"observer state has {n_state} turbines, the readings {n}")
                 for i, est in enumerate(self.estimators):
                     est.set_state({k: v[i] for k, v in self._pending.items()})
                 self._pending = None

@@ -30,12 +30,13 @@ class EstimatorSettings:
         a sample ten times less than it could).
     shape_walk (≥ 0, default 0): with > 0 a third state ρ, the ratio of the rotor's
         square-mean speed (what thrust sees) to its cube-mean speed U (what power sees),
-        ``F = κ_F ĉ (ρ U)²``, a random walk of this standard deviation per step; power then
+        ``F = κ_F ĉ (ρ U)²``, ln ρ a random walk of this standard deviation per step; power then
         sets U and thrust ρ, so thrust no longer biases U across a wake's shear, and a capped
         turbine keeps learning U from its thrust with the last ρ (0: no such state, ρ = 1).
     adaptive (default True): innovation-based adaptation of the U random walk (covariance
         matching, Mohamed & Schwarz 1999): ``C_ν ← (1 − λ) C_ν + λ ν νᵀ``, ``Q_U = [K C_ν Kᵀ]_UU``
-        clipped to [U_walk_ms², U_walk_max_ms²]; False keeps Q fixed (the first release).
+        (of ln U, the filter's state) clipped to [(U_walk_mps/Û)², (U_walk_max_mps/Û)²]; False
+        keeps the walk at U_walk_mps (the first release).
     adapt_forgetting (in (0, 1], default 0.05): λ, about 1/λ steps of memory.
     U_walk_max_mps (> 0, default 1.5): largest adapted random-walk standard deviation per step.
     gate_recovery_steps (≥ 1, default 3, or None): after this many rejections in a row the

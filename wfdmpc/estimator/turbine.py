@@ -1,11 +1,29 @@
 """Per-turbine unscented Kalman filter (filterpy) for the rotor-disk speed and filtered C'_T.
 
-State x = [U (m/s), ĉ (filtered C'_T)]. Process over one step h: U random walk,
-ĉ(k+1) = a ĉ(k) + (1 − a) c_cmd(k) with a = exp(−h/τ) (docs/design.md §4). Measurements, a
-configurable subset: P = κ_P U³ ĉ, F = κ_F U² ĉ, the applied C'_T ĉ and U itself. Power and thrust
-are handled in MW and MN inside the filter (SI outside) so the covariances stay well scaled.
+Physical model over one step h: U random walk, ĉ(k+1) = a ĉ(k) + (1 − a) c_cmd(k) with
+a = exp(−h/τ) (docs/design.md §4), and optionally ρ, thrust's square-mean over power's cube-mean
+rotor speed, a random walk. Measurements, a configurable subset: P = min(κ_P U³ ĉ, P_rated),
+F = κ_F (ρU)² ĉ, the applied C'_T ĉ and U itself.
+
+The filter's state is x = [ln U, ln ĉ(, ln ρ)] and power and thrust enter as g(y) = ln(y + y₀),
+y₀ their absolute noise level (MW, MN inside the filter). Why: P and F are then linear in the
+state, ``ln P = ln κ_P + 3 ln U + ln ĉ``, and the sensors' relative noise becomes additive noise of
+constant size, so one update is the exact Gaussian one at any wind speed. In linear U (the first
+releases) the filter diverged deep in the 256-turbine farm's wake (U_disk 1.3–4 m/s): a prior of
+1 m/s — the initial variance, a gate recovery, or an adapted walk — is as wide as U there; the
+sigma points' mean of κ U³ then lies far above κ Ū³, the update overshot (U 3.2 → 2.6 on the
+first sample), and sigma points at U ≤ 0, where F = κ_F U² ĉ has its mirror branch, sent U to
+−17 m/s. The log state also keeps U, ĉ and ρ positive by construction. Variances and the random
+walks stay specified in physical units (m/s, C'_T) and are carried over to the log state by the
+delta method (σ_lnU = σ_U / U), capped at LN_VAR_MAX.
+
 Innovation gating: a sample whose normalised innovation squared exceeds the χ² quantile of the
-chosen false-rejection probability is rejected (the filter only predicts) and counted.
+chosen false-rejection probability is rejected (the filter only predicts) and counted; the first
+sample after a reset is not gated (there is no prediction yet to contradict).
+
+``state()``/``set_state()`` snapshots hold the log state and its covariance (keys ``x_ln``,
+``P_ln``, ``q_U_ln``, ``C_nu_ln``); a snapshot of the linear-U filter (keys ``x``, ``P``) is
+refused with a clear error rather than misread.
 
 Not drifting (``EstimatorSettings.adaptive``, the default): the U random walk is adapted from the
 innovations by covariance matching (Mohamed & Schwarz, J. Geodesy 73, 1999, eq. 26: Q̂ = K C_ν Kᵀ
@@ -17,6 +35,7 @@ lock itself out; and the power model carries the rated cap, so a capped reading 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -27,7 +46,13 @@ from wfdmpc.estimator.settings import EstimatorSettings
 from wfdmpc.qp.instance import QPParameters
 
 _UNIT = 1e6  # W -> MW and N -> MN inside the filter
-SHAPE_VAR0 = 1e-4  # initial variance of ρ (its spread across wakes is a few per cent)
+SHAPE_VAR0 = 1e-4  # initial variance of ln ρ (its spread across wakes is a few per cent)
+# Largest variance of a log state from a physical one (σ = 1: a factor e): a wider prior says
+# nothing more and would put sigma points where no turbine operates (e.g. 1 (m/s)² at 0.5 m/s).
+LN_VAR_MAX = 1.0
+# ĉ's floor in the log state: C'_T below it is a feathered rotor (the readings carry no U then).
+CT_FLOOR = 1e-3
+_LOG_MEASUREMENTS = ("power", "thrust")  # measured through g(y) = ln(y + y₀)
 
 
 @dataclass(frozen=True)
@@ -62,13 +87,13 @@ class TurbineEstimator:
         self.meas = s.measurements
         sd = {"power": s.power_noise_W / _UNIT, "thrust": s.thrust_noise_N / _UNIT,
               "ct_applied": s.ct_noise, "U_disk": s.U_noise_mps}
-        self.R = np.diag([sd[m] ** 2 for m in self.meas])
+        self.sd_abs = np.array([sd[m] for m in self.meas])  # absolute noise, filter units
         rel = {"power": s.power_noise_rel, "thrust": s.thrust_noise_rel}
         self.R_rel = np.array([rel.get(m, 0.0) for m in self.meas])  # share of the reading
+        self.is_log = np.array([m in _LOG_MEASUREMENTS for m in self.meas])
+        self.y0 = np.where(self.is_log, self.sd_abs, 0.0)  # offset of g(y) = ln(y + y₀)
         self.shape = s.shape_walk > 0  # third state ρ (see EstimatorSettings.shape_walk)
         self.dim_x = 3 if self.shape else 2
-        self.Q = np.diag([s.U_walk_mps**2, s.ct_process**2] + ([s.shape_walk**2] if self.shape
-                                                               else []))
         self.gate = (None if s.gate_probability is None
                      else float(chi2.ppf(1.0 - s.gate_probability, df=len(self.meas))))
         points = MerweScaledSigmaPoints(self.dim_x, alpha=s.sigma_alpha, beta=s.sigma_beta,
@@ -77,16 +102,18 @@ class TurbineEstimator:
                                          hx=self._hx, fx=self._fx, points=points)
         self.reset(U0, ct0)
 
-    # -- model ------------------------------------------------------------------------------
+    # -- model (log state) ------------------------------------------------------------------
     def _fx(self, x: np.ndarray, dt: float, ct_command: float = 0.0) -> np.ndarray:
         del dt  # one step of h; the lag pole already holds h
         out = x.copy()
-        out[1] = self.a * x[1] + (1.0 - self.a) * ct_command
+        c = self.a * math.exp(x[1]) + (1.0 - self.a) * ct_command
+        out[1] = math.log(max(c, CT_FLOOR))
         return out
 
-    def _hx(self, x: np.ndarray) -> np.ndarray:
-        U, c = x[0], x[1]
-        rho = x[2] if self.shape else 1.0
+    def _physical(self, x: np.ndarray) -> np.ndarray:
+        """Readings [P (MW), F (MN), ĉ, U (m/s)] of the configured set at log state ``x``."""
+        U, c = math.exp(x[0]), math.exp(x[1])
+        rho = math.exp(x[2]) if self.shape else 1.0
         power = self.kP * U**3 * c
         if self.P_cap is not None:
             power = min(power, self.P_cap)
@@ -94,50 +121,81 @@ class TurbineEstimator:
                   "ct_applied": c, "U_disk": U}
         return np.array([values[m] for m in self.meas])
 
+    def _hx(self, x: np.ndarray) -> np.ndarray:
+        y = self._physical(x)
+        return np.where(self.is_log, np.log(np.maximum(y, 0.0) + self.y0), y)
+
+    def _q_ln(self, x: np.ndarray, q_U_ln: float | None = None) -> np.ndarray:
+        """Process noise of the log state at ``x``: the physical walks over the values (delta
+        method); ``q_U_ln`` replaces U's (the adapted one)."""
+        s = self.settings
+        U, c = math.exp(x[0]), math.exp(x[1])
+        q_U = (s.U_walk_mps / U) ** 2 if q_U_ln is None else q_U_ln
+        q = [min(q_U, LN_VAR_MAX), min((s.ct_process / c) ** 2, LN_VAR_MAX)]
+        if self.shape:
+            # At the rated cap power says nothing of U and thrust only sees ρU: a walking ρ would
+            # let U walk with it, so ρ is held at what the uncapped samples taught it.
+            capped = self.P_cap is not None and self.kP * U**3 * c >= self.P_cap
+            q.append(0.0 if capped else s.shape_walk**2)
+        return np.diag(q)
+
     # -- API --------------------------------------------------------------------------------
     def reset(self, U0: float, ct0: float, U_var: float | None = None,
               ct_var: float | None = None) -> None:
-        """Restart from U0 (m/s, > 0) and ĉ0 with the settings' (or given) variances."""
+        """Restart from U0 (m/s, > 0) and ĉ0 (≥ 0, floored at CT_FLOOR) with the settings' (or
+        given) variances (physical units: (m/s)² and C'_T²)."""
         if not (np.isfinite(U0) and U0 > 0):
             raise ValueError(f"U0 = {U0!r} is out of range (allowed: > 0 m/s)")
-        if not np.isfinite(ct0):
-            raise ValueError(f"ct0 = {ct0!r} must be finite")
+        if not (np.isfinite(ct0) and ct0 >= 0):
+            raise ValueError(f"ct0 = {ct0!r} is out of range (allowed: finite, ≥ 0)")
         s = self.settings
-        self.ukf.x = np.array([float(U0), float(ct0)] + ([1.0] if self.shape else []))
-        self.ukf.P = np.diag([U_var or s.U_var0, ct_var or s.ct_var0]
-                             + ([SHAPE_VAR0] if self.shape else []))
-        self.ukf.Q = self.Q.copy()
-        self.ukf.R = self.R
+        c0 = max(float(ct0), CT_FLOOR)
+        self.ukf.x = np.array([math.log(U0), math.log(c0)] + ([0.0] if self.shape else []))
+        var = [min((U_var or s.U_var0) / U0**2, LN_VAR_MAX),
+               min((ct_var or s.ct_var0) / c0**2, LN_VAR_MAX)]
+        self.ukf.P = np.diag(var + ([SHAPE_VAR0] if self.shape else []))
+        self.q_U_ln: float | None = None  # adapted walk of ln U (None: the configured one)
         self.C_nu: np.ndarray | None = None  # recent innovation covariance (adaptive Q)
         self.n_rejected = 0
         self.n_consecutive = 0
         self.n_steps = 0
+        self.fresh = True  # no sample since the (re)start
 
     def state(self) -> dict[str, np.ndarray]:
-        """The filter's full state (copies) for a snapshot; see :meth:`set_state`."""
+        """The filter's full state (copies, log state and log-space covariances) for a
+        snapshot; see :meth:`set_state`."""
         nz = len(self.meas)
         C = np.full((nz, nz), np.nan) if self.C_nu is None else self.C_nu.copy()
-        return {"x": self.ukf.x.copy(), "P": self.ukf.P.copy(), "Q": np.array(self.ukf.Q),
-                "C_nu": C, "consecutive": np.array(self.n_consecutive)}
+        q = np.nan if self.q_U_ln is None else self.q_U_ln
+        return {"x_ln": self.ukf.x.copy(), "P_ln": self.ukf.P.copy(), "q_U_ln": np.array(q),
+                "C_nu_ln": C, "consecutive": np.array(self.n_consecutive)}
 
     def set_state(self, state: dict[str, np.ndarray]) -> None:
         """Continue from :meth:`state` of a filter with the same settings; the rejection and
         step counters start again from 0 (they count the window that follows)."""
         nz = len(self.meas)
         d = self.dim_x
-        shapes = {"x": (d,), "P": (d, d), "Q": (d, d), "C_nu": (nz, nz)}
+        shapes = {"x_ln": (d,), "P_ln": (d, d), "q_U_ln": (), "C_nu_ln": (nz, nz),
+                  "consecutive": ()}
+        missing = sorted(set(shapes) - set(state))
+        if missing:
+            raise ValueError(f"estimator state lacks {missing} (has {sorted(state)}): a snapshot "
+                             "of another filter version (the linear-U filter before the log "
+                             "state?); rebuild it")
         for key, shape in shapes.items():
             if np.shape(state[key]) != shape:
                 raise ValueError(f"estimator state {key!r} has shape {np.shape(state[key])}, "
                                  f"expected {shape} (a filter with other settings?)")
-        self.ukf.x = np.array(state["x"], dtype=float)
-        self.ukf.P = np.array(state["P"], dtype=float)
-        self.ukf.Q = np.array(state["Q"], dtype=float)
-        C = np.array(state["C_nu"], dtype=float)
+        self.ukf.x = np.array(state["x_ln"], dtype=float)
+        self.ukf.P = np.array(state["P_ln"], dtype=float)
+        q = float(state["q_U_ln"])
+        self.q_U_ln = None if math.isnan(q) else q
+        C = np.array(state["C_nu_ln"], dtype=float)
         self.C_nu = None if np.isnan(C).any() else C
         self.n_consecutive = int(state["consecutive"])
         self.n_rejected = 0
         self.n_steps = 0
+        self.fresh = False  # the restored prior is a prediction
 
     def step(self, ct_command: float, power_W: float | None = None,
              thrust_N: float | None = None, ct_applied: float | None = None,
@@ -159,15 +217,20 @@ class TurbineEstimator:
             raise ValueError(f"ct_command = {ct_command!r} must be finite")
         scale = {"power": _UNIT, "thrust": _UNIT, "ct_applied": 1.0, "U_disk": 1.0}
         measured = {m: float(v) for m, v in given.items() if v is not None}  # all configured
-        z = np.array([measured[m] / scale[m] for m in self.meas])
+        y = np.array([measured[m] / scale[m] for m in self.meas])
+        z = np.where(self.is_log, np.log(np.maximum(y, 0.0) + self.y0), y)
         ukf, s = self.ukf, self.settings
+        ukf.Q = self._q_ln(ukf.x, self.q_U_ln)
         ukf.predict(ct_command=float(ct_command))
         sigmas_h = np.array([self._hx(s) for s in ukf.sigmas_f])
         R = self._R(np.dot(ukf.Wm, sigmas_h))
         zp, S = unscented_transform(sigmas_h, ukf.Wm, ukf.Wc, R)
         innovation = z - zp
         nis = float(innovation @ np.linalg.solve(S, innovation))
-        rejected = self.gate is not None and nis > self.gate
+        # The first sample after a reset is not gated: the prior then is only the start guess
+        # (a noisy U_disk, ρ = 1), not a prediction a sample could contradict.
+        rejected = self.gate is not None and not self.fresh and nis > self.gate
+        self.fresh = False
         if rejected:
             self.n_rejected += 1
             self.n_consecutive += 1
@@ -176,7 +239,8 @@ class TurbineEstimator:
         recover = (rejected and s.gate_recovery_steps is not None
                    and self.n_consecutive >= s.gate_recovery_steps)
         if recover:  # the prior is what is wrong: widen it and take the sample
-            ukf.P[0, 0] = max(ukf.P[0, 0], s.U_var0)
+            U = math.exp(ukf.x[0])
+            ukf.P[0, 0] = max(ukf.P[0, 0], min(s.U_var0 / U**2, LN_VAR_MAX))
             ukf.sigmas_f = ukf.points_fn.sigma_points(ukf.x, ukf.P)
             self.n_consecutive = 0
         if rejected and not recover:
@@ -191,32 +255,35 @@ class TurbineEstimator:
         return self._estimate(nis, rejected)
 
     def _R(self, z_pred: np.ndarray) -> np.ndarray:
-        """Measurement covariance at predicted readings ``z_pred`` (filter units)."""
-        if not np.any(self.R_rel):
-            return self.R
-        return self.R + np.diag((self.R_rel * z_pred) ** 2)
+        """Measurement covariance at predicted measurements ``z_pred`` (filter units; power and
+        thrust through g, whose noise is the physical one over g′ = 1/(y + y₀))."""
+        y = np.where(self.is_log, np.maximum(np.exp(z_pred) - self.y0, 0.0), z_pred)
+        var = self.sd_abs**2 + (self.R_rel * y) ** 2
+        return np.diag(np.where(self.is_log, var / (y + self.y0) ** 2, var))
 
     def _adapt(self, innovation: np.ndarray, S: np.ndarray) -> None:
         """Covariance matching of the U random walk: Q_U = [K C_ν Kᵀ]_UU, clipped (see module
-        doc); ĉ's process noise stays as configured (its model is exact up to ct_process)."""
+        doc); ĉ's process noise stays as configured (its model is exact up to ct_process).
+        In the log state Q_U is ln U's, so the clip [U_walk, U_walk_max] (m/s) is over Û."""
         s = self.settings
         lam = s.adapt_forgetting
         outer = np.outer(innovation, innovation)
         self.C_nu = S.copy() if self.C_nu is None else (1 - lam) * self.C_nu + lam * outer
         K = self.ukf.K
+        U = math.exp(self.ukf.x[0])
         q_U = float(K[0] @ self.C_nu @ K[0])
-        q_U = min(max(q_U, s.U_walk_mps**2), s.U_walk_max_mps**2)
-        self.ukf.Q = np.diag([q_U, s.ct_process**2] + ([s.shape_walk**2] if self.shape else []))
+        self.q_U_ln = min(max(q_U, (s.U_walk_mps / U) ** 2), (s.U_walk_max_mps / U) ** 2)
 
     @property
     def U_walk_mps(self) -> float:
         """The random-walk standard deviation of U per step now (m/s; adapted or fixed)."""
-        return float(np.sqrt(self.ukf.Q[0, 0]))
+        return float(np.sqrt(self._q_ln(self.ukf.x, self.q_U_ln)[0, 0]) * math.exp(self.ukf.x[0]))
 
     def _estimate(self, nis: float, rejected: bool) -> Estimate:
-        U, c = float(self.ukf.x[0]), float(self.ukf.x[1])
-        rho = float(self.ukf.x[2]) if self.shape else 1.0
-        P = self.ukf.P[:2, :2]
+        x = self.ukf.x
+        U, c = math.exp(x[0]), math.exp(x[1])
+        rho = math.exp(x[2]) if self.shape else 1.0
+        P = self.covariance[:2, :2]
         # power variance by linearisation: ∂P/∂U = 3 κ_P U² ĉ, ∂P/∂ĉ = κ_P U³
         grad = np.array([3.0 * self.kP * U**2 * c, self.kP * U**3]) * _UNIT
         return Estimate(U_mps=U, ct_filtered=c, U_var=float(P[0, 0]), ct_var=float(P[1, 1]),
@@ -227,5 +294,7 @@ class TurbineEstimator:
 
     @property
     def covariance(self) -> np.ndarray:
-        """Posterior covariance of [U (m/s), ĉ(, ρ)], shape (2, 2) or (3, 3)."""
-        return self.ukf.P.copy()
+        """Posterior covariance of [U (m/s), ĉ(, ρ)], shape (2, 2) or (3, 3): the log state's
+        carried over by the delta method, diag(x) P_ln diag(x)."""
+        d = np.exp(self.ukf.x)
+        return self.ukf.P * np.outer(d, d)
