@@ -181,7 +181,7 @@ class TurbineEstimator:
         if missing:
             raise ValueError(f"estimator state lacks {missing} (has {sorted(state)}): a snapshot "
                              "of another filter version (the linear-U filter before the log "
-                             "state?); rebuild it")
+                             "state, e.g. from an old warm-up cache?): rebuild it")
         for key, shape in shapes.items():
             if np.shape(state[key]) != shape:
                 raise ValueError(f"estimator state {key!r} has shape {np.shape(state[key])}, "
