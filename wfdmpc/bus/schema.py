@@ -22,7 +22,7 @@ from typing import ClassVar, Literal
 
 import numpy as np
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2  # 2: Reference carries p_ref_now_W, Measurement ct_held
 
 # ---- bounds shared by several fields (one place each) ------------------------------------------
 TIME_BOUND_S = 1e9  # |time_s| ≤ 1e9 s (~31 years); negative allowed for spin-up clocks
@@ -66,7 +66,12 @@ class Command(enum.IntEnum):
 # ---- message types (immutable; arrays are read-only float64 views after decoding) -------------
 @dataclass(frozen=True, eq=False)
 class Measurement:
-    """Plant → agent i: what turbine i measured at the end of step ``step``."""
+    """Plant → agent i: what turbine i measured at the end of step ``step``.
+
+    ``ct_command`` is the C'_T the turbine is commanded now (its converter's reading of the power
+    setpoint, the filter's input); ``ct_held`` is the last command the plant admitted for it,
+    the base of the rate limit the plant checks the next setpoint against (an agent whose
+    setpoint was not applied — dropped mid-step, clamped — resynchronises on it)."""
 
     KIND: ClassVar[Kind] = Kind.MEASUREMENT
     step: int
@@ -77,6 +82,7 @@ class Measurement:
     ct_applied: float
     ct_command: float
     U_disk_mps: float
+    ct_held: float
 
 
 @dataclass(frozen=True, eq=False)
@@ -93,7 +99,12 @@ class Setpoint:
 
 @dataclass(frozen=True, eq=False)
 class Reference:
-    """Reference role → aggregator/agents: the farm power reference over the horizon."""
+    """Reference role → aggregator/plant: the farm power reference over the horizon.
+
+    ``p_ref_W`` (M,) is what control plans against (P_ref(t + k·h), k = 1..M, or P_ref(t) held,
+    by the scenario's preview); ``p_ref_now_W``, ``p_cmd_W``, ``f_Hz`` and ``dfdt_Hz_per_s`` are
+    the frequency block's values at the step's own time t (the plant records them beside the
+    power it made at t)."""
 
     KIND: ClassVar[Kind] = Kind.REFERENCE
     step: int
@@ -102,6 +113,7 @@ class Reference:
     p_cmd_W: float
     f_Hz: float
     dfdt_Hz_per_s: float
+    p_ref_now_W: float
 
 
 @dataclass(frozen=True, eq=False)
@@ -291,6 +303,7 @@ SPECS: dict[Kind, KindSpec] = {
         ScalarSpec("ct_applied", *_CT),
         ScalarSpec("ct_command", *_CT),
         ScalarSpec("U_disk_mps", 0.0, WIND_MAX_MS, "m/s"),
+        ScalarSpec("ct_held", *_CT),
     )),
     Kind.SETPOINT: KindSpec(Setpoint, "required", False, (
         ScalarSpec("power_setpoint_W", 0.0, POWER_MAX_W, "W"),
@@ -302,6 +315,7 @@ SPECS: dict[Kind, KindSpec] = {
         ScalarSpec("p_cmd_W", -FARM_POWER_MAX_W, FARM_POWER_MAX_W, "W"),
         ScalarSpec("f_Hz", 0.0, 100.0, "Hz"),
         ScalarSpec("dfdt_Hz_per_s", -100.0, 100.0, "Hz/s"),
+        ScalarSpec("p_ref_now_W", -FARM_POWER_MAX_W, FARM_POWER_MAX_W, "W"),
     ), arrays=(ArraySpec("p_ref_W", -FARM_POWER_MAX_W, FARM_POWER_MAX_W, "W"),)),
     Kind.STEP_DATA: KindSpec(StepData, "required", False, (
         ScalarSpec("U_mps", 0.0, WIND_MAX_MS, "m/s"),
