@@ -38,7 +38,7 @@ from wfdmpc.estimator import TurbineEstimator
 from wfdmpc.signals import GridReference
 
 # Bump when the warm-up's controller or what it snapshots changes: it invalidates the caches.
-WARMUP_VERSION = "warmup-2"  # 2: adaptive filter with relative noise and the shape state
+WARMUP_VERSION = "warmup-3"  # 3: the filter in log state (ln U, ln ĉ, ln ρ)
 _PLANT, _OBSERVER, _SENSORS = "plant.", "observer.", "sensors."
 
 
