@@ -95,7 +95,8 @@ class WindFarm:
         self.rotor = None  # the paper's turbine (plant.rotor) instead of the C'_T lag
         if turb.model == "rotor":
             self.rotor = RotorTurbines(turb.rotor, self.n_turbines, self.kappa_P,
-                                       turb.diameter / 2, turb.rated_power_W, tc.h)
+                                       turb.diameter / 2, turb.rated_power_W, tc.h, turb.ct_min,
+                                       self.lag_a)
         self._rotor_power_W: np.ndarray | None = None  # the rotor's power over the last step
         self.time_s = 0.0
         self.unknowns = self.grid.unknowns
@@ -177,16 +178,18 @@ class WindFarm:
         turbine is given the power of that command, ``κ_P c U_disk³``, as its setpoint."""
         c = self._vector(ct_command, "ct_command", "")
         if self.rotor is not None:
-            return self._step_rotor(self.kappa_P * c * self._sample().mean_U3, c)
+            return self._step_rotor(self.kappa_P * c * self._sample().mean_U3)
         self.ct_command = c.copy()
         self.ct_applied = self.lag_a * self.ct_applied + (1.0 - self.lag_a) * c
         sample = self._sample()
         return self._advance(sample)
 
-    def _step_rotor(self, power_setpoint_W: np.ndarray, ct_command: np.ndarray) -> PlantMeasurement:
+    def _step_rotor(self, power_setpoint_W: np.ndarray) -> PlantMeasurement:
+        """A rotor turbine's step; its ``ct_command`` is the C'_T its limited setpoint stands
+        for (:meth:`RotorTurbines.ct_command`), the input of its response lag, in its range."""
         assert self.rotor is not None
         sample = self._sample()
-        self.ct_command = ct_command.copy()
+        self.ct_command = self.rotor.ct_command(power_setpoint_W, sample.U_disk_mps)
         power, self.ct_applied = self.rotor.step(power_setpoint_W, sample.U_disk_mps)
         return self._advance(sample, power)
 
@@ -220,8 +223,7 @@ class WindFarm:
     def step_power(self, power_setpoint_W: np.ndarray | float) -> PlantMeasurement:
         """One step with power setpoints P* (W) through the turbine-level controller."""
         if self.rotor is not None:
-            P = self._vector(power_setpoint_W, "power_setpoint_W", "W")
-            return self._step_rotor(P, self.ct_command_from_power(P))
+            return self._step_rotor(self._vector(power_setpoint_W, "power_setpoint_W", "W"))
         return self.step_ct(self.ct_command_from_power(power_setpoint_W))
 
     def measure(self) -> PlantMeasurement:
@@ -231,9 +233,11 @@ class WindFarm:
 
     def available_power_W(self) -> np.ndarray:
         """Greedy power now: ``κ_P U_disk³ ct_max`` (a rotor turbine: its greedy C'_T instead
-        of ct_max), rated-capped (W), shape (N,)."""
+        of ct_max and its generator efficiency η, as its power is electrical), rated-capped (W),
+        shape (N,)."""
         t = self.config.turbines
-        ct = t.ct_max if self.rotor is None else min(t.ct_max, greedy_ct_prime())
+        ct = t.ct_max if self.rotor is None else \
+            min(t.ct_max, greedy_ct_prime()) * t.rotor.generator_efficiency
         P = self.kappa_P * self._sample().mean_U3 * ct
         return rated_cap_W(P, t.rated_power_W)
 
