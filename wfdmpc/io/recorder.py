@@ -19,7 +19,8 @@ from __future__ import annotations
 import signal
 import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import FrameType, TracebackType
@@ -73,6 +74,33 @@ def loop_metrics(history: History, params: QPParameters) -> dict[str, Any]:
     out["farm_power_mean_W"] = float(np.mean(history.array("farm_power_W")))
     out["p_ref_mean_W"] = float(np.mean(history.array("p_ref_W")))
     return out
+
+
+@contextmanager
+def _signals_deferred() -> Iterator[None]:
+    """SIGINT and SIGTERM that arrive inside the block are handled after it, by the handlers
+    that were in place (Python runs signal handlers between bytecodes of the main thread, so a
+    blocking mask is not enough: a signal caught just before would still raise inside)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    caught: list[tuple[int, FrameType | None]] = []
+
+    def hold(signum: int, frame: FrameType | None) -> None:
+        caught.append((signum, frame))
+
+    old: dict[int, Any] = {s: signal.signal(s, hold) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for s, handler in old.items():
+            signal.signal(s, handler)
+        for signum, frame in caught[:1]:
+            handler = old[signum]
+            if callable(handler):
+                handler(signum, frame)  # e.g. KeyboardInterrupt, or the recorder's SIGTERM
+            elif handler == signal.SIG_DFL:
+                signal.raise_signal(signum)
 
 
 class _Sigterm(KeyboardInterrupt):
@@ -130,8 +158,11 @@ class RunRecorder:
     def record(self, time_s: float, record: dict[str, np.ndarray | float]) -> None:
         """Append one step (``time_s``: the time the record describes, s)."""
         assert self._writer is not None, "record() outside 'with RunRecorder(...)'"
-        self._writer.append(time_s, record)
-        self.history.add(record)
+        # Ctrl-C or SIGTERM between the two would leave the file one step ahead of the summary
+        # (seen: 38 netCDF rows, 37 in summary.json): they wait until both are done
+        with _signals_deferred():
+            self._writer.append(time_s, record)
+            self.history.add(record)
         steps, planned = self.history.steps, self.base.steps_planned
         if steps % SUMMARY_EVERY_STEPS == 0 and (planned is None or steps < planned):
             self._write("running")
