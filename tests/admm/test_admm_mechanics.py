@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from admm_reference import reference_solve
 
 from wfdmpc.admm.agent import AdmmAgent
-from wfdmpc.admm.coordinator import AdmmCoordinator
+from wfdmpc.admm.coordinator import AdmmCoordinator, tolerance_scale
 from wfdmpc.admm.inprocess import InProcessADMM
 from wfdmpc.admm.sequence import ClosedLoopSequence
 from wfdmpc.admm.settings import AdmmSettings
-from wfdmpc.qp.instance import QPParameters, SolveStatus
+from wfdmpc.qp.instance import QPParameters, QPStepData, SolveStatus
 
 
 def test_plain_admm_fixed_point_residual_never_increases() -> None:
@@ -146,3 +147,27 @@ def test_wall_time_cap_reports_time_limit() -> None:
     sol = InProcessADMM(p, 3, AdmmSettings(max_wall_s=1e-9)).solve(d)
     assert sol.status is SolveStatus.TIME_LIMIT and sol.iterations == 1
     assert sol.status.usable and np.all(np.isfinite(sol.ct))
+
+
+def test_a_larger_farm_is_held_to_the_same_per_turbine_accuracy() -> None:
+    """Four copies of a 64-turbine step (reference × 4) give every agent nearly the same
+    iterates, so the farm-wide norms about double; the tolerances tighten by √(64/256) = 1/2
+    to match, so the 256-turbine answer is as close to its own optimum as the 64 one."""
+    assert tolerance_scale(9) == 1.0 and tolerance_scale(64) == 1.0
+    assert tolerance_scale(256) == pytest.approx(0.5) and tolerance_scale(1024) == 0.25
+    p = QPParameters(w=1e3, s=0.5)
+    d64 = ClosedLoopSequence(p, 64, seed=3).data()
+    d256 = QPStepData(U_mps=np.tile(d64.U_mps, 4), ct_filtered=np.tile(d64.ct_filtered, 4),
+                      ct_prev=np.tile(d64.ct_prev, 4), p_ref_W=4 * d64.p_ref_W)
+    settings = AdmmSettings(max_wall_s=120.0)
+    small, large = InProcessADMM(p, 64, settings), InProcessADMM(p, 256, settings)
+    s64, s256 = small.solve(d64), large.solve(d256)
+    st64, st256 = small.last_stats, large.last_stats
+    # about the same per-agent iterates at the first iteration: twice the norms, the same
+    # tolerance (unscaled it would be twice as loose per agent)
+    assert st256.primal[0] == pytest.approx(2 * st64.primal[0], rel=0.05)
+    assert st256.eps_primal[0] == pytest.approx(st64.eps_primal[0], rel=0.05)
+    assert s256.iterations >= s64.iterations
+    gap64 = np.max(np.abs(s64.ct - reference_solve(p, d64)[0]))
+    gap256 = np.max(np.abs(s256.ct - reference_solve(p, d256)[0]))
+    assert gap256 <= 2 * gap64 + 1e-6, (gap64, gap256)

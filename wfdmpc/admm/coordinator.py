@@ -8,7 +8,8 @@ and the consensus update is m = mean_i s_m,i. It broadcasts (λ, m, Anderson γ)
 
 Stopping (Boyd et al. 2011 §3.3) is tested at the point (x^{k+1}, z^k, y^k) that the agents just
 computed: there the aggregator's optimality holds exactly, so the primal residual x − z and
-the dual residual ρ Aᵀ(x − z) certify the commands the agents hold.
+the dual residual ρ Aᵀ(x − z) certify the commands the agents hold. Beyond the paper's 64
+agents the tolerances tighten by √(64/N) (:func:`tolerance_scale`).
 """
 
 from __future__ import annotations
@@ -24,6 +25,21 @@ from wfdmpc.admm.messages import Broadcast, LocalIterate
 from wfdmpc.admm.settings import AdmmSettings
 from wfdmpc.qp.instance import QPParameters, SolveStatus
 from wfdmpc.qp.scaling import UNIT_N, UNIT_W, ScaledWeights
+
+# The tolerances are set for the paper's farm size; a larger farm tightens them (never looser).
+REFERENCE_AGENTS = 64
+
+
+def tolerance_scale(n_live: int) -> float:
+    """Factor on ε_abs and ε_rel for a step over ``n_live`` agents: min(1, √(64 / n_live)).
+
+    The residuals are 2-norms over all agents, so at equal per-agent accuracy they grow like
+    √N, and the worst turbine's distance to the optimum with them: on the exact steps of real
+    runs, the unscaled rule stopped up to 2.0e-3 (N = 256) and 1.9e-3 (N = 1024) from the
+    centralized C'_T in the first steps after a cold start, against ≤ 4.5e-4 at N = 64; scaled,
+    7e-4 and 6.5e-4, for +2 (N = 256) and about +9 (N = 1024) median iterations.
+    """
+    return min(1.0, math.sqrt(REFERENCE_AGENTS / max(n_live, 1)))
 
 
 @dataclass
@@ -145,10 +161,11 @@ class AdmmCoordinator:
         p = n = 2 * M * n_live
         r = math.sqrt(sum(it.residual_sq for it in its))
         d = math.sqrt(sum(it.dual_sq for it in its))
-        eps_p = math.sqrt(p) * s_set.eps_abs + s_set.eps_rel * math.sqrt(
-            max(sum(it.x_sq for it in its), sum(it.z_sq for it in its)))
-        eps_d = math.sqrt(n) * s_set.eps_abs + s_set.eps_rel * math.sqrt(
-            sum(it.dual_var_sq for it in its))
+        tight = tolerance_scale(n_live)
+        eps_p = tight * (math.sqrt(p) * s_set.eps_abs + s_set.eps_rel * math.sqrt(
+            max(sum(it.x_sq for it in its), sum(it.z_sq for it in its))))
+        eps_d = tight * (math.sqrt(n) * s_set.eps_abs + s_set.eps_rel * math.sqrt(
+            sum(it.dual_var_sq for it in its)))
         fp = math.sqrt(sum(it.fixed_point_sq for it in its))
         st.primal.append(r)
         st.dual.append(d)
