@@ -33,7 +33,6 @@ from __future__ import annotations
 import dataclasses
 import datetime as dt
 import json
-import os
 import threading
 from collections import Counter
 from pathlib import Path
@@ -365,9 +364,8 @@ class ConsensusLiar(CompromisedAgents):
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
     base = tmp_path_factory.mktemp("secure")
-    old = os.environ.get("WFDMPC_CACHE")
-    os.environ["WFDMPC_CACHE"] = str(shared_cache(tmp_path_factory))
-    try:
+    with pytest.MonkeyPatch.context() as env:  # restored after; the roles inherit it
+        env.setenv("WFDMPC_CACHE", str(shared_cache(tmp_path_factory)))
         sc = _scenario(STEPS, uncapped=True)
         n, m, h = sc.plant.turbines.count, sc.control.horizon, sc.plant.time.h
         plain = run_distributed(sc, base / "plain", progress=False, farm=FARM)
@@ -390,11 +388,6 @@ def runs(tmp_path_factory):
                 faults=[Fault(0.0, "kill", LIAR), Fault(0.0, "kill", GREEDY)])
         finally:
             compromised.finish()
-    finally:
-        if old is None:
-            os.environ.pop("WFDMPC_CACHE", None)
-        else:
-            os.environ["WFDMPC_CACHE"] = old
     return sc, plain, secure, stolen, delivered, attacked, compromised, base
 
 
@@ -534,9 +527,8 @@ def test_an_operator_abort_stops_the_farm_and_the_run_says_so(runs) -> None:
 @pytest.fixture(scope="module")
 def consensus_lie(tmp_path_factory):
     base = tmp_path_factory.mktemp("consensus")
-    old = os.environ.get("WFDMPC_CACHE")
-    os.environ["WFDMPC_CACHE"] = str(shared_cache(tmp_path_factory))
-    try:
+    with pytest.MonkeyPatch.context() as env:  # restored after; the roles inherit it
+        env.setenv("WFDMPC_CACHE", str(shared_cache(tmp_path_factory)))
         # paced (a step per wall second at least) so that the attacker, which starts only once
         # agent 4 is killed, is in long before the end; caps far away: every step converges
         sc = with_overrides(_scenario(STEPS_C, uncapped=True),
@@ -548,11 +540,6 @@ def consensus_lie(tmp_path_factory):
                                   on_start=liar.on_start, faults=[Fault(0.0, "kill", LIAR)])
         finally:
             liar.finish()
-    finally:
-        if old is None:
-            os.environ.pop("WFDMPC_CACHE", None)
-        else:
-            os.environ["WFDMPC_CACHE"] = old
     return run, liar, base / "run"
 
 
