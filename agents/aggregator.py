@@ -189,6 +189,9 @@ class Aggregator:
         self.rejoined: list[dict] = []
         self.skipped_steps: list[int] = []  # steps whose reference never arrived
         self.kill_seen_s: dict[int, float] = {}
+        # agents whose liveliness token is gone: an iterate of theirs still in flight (sent
+        # before they died, delivered after the token's deletion) must not take them back
+        self.tokens_gone: set[int] = set()
         p = self.params
         self.envelope = PowerEnvelope(p.kappa_P, p.ct_min, p.ct_max)
         self.liars = LiarBook()
@@ -242,6 +245,9 @@ class Aggregator:
             if self.liars.out_of(it.turbine, step):  # it lied in this step: back at the next
                 self.messages_dropped["iterate of an agent sitting out its lie's step"] += 1
                 return
+            if it.turbine in self.tokens_gone:  # sent before it died, delivered after
+                self.messages_dropped["iterate of an agent whose token is gone"] += 1
+                return
             self._rejoin(it.turbine, step)
         st.iterates.setdefault(it.iteration, {})[it.turbine] = (it, ct)
 
@@ -284,7 +290,9 @@ class Aggregator:
         if not 0 <= i < self.n:
             return
         if ev.alive:
+            self.tokens_gone.discard(i)
             return  # (re)joins when it opens a step (its start-of-step iterate arrives)
+        self.tokens_gone.add(i)
         self._drop(i, "liveliness token deleted", now)
 
     def _rejoin(self, i: int, step: int) -> None:

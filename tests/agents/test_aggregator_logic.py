@@ -104,3 +104,26 @@ def test_dropped_agent_ends_step_and_next_step_runs_on_live_set():
     np.testing.assert_allclose(task.p_ref_W, p_ref - (2e6 + 1e5 * 4))
     res = verify(h.agents[0].params, {}, task)
     assert res.max_ct_gap <= 1e-3
+
+
+def test_an_iterate_in_flight_from_a_dead_agent_does_not_take_it_back():
+    """A killed agent's start-of-step iterate, sent before it died and delivered after its
+    token's deletion, made the aggregator take it back and drop it again a timeout later
+    (two drops for one kill, and a step waiting on a dead agent)."""
+    h = Harness()
+    U = np.linspace(6.0, 9.0, 9)
+    ct = np.full(9, 1.6)
+    p_ref = np.full(10, 0.7 * np.sum(h.agents[0].params.kappa_P * U**3 * 2.0))
+    h.run_step(0, U, ct, p_ref, range(9))
+    m = Measurement(step=1, time_s=1.0, turbine=4, power_W=2.4e6, thrust_N=3.4e5,
+                    ct_applied=1.6, ct_command=1.6, U_disk_mps=float(U[4]), ct_held=1.6)
+    in_flight = h.agents[4].on_measurement(m)  # its last words: step data, start-of-step iterate
+    h.agg.on_liveness(Liveness(key="k", role="agent", ident="4", alive=False, t_recv_s=0.0), 0.0)
+    for _key, msg in in_flight:
+        h.agg.on_message(decode(encode(msg, h.ctx.limits), h.ctx.limits))
+    alive = [i for i in range(9) if i != 4]
+    h.run_step(1, U, ct, p_ref, alive)
+    assert [d["turbine"] for d in h.agg.dropped] == [4]
+    assert h.agg.messages_dropped["iterate of an agent whose token is gone"] == 1
+    task = h.tasks[-1]
+    assert task.step == 1 and 4 not in task.live
