@@ -195,7 +195,7 @@ class Aggregator:
         p = self.params
         self.envelope = PowerEnvelope(p.kappa_P, p.ct_min, p.ct_max)
         self.liars = LiarBook()
-        self.last_meas: dict[int, Measurement] = {}  # each turbine's last measurement
+        self.power_bounds_W: dict[int, tuple[float, float]] = {}  # from its last measurement
         self.messages_dropped: Counter[str] = Counter()  # reason -> count
         self.verify_gap_steps: list[dict] = []
         self.clock = IterationClock()
@@ -221,7 +221,10 @@ class Aggregator:
             if (st := self._state(msg.step)) is not None:
                 st.step_data[msg.turbine] = msg
         elif isinstance(msg, Measurement):
-            self.last_meas[msg.turbine] = msg
+            # a turbine's plausible power range moves with its measurement only: once per step,
+            # not once per iterate
+            self.power_bounds_W[msg.turbine] = self.envelope.bounds_W(
+                msg.U_disk_mps, msg.power_W, msg.ct_applied)
             if (st := self._state(msg.step)) is not None:
                 st.measured_power_W[msg.turbine] = msg.power_W
         elif isinstance(msg, AdmmIterate):
@@ -264,9 +267,8 @@ class Aggregator:
             self.messages_dropped["impossible iterate"] += 1
             self._lied(i, "impossible iterate")
             return False
-        m = self.last_meas.get(i)
-        if not it.evaluated or m is None or self.envelope.plausible(
-                it.power_W, m.U_disk_mps, m.power_W, m.ct_applied):
+        bounds = self.power_bounds_W.get(i)
+        if not it.evaluated or bounds is None or PowerEnvelope.within(it.power_W, bounds):
             return True
         self.messages_dropped["implausible iterate power"] += 1
         self._lied(i, "implausible iterate")
@@ -276,8 +278,7 @@ class Aggregator:
         """Like an agent that fell silent: out of this step at once (no wait for a timeout);
         back at its next step's start-of-step iterate, unless it has now lied in LIE_LIMIT
         steps in a row."""
-        step = self.active if self.active is not None else self.last_done_step + 1
-        banned = self.liars.lied(i, step)
+        banned = self.liars.lied(i, self._current_step)
         self._drop(i, LIES_REASON if banned else reason, time.monotonic())
 
     def on_liveness(self, ev: Liveness, now: float) -> None:
@@ -306,13 +307,18 @@ class Aggregator:
         if i not in self.expected:
             return
         self.expected.discard(i)
-        step = self.active if self.active is not None else self.last_done_step + 1
+        step = self._current_step
         self.dropped.append({"turbine": i, "step": step, "reason": reason,
                              "wall_time": time.time()})
         self.log(f"step {step}: dropped turbine {i}'s agent ({reason}); "
                  f"{len(self.expected)} agents left, its power is taken off the shared reference")
         if self.active is not None and i in self.active_live:
             self._reopen(now)
+
+    @property
+    def _current_step(self) -> int:
+        """The step running now, or the next one to run between steps."""
+        return self.active if self.active is not None else self.last_done_step + 1
 
     def _running_step(self) -> int:
         """The step whose ADMM is running (only called while one is)."""

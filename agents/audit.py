@@ -36,7 +36,7 @@ import numpy as np
 
 from wfdmpc.admm.agent import AdmmAgent
 from wfdmpc.admm.local_qp import LocalInfeasible
-from wfdmpc.admm.messages import Broadcast, LocalIterate
+from wfdmpc.admm.messages import GAIN_FIELDS, SQUARED_NORM_FIELDS, Broadcast, LocalIterate
 from wfdmpc.admm.settings import AdmmSettings
 from wfdmpc.qp.instance import QPParameters
 from wfdmpc.qp.scaling import UNIT_N, UNIT_W
@@ -45,9 +45,7 @@ REL_TOLERANCE = 1e-6
 
 # The fields of an evaluated iterate the replay checks (the commands travel beside it).
 ARRAY_FIELDS = ("power_W", "mean_force_N", "state_power_W", "state_force_N")
-NORM_FIELDS = ("residual_sq", "dual_sq", "x_sq", "z_sq", "dual_var_sq", "fixed_point_sq")
 GRAM_FIELDS = ("gram_row", "gram_rhs")
-GAIN_FIELDS = ("gain_power_W", "price_gain")
 
 
 @dataclass(frozen=True)
@@ -165,7 +163,7 @@ def _compare(agent: AdmmAgent, iteration: int, reported: LocalIterate, replayed:
     if replayed.evaluated:
         # squared norms are compared as norms: their rounding is relative to the norm
         scalars += [(f, _norm(getattr(reported, f)), _norm(getattr(replayed, f)))
-                    for f in NORM_FIELDS]
+                    for f in SQUARED_NORM_FIELDS]
         arrays = [(f, getattr(reported, f), getattr(replayed, f))
                   for f in (*ARRAY_FIELDS, *GRAM_FIELDS)]
         arrays.append(("ct", np.full(agent.M, np.nan) if ct_reported is None else ct_reported,

@@ -134,8 +134,8 @@ class PlantServer:
             m = event.message
             if isinstance(m, Setpoint) and m.step == step:
                 self.fresh[m.turbine] = m
-            elif isinstance(m, Reference) and (self.pending is None or m.step > self.pending[0]):
-                self.references[m.step] = m
+            elif isinstance(m, Reference):
+                self.references[m.step] = m  # until its record is written (record_pending)
             elif isinstance(m, AdmmDone) and m.step == step:
                 self.decided = {int(i) for i in m.live if 0 <= int(i) < self.n}
             elif isinstance(m, Control) and self.control.admit(event.key, m):
@@ -253,9 +253,8 @@ class PlantServer:
             if event is not None:
                 self._handle(event, t)
         self.pending = None
-        got = self.references.pop(t + 1, None)
-        for old in [s for s in self.references if s <= t + 1]:
-            del self.references[old]
+        got = self.references.get(t + 1)
+        self.references = {s: r for s, r in self.references.items() if s > t + 1}
         if got is not None:
             p_ref, p_cmd, f = got.p_ref_now_W, got.p_cmd_W, got.f_Hz
         else:

@@ -31,7 +31,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from wfdmpc.admm.messages import LocalIterate
+from wfdmpc.admm.messages import SQUARED_NORM_FIELDS, LocalIterate
 
 REL_TOLERANCE = 0.1
 SPEED_TOLERANCE_MPS = 0.5
@@ -63,12 +63,15 @@ class PowerEnvelope:
 
     def plausible(self, power_W: np.ndarray, U_disk_mps: float, power_meas_W: float,
                   ct_applied: float) -> bool:
-        lo, hi = self.bounds_W(U_disk_mps, power_meas_W, ct_applied)
+        return self.within(power_W, self.bounds_W(U_disk_mps, power_meas_W, ct_applied))
+
+    @staticmethod
+    def within(power_W: np.ndarray, bounds_W: tuple[float, float]) -> bool:
+        """Every claimed power inside ``bounds_W`` (from :meth:`bounds_W`)."""
         p = np.asarray(power_W, dtype=float)
-        return bool(np.all((p >= lo) & (p <= hi)))
+        return bool(np.all((p >= bounds_W[0]) & (p <= bounds_W[1])))
 
 
-SQUARED_NORMS = ("residual_sq", "dual_sq", "x_sq", "z_sq", "dual_var_sq", "fixed_point_sq")
 
 
 def impossible_iterate(it: LocalIterate, anderson_memory: int) -> str | None:
@@ -76,7 +79,7 @@ def impossible_iterate(it: LocalIterate, anderson_memory: int) -> str | None:
     coordinator takes its square root), a negative gain α_i or α_i²/ρ_i (the price's
     denominator 1 + 2q Σ α_i²/ρ_i must stay ≥ 1), or Anderson parts longer than the memory or
     of two lengths (the coordinator's Gram matrix is that size)."""
-    for name in SQUARED_NORMS:
+    for name in SQUARED_NORM_FIELDS:
         if getattr(it, name) < 0:
             return f"{name} = {getattr(it, name)!r} < 0"
     if it.gain_power_W < 0 or it.price_gain < 0:

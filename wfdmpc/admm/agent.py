@@ -83,10 +83,7 @@ class AdmmAgent:
         weight = np.concatenate([np.full(M, self.admm_rho), np.full(M, self.admm_rho_m)])
         memory = s_set.anderson_memory if s_set.acceleration == "anderson" else 0
         self.secants = LocalSecants(memory, weight)
-        state = np.concatenate([sP, sm])
-        self.secants.reset(state)
-        self._history = {}
-        self._commands = None
+        self._start_from(np.concatenate([sP, sm]))
         return LocalIterate(
             step=self.step, iteration=-1, turbine=self.turbine, evaluated=False,
             power_W=np.full(M, np.nan), mean_force_N=np.full(M, np.nan),
@@ -173,6 +170,10 @@ class AdmmAgent:
                                 np.asarray(state_force_N, dtype=float) / UNIT_N])
         if state.shape != (2 * self.M,):
             raise ValueError(f"state has {state.size} values, expected 2·M = {2 * self.M}")
+        self._start_from(state)
+
+    def _start_from(self, state: np.ndarray) -> None:
+        """Start the step's iterations from ``state`` (s_P, s_m stacked, (2M,), solver units)."""
         self.secants.reset(state)
         self._history = {}
         self._commands = None

@@ -16,6 +16,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+# The scalar fields of a LocalIterate (below): its two gains and its six local squared norms
+# (the wire, the aggregator's checks and its audit read them by these names).
+GAIN_FIELDS = ("gain_power_W", "price_gain")
+SQUARED_NORM_FIELDS = ("residual_sq", "dual_sq", "x_sq", "z_sq", "dual_var_sq", "fixed_point_sq")
+
 
 @dataclass(frozen=True)
 class LocalIterate:

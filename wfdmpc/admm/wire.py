@@ -15,15 +15,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from wfdmpc.admm.messages import Broadcast, LocalIterate
+from wfdmpc.admm.messages import GAIN_FIELDS, SQUARED_NORM_FIELDS, Broadcast, LocalIterate
 from wfdmpc.bus.schema import AdmmBroadcast, AdmmIterate, HostIterates
 
 # ``select_iteration`` of a broadcast that re-opens the step: an agent left the ADMM mid-step, so
 # the live agents start the step again (same data, same warm start) over the new live set.
 RESTART_STEP = -2
 
-_SCALARS = ("gain_power_W", "price_gain", "residual_sq", "dual_sq", "x_sq", "z_sq",
-            "dual_var_sq", "fixed_point_sq")
+_SCALARS = GAIN_FIELDS + SQUARED_NORM_FIELDS
 _HEAD = 1 + len(_SCALARS) + 2
 
 
