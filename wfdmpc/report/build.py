@@ -112,13 +112,19 @@ def _headline_table(runs: list[RunData]) -> Table:
                  [[k, *[cell(r, k) for r in runs]] for k in keys])
 
 
+def _seed(run: RunData) -> int:
+    """The run's sweep seed (0: the scenario as given; records before seeds have none)."""
+    return int(run.record.get("seed") or 0)
+
+
 def _sweep_table(runs: list[RunData]) -> Table:
-    header = ["w", "s", "RMS tracking error (MW)", "dF (kN)", "eF (kN)", "dF / dF(w=0)",
+    header = ["w", "s", "seed", "RMS tracking error (MW)", "dF (kN)", "eF (kN)", "dF / dF(w=0)",
               "eF / eF(w=0)", "DEL m=4 (kN)", "DEL m=10 (kN)", "steps", "wall (s)"]
     rows = []
     for r in runs:
         rec = r.record
-        rows.append([format_weight(r.w), f"{r.s:g}", _fmt(rec.get("rms_tracking_error_W"), MW),
+        rows.append([format_weight(r.w), f"{r.s:g}", str(_seed(r)),
+                     _fmt(rec.get("rms_tracking_error_W"), MW),
                      _fmt(rec.get("dF_N"), KN), _fmt(rec.get("eF_N"), KN),
                      _fmt(rec.get("dF_norm"), digits=3), _fmt(rec.get("eF_norm"), digits=3),
                      _fmt(rec.get("del_m4_N"), KN), _fmt(r.summary.get("del_m10_N"), KN),
@@ -127,9 +133,14 @@ def _sweep_table(runs: list[RunData]) -> Table:
 
 
 def _series(runs: list[RunData]) -> tuple[list[RunData], list[RunData]]:
-    """The w-series (s = 1, by w) and the s-series (w = 1e3, s from 1 down)."""
-    w_series = sorted((r for r in runs if r.s == S_FOR_W), key=lambda r: r.w)
-    s_series = sorted((r for r in runs if r.w == W_FOR_S), key=lambda r: -r.s)
+    """The w-series (s = 1, by w) and the s-series (w = 1e3, s from 1 down) of sweep seed 0.
+
+    Only seed 0 holds every point of the grid; the extra seeds repeat the claim points only,
+    and mixed into one series they would show as unlabelled repeats of a point (their means
+    and spread are in ``paper-comparison.md``)."""
+    first = [r for r in runs if _seed(r) == 0]
+    w_series = sorted((r for r in first if r.s == S_FOR_W), key=lambda r: r.w)
+    s_series = sorted((r for r in first if r.w == W_FOR_S), key=lambda r: -r.s)
     return w_series, s_series
 
 
@@ -137,11 +148,14 @@ def _sweep_scenario(b: _Builder, name: str, runs: list[RunData]) -> None:
     first = runs[0]
     stem = "".join(c if c.isalnum() or c in "-_." else "_" for c in name)
     sm = first.summary
+    seeds = ("" if all(_seed(r) == 0 for r in runs) else
+             " The figures show sweep seed 0 (every point of the grid); the other seeds repeat "
+             "the claim points.")
     b.add(Heading(f"Scenario {name}"),
           Paragraph(f"{first.n_turbines} turbines, mean inflow {_fmt(sm.get('u_inf_mps'))} m/s, "
                     f"{first.time_s.size} controlled steps of {_fmt(sm.get('h_s'))} s, mode "
                     f"`{sm.get('mode')}`. dF and eF are the paper's eqs. 14–15 summed over the "
-                    "turbines; normalised by the w = 0 run of this scenario."),
+                    "turbines; normalised by the w = 0 run of this scenario and seed." + seeds),
           _sweep_table(runs))
     w_series, s_series = _series(runs)
     b.flow_figure(stem, first)
