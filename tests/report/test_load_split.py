@@ -54,11 +54,14 @@ def test_window_thirds_see_the_reference_level() -> None:
     U, ct = _farm(T=90)
     F = KAPPA * ct * U ** 2
     p_ref = np.repeat([50e6, 60e6, 80e6], 30)
-    parts = window_parts(F, p_ref, 100e6)
+    ct = ct.copy()
+    ct[60:, :4] = 2.0  # the last third: a quarter of the turbines at C'_T,max
+    parts = window_parts(F, ct, p_ref, 100e6, 2.0)
     assert [q["p_ref_over_available"] for q in parts] == pytest.approx([0.5, 0.6, 0.8])
+    assert [q["ct_at_max_pct"] for q in parts] == [0.0, 0.0, 25.0]
     assert [(q["start_step"], q["end_step"]) for q in parts] == [(0, 30), (30, 60), (60, 90)]
     assert parts[1]["eF_N"] == pytest.approx(load_equalisation_N(F[30:60])[0])
     with pytest.raises(ValueError, match="P_ref"):
-        window_parts(F, p_ref[:10], 100e6)
+        window_parts(F, ct, p_ref[:10], 100e6, 2.0)
     with pytest.raises(ValueError, match="equal"):
         thrust_split(F, U[:, :3], ct)

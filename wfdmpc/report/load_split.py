@@ -10,9 +10,9 @@ moves and the part the wind moves (trapezoidal, so the two add up to first order
 Each part's farm dF (Σ_i RMS_t) is reported beside the run's dF; the two parts are
 anticorrelated (tracking power, the controller lowers C'_T in a gust, P ∝ C'_T U³, so
 F ∝ C'_T U² rises less than at fixed C'_T), hence their sum exceeds dF. Also: the column means
-of C'_T and F along the flow (turbine i is column i % 8), and dF, eF and P_ref / P_available in
-the window's thirds (the reference is not stationary: the headroom left for redistributing load
-changes through the window).
+of C'_T and F along the flow (turbine i is column i % 8), and dF, eF, P_ref / P_available and the
+share of C'_T at its maximum in the window's thirds (neither the reference nor the wind is
+stationary: the headroom left for moving load onto waked turbines changes through the window).
 
 ``python -m wfdmpc.report.load_split SWEEP_DIR --out RESULTS_DIR`` writes ``load-split.md`` and
 ``load-split.json`` from the seed-0 runs of the claim points.
@@ -29,11 +29,13 @@ import netCDF4
 import numpy as np
 from numpy.typing import NDArray
 
+from wfdmpc.config import load_scenario
 from wfdmpc.metrics.loads import dynamic_load_N, load_equalisation_N
 from wfdmpc.sweep.grid import CLAIM_POINTS, format_weight
 
 COLUMNS = 8  # the paper's farm: 8 turbines per line along the flow
 PARTS = 3  # the window's thirds
+AT_MAX = 0.99  # a C'_T at ≥ 99 % of C'_T,max counts as saturated (no room to take load)
 
 
 def _farm_rms_N(dF_steps: NDArray[np.float64]) -> float:
@@ -62,21 +64,26 @@ def thrust_split(F_N: NDArray[np.float64], U_disk_mps: NDArray[np.float64],
             "F_by_column_N": [float(np.mean(F[:, col == k])) for k in range(columns)]}
 
 
-def window_parts(F_N: NDArray[np.float64], p_ref_W: NDArray[np.float64], available_W: float,
-                 parts: int = PARTS) -> list[dict[str, float]]:
-    """dF, eF (N) and mean P_ref / P_available in ``parts`` equal slices of the window.
+def window_parts(F_N: NDArray[np.float64], ct: NDArray[np.float64], p_ref_W: NDArray[np.float64],
+                 available_W: float, ct_max: float, parts: int = PARTS) -> list[dict[str, float]]:
+    """dF, eF (N), mean P_ref / P_available and the share of turbine-steps with C'_T at its
+    maximum (≥ :data:`AT_MAX` · ``ct_max``) in ``parts`` equal slices of the window.
 
-    ``F_N`` (T, N), ``p_ref_W`` (T,); each slice needs ≥ 2 samples.
+    ``F_N``, ``ct`` (applied C'_T) (T, N), ``p_ref_W`` (T,); each slice needs ≥ 2 samples.
     """
-    F, p = np.asarray(F_N, dtype=float), np.asarray(p_ref_W, dtype=float)
-    if F.shape[0] < 2 * parts or p.shape != (F.shape[0],) or available_W <= 0:
-        raise ValueError(f"window_parts: F (T ≥ {2 * parts}, N), P_ref (T,) and "
-                         f"available power > 0 needed; got {F.shape}, {p.shape}, {available_W}")
+    F, c = np.asarray(F_N, dtype=float), np.asarray(ct, dtype=float)
+    p = np.asarray(p_ref_W, dtype=float)
+    if (F.shape[0] < 2 * parts or p.shape != (F.shape[0],) or c.shape != F.shape
+            or available_W <= 0 or ct_max <= 0):
+        raise ValueError(f"window_parts: F and C'_T (T ≥ {2 * parts}, N), P_ref (T,), "
+                         f"available power > 0 and C'_T,max > 0 needed; got {F.shape}, "
+                         f"{c.shape}, {p.shape}, {available_W}, {ct_max}")
     out = []
     for idx in np.array_split(np.arange(F.shape[0]), parts):
         out.append({"start_step": int(idx[0]), "end_step": int(idx[-1]) + 1,
                     "dF_N": dynamic_load_N(F[idx])[0], "eF_N": load_equalisation_N(F[idx])[0],
-                    "p_ref_over_available": float(np.mean(p[idx]) / available_W)})
+                    "p_ref_over_available": float(np.mean(p[idx]) / available_W),
+                    "ct_at_max_pct": float(100.0 * np.mean(c[idx] >= AT_MAX * ct_max))})
     return out
 
 
@@ -84,13 +91,14 @@ def run_split(run_dir: Path) -> dict[str, Any]:
     """:func:`thrust_split` and :func:`window_parts` of a run directory's time series."""
     run_dir = Path(run_dir)
     summary = json.loads((run_dir / "summary.json").read_text())
+    ct_max = load_scenario(run_dir / "scenario.toml").plant.turbines.ct_max
     with netCDF4.Dataset(run_dir / "timeseries.nc") as ds:
         F = np.asarray(ds["thrust_N"][:])
         U = np.asarray(ds["U_disk_mps"][:])
         c = np.asarray(ds["ct_applied"][:])
         p = np.asarray(ds["p_ref_W"][:])
     return {**thrust_split(F, U, c),
-            "parts": window_parts(F, p, float(summary["available_power_W"]))}
+            "parts": window_parts(F, c, p, float(summary["available_power_W"]), ct_max)}
 
 
 def _change(a: float, b: float) -> str:
@@ -117,9 +125,10 @@ def split_markdown(splits: dict[str, dict[str, dict[str, Any]]]) -> str:
                 f"{r['dF_controller_N'] * 1e-6:.3f} | {r['dF_wind_N'] * 1e-6:.3f} | "
                 f"{r['ct_mean']:.3f} | " + " ".join(f"{v:.2f}" for v in r["ct_by_column"])
                 + " | " + " ".join(f"{v * 1e-3:.0f}" for v in r["F_by_column_N"]) + " |")
-    lines += ["", "## Through the window: dF, eF (MN) and P_ref / P_available by third", "",
+    lines += ["", "## Through the window, by third: dF, eF (MN), P_ref / P_available, C'_T at "
+              "its maximum (% of turbine-steps)", "",
               "| scenario | point | " + " | ".join(
-                  f"steps {k + 1}/{PARTS}: dF / eF / P_ref÷P_av" for k in range(PARTS)) + " |",
+                  f"steps {k + 1}/{PARTS}" for k in range(PARTS)) + " |",
               "|---|---|" + "---|" * PARTS]
     for scenario, runs in splits.items():
         for name in points:
@@ -127,7 +136,8 @@ def split_markdown(splits: dict[str, dict[str, dict[str, Any]]]) -> str:
                 continue
             lines.append(f"| {scenario} | {name} | " + " | ".join(
                 f"{q['dF_N'] * 1e-6:.3f} / {q['eF_N'] * 1e-6:.2f} / "
-                f"{q['p_ref_over_available']:.3f}" for q in r["parts"]) + " |")
+                f"{q['p_ref_over_available']:.3f} / {q['ct_at_max_pct']:.0f} %"
+                for q in r["parts"]) + " |")
     lines += ["", "## The claims' changes by third of the window", "",
               "(a) dF w 0 → 1e3 at s = 1; (b) eF and dF s 1 → 0.5 at w = 1e3.", "",
               "| scenario | third | (a) dF | (b) eF | (b) dF |", "|---|---|---|---|---|"]
