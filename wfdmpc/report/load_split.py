@@ -10,9 +10,10 @@ moves and the part the wind moves (trapezoidal, so the two add up to first order
 Each part's farm dF (Σ_i RMS_t) is reported beside the run's dF; the two parts are
 anticorrelated (tracking power, the controller lowers C'_T in a gust, P ∝ C'_T U³, so
 F ∝ C'_T U² rises less than at fixed C'_T), hence their sum exceeds dF. Also: the column means
-of C'_T and F along the flow (turbine i is column i % 8), and dF, eF, P_ref / P_available and the
-share of C'_T at its maximum in the window's thirds (neither the reference nor the wind is
-stationary: the headroom left for moving load onto waked turbines changes through the window).
+of C'_T and F along the flow (turbine i is column i % 8), and dF, eF, P_ref / P_available and
+the share of C'_T commands on their upper bound in the window's thirds (neither the reference
+nor the wind is stationary: the headroom left for moving load onto waked turbines changes
+through the window).
 
 ``python -m wfdmpc.report.load_split SWEEP_DIR --out RESULTS_DIR`` writes ``load-split.md`` and
 ``load-split.json`` from the seed-0 runs of the claim points.
@@ -35,7 +36,7 @@ from wfdmpc.sweep.grid import CLAIM_POINTS, format_weight
 
 COLUMNS = 8  # the paper's farm: 8 turbines per line along the flow
 PARTS = 3  # the window's thirds
-AT_MAX = 0.99  # a C'_T at ≥ 99 % of C'_T,max counts as saturated (no room to take load)
+AT_MAX = 0.999  # a C'_T command at ≥ 99.9 % of C'_T,max sits on its bound (no room for load)
 
 
 def _farm_rms_N(dF_steps: NDArray[np.float64]) -> float:
@@ -64,14 +65,16 @@ def thrust_split(F_N: NDArray[np.float64], U_disk_mps: NDArray[np.float64],
             "F_by_column_N": [float(np.mean(F[:, col == k])) for k in range(columns)]}
 
 
-def window_parts(F_N: NDArray[np.float64], ct: NDArray[np.float64], p_ref_W: NDArray[np.float64],
+def window_parts(F_N: NDArray[np.float64], ct_command: NDArray[np.float64],
+                 p_ref_W: NDArray[np.float64],
                  available_W: float, ct_max: float, parts: int = PARTS) -> list[dict[str, float]]:
-    """dF, eF (N), mean P_ref / P_available and the share of turbine-steps with C'_T at its
-    maximum (≥ :data:`AT_MAX` · ``ct_max``) in ``parts`` equal slices of the window.
+    """dF, eF (N), mean P_ref / P_available and the share of turbine-steps whose C'_T command
+    sits on its upper bound (≥ :data:`AT_MAX` · ``ct_max``) in ``parts`` equal slices of the
+    window.
 
-    ``F_N``, ``ct`` (applied C'_T) (T, N), ``p_ref_W`` (T,); each slice needs ≥ 2 samples.
+    ``F_N``, ``ct_command`` (T, N), ``p_ref_W`` (T,); each slice needs ≥ 2 samples.
     """
-    F, c = np.asarray(F_N, dtype=float), np.asarray(ct, dtype=float)
+    F, c = np.asarray(F_N, dtype=float), np.asarray(ct_command, dtype=float)
     p = np.asarray(p_ref_W, dtype=float)
     if (F.shape[0] < 2 * parts or p.shape != (F.shape[0],) or c.shape != F.shape
             or available_W <= 0 or ct_max <= 0):
@@ -96,9 +99,10 @@ def run_split(run_dir: Path) -> dict[str, Any]:
         F = np.asarray(ds["thrust_N"][:])
         U = np.asarray(ds["U_disk_mps"][:])
         c = np.asarray(ds["ct_applied"][:])
+        cmd = np.asarray(ds["ct_command"][:])
         p = np.asarray(ds["p_ref_W"][:])
     return {**thrust_split(F, U, c),
-            "parts": window_parts(F, c, p, float(summary["available_power_W"]), ct_max)}
+            "parts": window_parts(F, cmd, p, float(summary["available_power_W"]), ct_max)}
 
 
 def _change(a: float, b: float) -> str:
@@ -125,8 +129,8 @@ def split_markdown(splits: dict[str, dict[str, dict[str, Any]]]) -> str:
                 f"{r['dF_controller_N'] * 1e-6:.3f} | {r['dF_wind_N'] * 1e-6:.3f} | "
                 f"{r['ct_mean']:.3f} | " + " ".join(f"{v:.2f}" for v in r["ct_by_column"])
                 + " | " + " ".join(f"{v * 1e-3:.0f}" for v in r["F_by_column_N"]) + " |")
-    lines += ["", "## Through the window, by third: dF, eF (MN), P_ref / P_available, C'_T at "
-              "its maximum (% of turbine-steps)", "",
+    lines += ["", "## Through the window, by third: dF (MN) / eF (MN) / P_ref ÷ P_available / "
+              "C'_T commands on C'_T,max (% of turbine-steps)", "",
               "| scenario | point | " + " | ".join(
                   f"steps {k + 1}/{PARTS}" for k in range(PARTS)) + " |",
               "|---|---|" + "---|" * PARTS]
