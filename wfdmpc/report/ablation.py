@@ -84,7 +84,7 @@ def ablation_markdown(rows: list[dict[str, Any]], factors: dict[str, str],
     lines += ["", "## Claims per configuration", "",
               "(a) dF change w 0 → 1e3 at s = 1; (b) eF and dF change s 1 → 0.5 at w = 1e3; "
               "(c) RMS(w = 1e4) / RMS(w = 1e3) at s = 1 and whether w = 1e4 is the worst; (d) "
-              "the worst turbine's RMS U-estimate error over the five runs.", "",
+              "the worst turbine's RMS U-estimate error over the configuration's runs.", "",
               "| scenario | configuration | (a) dF | (b) eF | (b) dF | (c) RMS 1e4/1e3 | "
               "(d) U error (m/s) |", "|---|---|---|---|---|---|---|"]
     for row in sorted(rows, key=lambda r: (r["scenario"], r["configuration"] != "final")):
