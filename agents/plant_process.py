@@ -19,11 +19,13 @@ from __future__ import annotations
 import argparse
 import math
 import time
+from collections import deque
 from pathlib import Path
 
 import numpy as np
 
-from agents.setpoint_guard import SetpointGuard
+from agents.setpoint_guard import SetpointGuard, hold_window_steps, unseen_speed_mps
+from plant.actuator import ct_from_power
 from wfdmpc.bus.control_guard import ControlGuard
 from wfdmpc.bus.endpoint import Endpoint, Liveness, Received
 from wfdmpc.bus.schema import AdmmDone, Command, Control, Measurement, Reference, Setpoint
@@ -31,6 +33,7 @@ from wfdmpc.closedloop.flowfile import write_end_flow
 from wfdmpc.closedloop.series import RUN_SERIES
 from wfdmpc.closedloop.summary import run_base
 from wfdmpc.closedloop.warmup import starting_state
+from wfdmpc.control.observer import estimator_settings
 from wfdmpc.control.params import qp_parameters
 from wfdmpc.control.sensors import Sensors
 from wfdmpc.io.recorder import History, RunRecorder
@@ -77,16 +80,25 @@ class PlantServer:
         self.agents_alive: set[int] = set(range(self.n))
         self.steps_missed = 0
         self.setpoints_clamped = 0
-        self.setpoint_bound_violations = 0  # setpoints whose P* implied C'_T out of bounds
-        self.setpoint_rate_violations = 0  # ... or a C'_T step beyond the rate limit
+        self.setpoint_bound_violations = 0  # setpoints whose claimed C'_T was out of bounds
+        self.setpoint_rate_violations = 0  # ... or stepped beyond the rate limit
+        self.setpoint_power_violations = 0  # ... whose P* did not fit the claim (the guard)
         self.setpoints_outside_live_set = 0  # fresh setpoints of turbines not in the ADMM
-        self.applied_ct_step_max = 0.0  # largest |Δ C'_T| the plant commanded (guarded)
-        self.implied_ct_step_max = 0.0  # ... that the setpoints asked for (before the guard)
-        self.guard = SetpointGuard(self.params.ct_min, self.params.ct_max, self.params.dct_max,
-                                   self.params.kappa_P, sc.plant.turbines.rated_power_W)
+        # the turbines' converted C'_T steps (P*/(κ_P U³) at the true speed, clipped): what the
+        # setpoints asked for and what the plant applied; they follow U³, so not the rate limit
+        self.applied_ct_step_max = 0.0
+        self.implied_ct_step_max = 0.0
+        p = self.params
+        self.guard = SetpointGuard(p.ct_min, p.ct_max, p.dct_max, p.kappa_P,
+                                   sc.control.setpoint, p.lag_a,
+                                   hold_window_steps(estimator_settings(sc)),
+                                   unseen_speed_mps(sc.plant.site.turbulence_intensity,
+                                                    sc.plant.site.u_inf))
+        # the true disk speeds and applied C'_T of the latest measurements (the guard's window)
+        self.seen: deque[tuple[np.ndarray, np.ndarray]] = deque(
+            maxlen=self.guard.history_length)
         self.control = ControlGuard(ctx.keys, sc.controlled_steps, self.h)
         self.aborted = ""  # why the run was aborted ("" = it was not)
-        self.guarded: set[int] = set()  # turbines that have had a setpoint admitted
         self.started = False
         self.fresh: dict[int, Setpoint] = {}
         self.decided: set[int] | None = None  # the ADMM live set of this step, once announced
@@ -101,6 +113,7 @@ class PlantServer:
             "steps_missed": self.steps_missed, "setpoints_clamped": self.setpoints_clamped,
             "setpoint_bound_violations": self.setpoint_bound_violations,
             "setpoint_rate_violations": self.setpoint_rate_violations,
+            "setpoint_power_violations": self.setpoint_power_violations,
             "implied_ct_step_max": self.implied_ct_step_max,
             "applied_ct_step_max": self.applied_ct_step_max,
             "setpoints_outside_live_set": self.setpoints_outside_live_set,
@@ -145,31 +158,30 @@ class PlantServer:
                 elif m.command is Command.START:
                     self.started = True
 
-    def _admit(self, sp: Setpoint) -> tuple[float, float]:
-        """The plant's own guard: a command outside the C'_T bounds or the rate limit (against
-        the last command admitted for that turbine) is clamped into them, and its power setpoint
-        with it, so nothing outside the limits is ever applied — whatever an agent sends."""
-        p, prev = self.params, float(self.ct_cmd[sp.turbine])
-        lo, hi = max(p.ct_min, prev - p.dct_max), min(p.ct_max, prev + p.dct_max)
-        if lo - 1e-9 <= sp.ct_command <= hi + 1e-9:
-            return sp.power_setpoint_W, sp.ct_command
-        c = min(max(sp.ct_command, lo), hi)
-        return sp.power_setpoint_W * c / max(sp.ct_command, 1e-12), c
-
     def _apply(self, fresh: dict[int, Setpoint]) -> None:
-        """Admit the step's setpoints (claim, then the C'_T their P* implies) into ``p_star``."""
-        ct_prev = np.asarray(self.meas.ct_command, dtype=float)
+        """Admit the step's setpoints (:mod:`agents.setpoint_guard`: the claimed C'_T against
+        the bounds and the rate limit from the held command, P* against the claim at the
+        turbine's recent speeds) into ``p_star``, so nothing an honest agent could not have
+        sent is ever applied — whatever an agent sends."""
+        t = self.ctx.scenario.plant.turbines
+        U_seen = np.array([u for u, _ in self.seen])  # (window, N), latest last
+        ct_seen = np.array([c for _, c in self.seen])
+        ct_prev = np.asarray(self.meas.ct_command, dtype=float)  # the converters' last command
         U = self.farm.measure().U_disk_mps  # the speeds the turbines convert P* with now
         for i, sp in fresh.items():
-            p_W, self.ct_cmd[i] = self._admit(sp)
-            a = self.guard.admit(p_W, float(U[i]), float(ct_prev[i]), first=i not in self.guarded)
-            self.guarded.add(i)
-            clamped = a.clamped or p_W != sp.power_setpoint_W
-            self.setpoints_clamped += int(clamped)
+            a = self.guard.admit(sp.power_setpoint_W, sp.ct_command, float(self.ct_cmd[i]),
+                                 U_seen[:, i].tolist(), ct_seen[:, i].tolist())
+            self.ct_cmd[i] = a.ct
+            self.setpoints_clamped += int(a.clamped)
             self.setpoint_bound_violations += int(a.bound_violation)
             self.setpoint_rate_violations += int(a.rate_violation)
-            self.applied_ct_step_max = max(self.applied_ct_step_max, abs(a.ct - ct_prev[i]))
-            self.implied_ct_step_max = max(self.implied_ct_step_max, a.implied_step)
+            self.setpoint_power_violations += int(a.power_violation)
+            asked, applied = ct_from_power(
+                np.array([sp.power_setpoint_W if math.isfinite(sp.power_setpoint_W) else 0.0,
+                          a.power_W]), np.full(2, U[i]), self.guard.kappa_P, t.ct_min,
+                t.ct_max, t.rated_power_W)
+            self.implied_ct_step_max = max(self.implied_ct_step_max, abs(asked - ct_prev[i]))
+            self.applied_ct_step_max = max(self.applied_ct_step_max, abs(applied - ct_prev[i]))
             self.p_star[i] = a.power_W
 
     def _wait_holds(self, t: int) -> None:
@@ -189,6 +201,8 @@ class PlantServer:
         t0_s = t * self.h
         bus.publish(keys.plant_step(), Control(step=t, time_s=t0_s, command=Command.STEP))
         m = self.meas
+        self.seen.append((np.asarray(m.U_disk_mps, float).copy(),
+                          np.asarray(m.ct_applied, float).copy()))
         r = self.sensors.read(m.power_W, m.thrust_N, m.U_disk_mps, m.ct_applied, m.ct_command)
         for i in range(self.n):
             bus.publish(keys.measurement(i), Measurement(

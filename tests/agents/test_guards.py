@@ -1,4 +1,5 @@
-"""The plant's setpoint guard and the aggregator's plausibility check, on numbers."""
+"""The aggregator's plausibility check, on numbers (the plant's setpoint guard:
+test_setpoint_guard.py)."""
 
 from __future__ import annotations
 
@@ -6,31 +7,8 @@ import numpy as np
 import pytest
 
 from agents.plausibility import LIE_LIMIT, LiarBook, PowerEnvelope
-from agents.setpoint_guard import FIRST_RATE_TOLERANCE, RATE_TOLERANCE, SetpointGuard
 
 KAPPA = 1.2e4  # W per (m/s)³
-GUARD = SetpointGuard(ct_min=0.1, ct_max=2.0, dct_max=0.2, kappa_P=KAPPA, rated_power_W=5e6)
-
-
-def test_an_honest_setpoint_passes_bit_for_bit() -> None:
-    U, prev = 6.0, 1.2
-    p = KAPPA * U**3 * (prev + 0.2 * (1 + 0.5 * RATE_TOLERANCE))  # within limit + tolerance
-    a = GUARD.admit(p, U, prev)
-    assert a.power_W == p and not a.clamped
-
-
-@pytest.mark.parametrize("p_W, bound, rate, want_ct", [
-    (0.0, True, True, 1.0),  # P* = 0: below ct_min, and a step of −1.1 (clamped to −0.2)
-    (1e9, False, True, 1.4),  # 1 GW: rated cap (C'_T 1.93), a step of +0.73
-    (KAPPA * 216 * 1.7, False, True, 1.4),  # a plain jump of 0.5
-])
-def test_a_setpoint_beyond_bounds_or_rate_is_clamped_and_counted(p_W, bound, rate, want_ct):
-    U, prev = 6.0, 1.2
-    a = GUARD.admit(p_W, U, prev)
-    assert a.clamped and a.bound_violation is bound and a.rate_violation is rate
-    assert a.ct == pytest.approx(want_ct)
-    assert a.power_W == pytest.approx(KAPPA * U**3 * want_ct)
-    assert abs(a.ct - prev) <= GUARD.dct_max + 1e-12
 
 
 def test_claimed_power_outside_the_measured_envelope_is_implausible() -> None:
@@ -61,15 +39,6 @@ def test_an_agent_is_excluded_at_its_lie_limit_once() -> None:
     hits = [book.lied(4, step) for step in range(LIE_LIMIT + 2)]
     assert hits == [False] * (LIE_LIMIT - 1) + [True, False, False]
     assert book.excluded == {4}
-
-
-def test_the_first_setpoint_may_step_farther_but_not_far() -> None:
-    U, spun_up = 6.0, 2.0
-    p = KAPPA * U**3 * (spun_up - 0.2 * (1 + FIRST_RATE_TOLERANCE) + 0.01)
-    assert not GUARD.admit(p, U, spun_up, first=True).clamped
-    assert GUARD.admit(p, U, spun_up).rate_violation  # the same step later is too far
-    a = GUARD.admit(0.0, U, spun_up, first=True)
-    assert a.bound_violation and a.rate_violation and a.ct == pytest.approx(1.8)
 
 
 def test_a_lie_is_one_strike_per_step_and_an_honest_step_clears_strikes() -> None:

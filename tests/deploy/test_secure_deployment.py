@@ -45,7 +45,6 @@ from cryptography.hazmat.primitives import hashes, serialization
 from cryptography.x509.oid import NameOID
 from deploy_runs import shared_cache
 
-from agents.setpoint_guard import FIRST_RATE_TOLERANCE
 from agents.turbine_agent import TurbineAgent
 from wfdmpc.bus.codec import Limits, encode
 from wfdmpc.bus.endpoint import Endpoint, Received
@@ -507,13 +506,15 @@ def test_the_plant_clamps_and_counts_greedy_setpoints(runs) -> None:
     sc, _, _, _, _, attacked, compromised, _ = runs
     assert compromised.sent["greedy setpoint"] >= 2
     assert attacked["setpoints_clamped"] >= 2
-    assert attacked["setpoint_rate_violations"] + attacked["setpoint_bound_violations"] >= 2
-    # nothing the plant applied stepped C'_T by more than the rate limit (plus the tolerance
-    # honest agents need: they compute P* with their estimated wind speed)
-    limit = sc.control.dct_max * (1 + FIRST_RATE_TOLERANCE)  # the widest the guard lets pass
+    # P* = 0 and 1 GW are not the power its (honest) claimed command makes at its rotor's speed
+    assert attacked["setpoint_power_violations"] >= 2
+    # what the plant applied is what an honest agent may send: claimed commands inside the
+    # bounds and the rate limit, and the power of one of them at a speed its rotor saw (± δ:
+    # without ambient turbulence ((U + δ)/U)³ < 1.16 at U ≥ 5 m/s, 0.16 × ct_max ≤ 0.32)
+    assert attacked["ct_bound_violations"] == 0 and attacked["ct_rate_violations"] == 0
+    limit = sc.control.dct_max + 0.16 * sc.plant.turbines.ct_max
     assert attacked["applied_ct_step_max"] <= limit + 1e-9
     assert attacked["implied_ct_step_max"] > 1.0  # what the greedy agent asked for
-    assert attacked["ct_bound_violations"] == 0
 
 
 def test_an_operator_abort_stops_the_farm_and_the_run_says_so(runs) -> None:

@@ -116,13 +116,18 @@ class RunSummary(BaseModel):
         "the worst turbine's RMS of U_est against the speed of the step it is used in", "m/s")
     # --- the plant process (distributed)
     steps_missed: int | None = _f("(step, live turbine) pairs without a fresh setpoint")
-    setpoints_clamped: int | None = _f("setpoints the plant clamped into the C'_T limits")
+    setpoints_clamped: int | None = _f(
+        "setpoints the plant's guard replaced by the nearest honest one (agents.setpoint_guard)")
     setpoint_bound_violations: int | None = _f(
-        "setpoints whose power implied a C'_T outside its bounds (clamped)")
+        "setpoints whose claimed C'_T was outside its bounds (clamped)")
     setpoint_rate_violations: int | None = _f(
-        "setpoints whose power implied a C'_T step beyond the rate limit (clamped)")
-    implied_ct_step_max: float | None = _f("largest C'_T step a setpoint's power asked for")
-    applied_ct_step_max: float | None = _f("largest C'_T step the plant applied (guarded)")
+        "setpoints whose claimed C'_T stepped beyond the rate limit from the held one (clamped)")
+    setpoint_power_violations: int | None = _f(
+        "setpoints whose power did not fit their C'_T at the rotor's recent speeds (clamped)")
+    implied_ct_step_max: float | None = _f(
+        "largest step of the C'_T a turbine converts a setpoint's power to (true U)")
+    applied_ct_step_max: float | None = _f(
+        "the same for the power the plant applied (follows U³: not bounded by the rate limit)")
     setpoints_outside_live_set: int | None = _f(
         "fresh setpoints of turbines outside the step's ADMM, not applied")
     reference_rows_recomputed: int | None = _f(
