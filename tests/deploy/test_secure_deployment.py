@@ -45,6 +45,7 @@ from cryptography.hazmat.primitives import hashes, serialization
 from cryptography.x509.oid import NameOID
 from deploy_runs import shared_cache
 
+from agents.setpoint_guard import SPEED_TOLERANCE_MPS
 from agents.turbine_agent import TurbineAgent
 from wfdmpc.bus.codec import Limits, encode
 from wfdmpc.bus.endpoint import Endpoint, Received
@@ -63,6 +64,8 @@ from wfdmpc.bus.schema import (
 from wfdmpc.bus.security import role_bus_dict, role_settings
 from wfdmpc.bus.zconfig import BusSettings
 from wfdmpc.config import load_scenario, with_overrides
+from wfdmpc.control.params import qp_parameters
+from wfdmpc.io.timeseries import read_timeseries
 from wfdmpc.launch.deployment import run_distributed
 from wfdmpc.launch.faults import Fault
 from wfdmpc.launch.role import RoleContext
@@ -503,18 +506,26 @@ def test_a_lying_agent_is_dropped_counted_and_excluded(runs) -> None:
 
 
 def test_the_plant_clamps_and_counts_greedy_setpoints(runs) -> None:
-    sc, _, _, _, _, attacked, compromised, _ = runs
+    sc, _, _, _, _, attacked, compromised, base = runs
     assert compromised.sent["greedy setpoint"] >= 2
     assert attacked["setpoints_clamped"] >= 2
     # P* = 0 and 1 GW are not the power its (honest) claimed command makes at its rotor's speed
     assert attacked["setpoint_power_violations"] >= 2
-    # what the plant applied is what an honest agent may send: claimed commands inside the
-    # bounds and the rate limit, and the power of one of them at a speed its rotor saw (± δ:
-    # without ambient turbulence ((U + δ)/U)³ < 1.16 at U ≥ 5 m/s, 0.16 × ct_max ≤ 0.32)
-    assert attacked["ct_bound_violations"] == 0 and attacked["ct_rate_violations"] == 0
-    limit = sc.control.dct_max + 0.16 * sc.plant.turbines.ct_max
-    assert attacked["applied_ct_step_max"] <= limit + 1e-9
     assert attacked["implied_ct_step_max"] > 1.0  # what the greedy agent asked for
+    # what the plant applied is what an honest agent may send: claimed commands inside the
+    # bounds and the rate limit, and the power of the claim at a speed the rotor had in the
+    # guard's window (± δ). Step t's window is the speeds of records t − 4 .. t − 1 (a record
+    # holds the speed its step converted with, the next step's measurement); before record 4
+    # it also holds the start's, unrecorded: one step's speed change more (< 0.1 m/s here)
+    assert attacked["ct_bound_violations"] == 0 and attacked["ct_rate_violations"] == 0
+    ts = read_timeseries(base / "compromised" / "timeseries.nc")
+    U, P, ct = (ts[k][:, GREEDY] for k in ("U_disk_mps", "power_setpoint_W", "ct_command"))
+    kappa = qp_parameters(sc).kappa_P
+    for t in range(1, len(P)):
+        d = SPEED_TOLERANCE_MPS + (0.0 if t >= 4 else 0.1)
+        window = U[max(t - 4, 0):t]
+        lo, hi = kappa * (window.min() - d) ** 3 * ct[t], kappa * (window.max() + d) ** 3 * ct[t]
+        assert lo * (1 - 1e-9) <= P[t] <= hi * (1 + 1e-9), (t, P[t], lo, hi)
 
 
 def test_an_operator_abort_stops_the_farm_and_the_run_says_so(runs) -> None:
