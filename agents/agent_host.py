@@ -6,7 +6,10 @@ agent is a whole :class:`~agents.turbine_agent.TurbineAgent` — its own Kalman 
 state and Anderson memory — with its own liveliness token ``alive/agent/<i>`` and its own
 keys (it publishes only on turbine i's keys). What the agents of a host share is the Zenoh
 session and the process: one decode of each ADMM broadcast, one wake-up per broadcast for all
-of them instead of one per agent (measured: see ``docs/architecture.md``, "Agent hosts").
+of them instead of one per agent, and one pass of numpy over all of them per ADMM iteration:
+a host iterates its agents of a step as the rows of one :class:`~wfdmpc.admm.batch.AgentBatch`
+(each row is that agent's own state and solver; measured: see ``docs/architecture.md``, "Agent
+hosts").
 
 A host started by the launcher with ``--commands-stdin`` reads one command per line on stdin:
 
@@ -30,8 +33,10 @@ from dataclasses import dataclass
 from typing import Any
 
 from agents.turbine_agent import TurbineAgent
+from wfdmpc.admm.agent import AdmmAgent
+from wfdmpc.admm.batch import AgentBatch, IterateBlock
 from wfdmpc.admm.messages import Broadcast
-from wfdmpc.admm.wire import broadcast_from_bus, pack_iterates
+from wfdmpc.admm.wire import block_to_host, broadcast_from_bus, pack_iterates
 from wfdmpc.bus.control_guard import ControlGuard
 from wfdmpc.bus.endpoint import BusCounters, Endpoint, Received
 from wfdmpc.bus.schema import AdmmBroadcast, AdmmIterate, Command, Control, Measurement
@@ -165,6 +170,10 @@ class AgentHost:
         self.control = ControlGuard(ctx.keys, ctx.scenario.controlled_steps,
                                     ctx.scenario.plant.time.h)
         self.outbox: list[tuple[str, object]] = []
+        # the batch that iterates this host's agents of the running step, and the iterates of
+        # it waiting to be published: (block, rows of the agents that answer, time_s)
+        self.batch: AgentBatch | None = None
+        self.blocks: list[tuple[IterateBlock, list[int], float]] = []
         self.reports: list[tuple[str, HostedAgent]] = []
         # per ADMM broadcast: seconds from arrival to the host taking it up (its wait for the
         # interpreter and a core) and from then to the last answer published (its agents' work)
@@ -187,6 +196,11 @@ class AgentHost:
         """Publish the outbox: a host's ADMM iterates of one (step, iteration) go out as one
         HostIterates on the host's key; everything else (and a lone agent's) on its own key."""
         out, self.outbox = self.outbox, []
+        blocks, self.blocks = self.blocks, []
+        for block, rows, time_s in blocks:
+            assert self.host is not None  # only a host batches (run_host)
+            self.bus.publish(self.ctx.keys.host_iterates(self.host),
+                             block_to_host(self.host, block, rows, time_s))
         # one batch per (step, iteration, evaluated): a step re-opened mid-iteration gives
         # start-of-step iterates (header iteration 0) beside the answers to iteration 0
         batch: dict[tuple[int, int, float], list[AdmmIterate]] = {}
@@ -212,8 +226,44 @@ class AgentHost:
                 hosted.handle(msg, self.outbox)
         elif isinstance(msg, AdmmBroadcast):
             b = broadcast_from_bus(msg)  # one decode for all (the agents only read its arrays)
-            for hosted in self.agents.values():
-                hosted.handle(msg, self.outbox, b)
+            batched = self._iterate_batch(b) if self.host is not None else set()
+            for i, hosted in self.agents.items():
+                if i not in batched:
+                    hosted.handle(msg, self.outbox, b)
+
+    def _iterate_batch(self, b: Broadcast) -> set[int]:
+        """Answer an ADMM iteration's broadcast for the agents of the host's batch; returns
+        the turbines it answered for (the others — a done or re-opening broadcast, an agent
+        outside the batch — take the one-by-one path)."""
+        if b.done or b.select_iteration != -1:
+            return set()
+        taking = {i: h for i, h in self.agents.items()
+                  if h.live and not h.frozen and h.agent.step == b.step}
+        batch = self.batch
+        members = {} if batch is None or batch.step != b.step \
+            or batch.next_iteration != b.iteration else {
+                i: h for i, h in taking.items() if h.agent.admm.batch is batch}
+        if not members:  # a new step (or a re-opened one): batch the agents that set it up
+            members = {i: h for i, h in taking.items() if h.agent.admm.batch is not None
+                       and not h.agent.admm.batch.history}
+            if not members:
+                return set()
+            batch = self.batch = AdmmAgent.batched([h.agent.admm for h in members.values()])
+        assert batch is not None
+        try:
+            block = batch.iterate(b)
+        except ValueError as exc:  # a broadcast that does not fit the agents' state
+            for h in members.values():
+                h.errors += 1
+            print(f"host {self.host}: agents {sorted(members)} dropped a broadcast: {exc}",
+                  flush=True)
+            return set(members)
+        for h in members.values():
+            h.agent.iterations += 1
+        first = next(iter(members.values()))
+        self.blocks.append((block, [h.agent.admm.row for h in members.values()],
+                            first.agent.time_s))
+        return set(members)
 
     def on_command(self, cmd: HostCommand) -> None:
         hosted = self.agents[cmd.turbine]

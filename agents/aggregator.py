@@ -47,14 +47,15 @@ from agents.plausibility import (
     impossible_iterate,
 )
 from agents.verifier import Verifier, VerifyResult, VerifyTask
+from wfdmpc.admm.batch import IterateBlock
 from wfdmpc.admm.coordinator import AdmmCoordinator
 from wfdmpc.admm.messages import Broadcast, LocalIterate
 from wfdmpc.admm.settings import AdmmSettings
 from wfdmpc.admm.wire import (
     RESTART_STEP,
+    blocks_from_host,
     broadcast_to_bus,
     iterate_from_bus,
-    iterates_from_host,
 )
 from wfdmpc.bus.control_guard import ControlGuard
 from wfdmpc.bus.endpoint import Liveness, Received
@@ -91,6 +92,10 @@ VERIFY_GAP_CT = 1e-2  # a verified step farther than this (C'_T) from the centra
 # counted as unaudited)
 AUDIT_KEEP_STEPS = 4
 
+# One agent's iterate as the aggregator holds it: the block it arrived in (a host's batch, or a
+# lone agent's block of one) and its row there; LocalIterate objects are made only for an audit.
+Entry = tuple[IterateBlock, int]
+
 
 @dataclass
 class StepState:
@@ -99,9 +104,8 @@ class StepState:
     reference: Reference | None = None
     step_data: dict[int, StepData] = field(default_factory=dict)
     measured_power_W: dict[int, float] = field(default_factory=dict)
-    # iteration (−1 = start of step) -> turbine -> (iterate, its commands or None)
-    iterates: dict[int, dict[int, tuple[LocalIterate, np.ndarray | None]]] = field(
-        default_factory=dict)
+    # iteration (−1 = start of step) -> turbine -> its iterate (block, row)
+    iterates: dict[int, dict[int, Entry]] = field(default_factory=dict)
     first_seen_s: float = field(default_factory=time.monotonic)
     reopened: int = 0  # times the step was started again after an agent left mid-step
     p_ref_live_W: np.ndarray | None = None  # the reference the live agents shared
@@ -111,8 +115,7 @@ class StepState:
     # for the audit: the step's broadcasts in order (not the 'done' one) and, per iteration,
     # the live agents' iterates exactly as the coordinator consumed them
     broadcasts: list[Broadcast] = field(default_factory=list)
-    consumed: dict[int, dict[int, tuple[LocalIterate, np.ndarray | None]]] = field(
-        default_factory=dict)
+    consumed: dict[int, dict[int, Entry]] = field(default_factory=dict)
 
 
 # In simulation a step iterates to the tolerance: the wall-time cap is set beyond any step
@@ -195,7 +198,9 @@ class Aggregator:
         p = self.params
         self.envelope = PowerEnvelope(p.kappa_P, p.ct_min, p.ct_max)
         self.liars = LiarBook()
-        self.power_bounds_W: dict[int, tuple[float, float]] = {}  # from its last measurement
+        # each turbine's plausible power range (W) from its last measurement (none yet: open)
+        self.power_lo_W = np.full(self.n, -np.inf)
+        self.power_hi_W = np.full(self.n, np.inf)
         self.messages_dropped: Counter[str] = Counter()  # reason -> count
         self.verify_gap_steps: list[dict] = []
         self.clock = IterationClock()
@@ -223,8 +228,8 @@ class Aggregator:
         elif isinstance(msg, Measurement):
             # a turbine's plausible power range moves with its measurement only: once per step,
             # not once per iterate
-            self.power_bounds_W[msg.turbine] = self.envelope.bounds_W(
-                msg.U_disk_mps, msg.power_W, msg.ct_applied)
+            self.power_lo_W[msg.turbine], self.power_hi_W[msg.turbine] = \
+                self.envelope.bounds_W(msg.U_disk_mps, msg.power_W, msg.ct_applied)
             if (st := self._state(msg.step)) is not None:
                 st.measured_power_W[msg.turbine] = msg.power_W
         elif isinstance(msg, AdmmIterate):
@@ -233,46 +238,76 @@ class Aggregator:
             self.on_iterate(msg.step, *iterate_from_bus(msg))
 
     def on_iterate(self, step: int, it: LocalIterate, ct: np.ndarray | None) -> None:
-        """One agent's iterate of ``step`` (from its own key or out of its host's batch)."""
-        if (st := self._state(step)) is None:
+        """One agent's iterate of ``step`` (from its own key, or one its host's message could
+        not put in a block)."""
+        if self._state(step) is None:
             return
-        if not self._credible(it):
-            return
-        if it.turbine in st.stale:
-            if it.evaluated:
-                return
-            st.stale.discard(it.turbine)
-        if it.turbine not in self.expected:
-            if it.evaluated:
-                return
-            if self.liars.out_of(it.turbine, step):  # it lied in this step: back at the next
-                self.messages_dropped["iterate of an agent sitting out its lie's step"] += 1
-                return
-            if it.turbine in self.tokens_gone:  # sent before it died, delivered after
-                self.messages_dropped["iterate of an agent whose token is gone"] += 1
-                return
-            self._rejoin(it.turbine, step)
-        st.iterates.setdefault(it.iteration, {})[it.turbine] = (it, ct)
-
-    def _credible(self, it: LocalIterate) -> bool:
-        """Drop (and count) an iterate of an excluded agent, one no honest agent can send
-        (a negative squared norm or gain, a Gram row longer than the memory: they would crash
-        or poison the coordinator) or one with implausible powers (a start-of-step iterate
-        carries no powers yet: zeros, not data)."""
-        i = it.turbine
-        if i in self.liars.excluded:
+        if it.turbine in self.liars.excluded:
             self.messages_dropped["iterate of an excluded agent"] += 1
-            return False
+            return
         if impossible_iterate(it, self.agent_settings.anderson_memory) is not None:
             self.messages_dropped["impossible iterate"] += 1
-            self._lied(i, "impossible iterate")
-            return False
-        bounds = self.power_bounds_W.get(i)
-        if not it.evaluated or bounds is None or PowerEnvelope.within(it.power_W, bounds):
-            return True
-        self.messages_dropped["implausible iterate power"] += 1
-        self._lied(i, "implausible iterate")
-        return False
+            self._lied(it.turbine, "impossible iterate")
+            return
+        self.on_block(step, IterateBlock.of_iterates([it], [ct]))
+
+    def on_block(self, step: int, block: IterateBlock) -> None:
+        """Iterates of ``step`` as a block (a host's batch): every row is checked as an
+        iterate on its own would be, the common case (every row credible, every agent
+        expected and not stale) at once."""
+        if (st := self._state(step)) is None:
+            return
+        keep = self._credible(block)
+        turbines = block.turbines.tolist()
+        entries = st.iterates.setdefault(block.iteration, {})
+        if keep.all() and not st.stale and all(i in self.expected for i in turbines):
+            entries.update((i, (block, j)) for j, i in enumerate(turbines))
+            return
+        for j in np.flatnonzero(keep).tolist():
+            i = turbines[j]
+            if i in st.stale:
+                if block.evaluated:
+                    continue
+                st.stale.discard(i)
+            if i not in self.expected:
+                if block.evaluated:
+                    continue
+                if self.liars.out_of(i, step):  # it lied in this step: back at the next
+                    self.messages_dropped["iterate of an agent sitting out its lie's step"] += 1
+                    continue
+                if i in self.tokens_gone:  # sent before it died, delivered after
+                    self.messages_dropped["iterate of an agent whose token is gone"] += 1
+                    continue
+                self._rejoin(i, step)
+            entries[i] = (block, j)
+
+    def _credible(self, block: IterateBlock) -> np.ndarray:
+        """Which rows to keep (bool (K,)): an iterate of an excluded agent, one no honest agent
+        can send (a negative squared norm or gain, a Gram row longer than the memory: they
+        would crash or poison the coordinator) or one with implausible powers (a start-of-step
+        iterate carries no powers yet: zeros, not data) is dropped and counted, and the
+        last two count as a lie of the row's agent."""
+        t = block.turbines
+        keep = np.ones(t.size, dtype=bool)
+        if self.liars.excluded:
+            out = np.isin(t, list(self.liars.excluded))
+            self.messages_dropped["iterate of an excluded agent"] += int(out.sum())
+            keep &= ~out
+        impossible = np.asarray((block.gains < 0).any(axis=1)
+                                | (block.squared_norms < 0).any(axis=1), dtype=bool)
+        if block.gram_row.shape[1] > self.agent_settings.anderson_memory:
+            impossible[:] = True
+        implausible = np.zeros(t.size, dtype=bool)
+        if block.evaluated:
+            P = block.power_W
+            implausible = ~((P >= self.power_lo_W[t][:, None])
+                            & (P <= self.power_hi_W[t][:, None])).all(axis=1)
+        for j in np.flatnonzero(keep & (impossible | implausible)).tolist():
+            keep[j] = False
+            why = "impossible iterate" if impossible[j] else "implausible iterate"
+            self.messages_dropped[why if impossible[j] else "implausible iterate power"] += 1
+            self._lied(int(t[j]), why)
+        return keep
 
     def _lied(self, i: int, reason: str) -> None:
         """Like an agent that fell silent: out of this step at once (no wait for a timeout);
@@ -385,7 +420,7 @@ class Aggregator:
         self.active, self.active_live = s, live
         self.step_t0 = now
         st.consumed[-1] = dict(first)
-        b = self.coordinator.update({i: first[i][0] for i in live})
+        b = self.coordinator.update_blocks(_blocks_of(first, live))
         self._send(b, now)
         return True
 
@@ -406,13 +441,13 @@ class Aggregator:
                     self._drop(i, f"silent at iteration {self.waiting_iteration}", now)
                 return True
             return False
-        if odd := _odd_anderson_lengths([got[i][0] for i in self.active_live]):
+        if odd := _odd_anderson_lengths(got, self.active_live):
             for i in odd:  # honest agents' Anderson parts have one length: the Gram size
                 self.messages_dropped["impossible iterate"] += 1
                 self._lied(i, "impossible iterate")
             return True
         st.consumed[self.waiting_iteration] = dict(got)  # a later duplicate must not replace it
-        b = self.coordinator.update({i: got[i][0] for i in self.active_live})
+        b = self.coordinator.update_blocks(_blocks_of(got, self.active_live))
         self._send(b, now)
         return True
 
@@ -468,7 +503,7 @@ class Aggregator:
                 ct_filtered=np.array([d.ct_filtered for d in sd]),
                 ct_prev=np.array([d.ct_prev for d in sd]),
                 p_ref_W=np.asarray(st.p_ref_live_W, dtype=float),
-                ct_dist=np.array([chosen[i][1] for i in live]), info=record))
+                ct_dist=np.array([chosen[i][0].ct[chosen[i][1]] for i in live]), info=record))
             self._keep_trace(s, live, st)
         else:
             record.update(verified=False)
@@ -492,8 +527,9 @@ class Aggregator:
         agents = {i: AgentTrace(
             turbine=i, U_mps=float(st.step_data[i].U_mps),
             ct_filtered=float(st.step_data[i].ct_filtered),
-            ct_prev=float(st.step_data[i].ct_prev), start=first[i][0],
-            iterates={k: got[i] for k, got in st.consumed.items() if k >= 0 and i in got})
+            ct_prev=float(st.step_data[i].ct_prev), start=_iterate(first[i])[0],
+            iterates={k: _iterate(got[i]) for k, got in st.consumed.items()
+                      if k >= 0 and i in got})
             for i in live if i in first and i in st.step_data}
         return StepTrace(step=s, live=live, agents=agents, broadcasts=tuple(st.broadcasts))
 
@@ -565,24 +601,47 @@ class HostBatches:
         self.turbines = host_turbines(ctx.scenario)
         self.horizon = ctx.scenario.control.horizon
 
-    def iterates(self, msg: HostIterates) -> list[tuple[LocalIterate, np.ndarray | None]]:
+    def blocks(self, msg: HostIterates
+               ) -> tuple[list[IterateBlock], list[tuple[LocalIterate, np.ndarray | None]]]:
+        """The host's iterates as blocks, and any that fit no block (Anderson parts of two
+        lengths: no honest agent's, to be dropped as such); ValueError if the message does
+        not fit together or speaks for turbines not the host's own."""
         own = self.turbines.get(msg.turbine)
         if own is None:
             raise ValueError(f"host {msg.turbine} is not a host of this deployment")
-        items = iterates_from_host(msg, self.horizon)
-        if stray := sorted(it.turbine for it, _ in items if it.turbine not in own):
+        blocks, odd = blocks_from_host(msg, self.horizon)
+        turbines = [int(t) for b in blocks for t in b.turbines] + [it.turbine for it, _ in odd]
+        if stray := sorted(t for t in turbines if t not in own):
             raise ValueError(f"host {msg.turbine} sent iterates of turbines {stray[:5]}, which "
                              "are not its own")
-        return items
+        return blocks, odd
 
 
-def _odd_anderson_lengths(its: list[LocalIterate]) -> list[int]:
+def _odd_anderson_lengths(got: dict[int, Entry], live: set[int]) -> list[int]:
     """Turbines whose Anderson parts are not as long as most agents' (of one iteration)."""
-    lengths = Counter(it.gram_row.size for it in its)
+    size = {i: got[i][0].gram_row.shape[1] for i in live}
+    lengths = Counter(size.values())
     if len(lengths) <= 1:
         return []
     common = lengths.most_common(1)[0][0]
-    return sorted(it.turbine for it in its if it.gram_row.size != common)
+    return sorted(i for i in live if size[i] != common)
+
+
+def _blocks_of(got: dict[int, Entry], live: set[int]) -> list[IterateBlock]:
+    """The live agents' iterates as the blocks they came in (a block whose rows are all live
+    as it is, else the live rows of it)."""
+    rows: dict[int, tuple[IterateBlock, list[int]]] = {}
+    for i in live:
+        block, j = got[i]
+        rows.setdefault(id(block), (block, []))[1].append(j)
+    return [block if len(js) == len(block) else block.rows(np.array(sorted(js)))
+            for block, js in rows.values()]
+
+
+def _iterate(entry: Entry) -> tuple[LocalIterate, np.ndarray | None]:
+    """An entry as the agent's LocalIterate and its commands (None at the start of a step)."""
+    block, j = entry
+    return block.local_iterate(j), block.commands(j)
 
 
 def _finite(x: float) -> float:
@@ -630,12 +689,14 @@ def run_aggregator(ctx: RoleContext) -> int:
                         if isinstance(m, HostIterates):
                             agg.clock.on_iterate(m.step, m.iteration, ev.t_recv_s)
                             try:
-                                batch = hosts.iterates(m)
+                                blocks, odd = hosts.blocks(m)
                             except ValueError as exc:  # a batch that does not fit: drop it
-                                batch = []
+                                blocks, odd = [], []
                                 agg.messages_dropped["bad host batch"] += 1
                                 print(f"aggregator: dropped HostIterates: {exc}", flush=True)
-                            for it, ct in batch:
+                            for block in blocks:
+                                agg.on_block(m.step, block)
+                            for it, ct in odd:
                                 agg.on_iterate(m.step, it, ct)
                         elif isinstance(m, Control):
                             if guard.admit(ev.key, m) and m.command is Command.STOP:

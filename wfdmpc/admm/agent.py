@@ -1,14 +1,17 @@
 """One turbine's side of the ADMM (docs/design.md §5): local QP, own state, own Anderson memory.
 
 The agent never sees another turbine's data: it gets the O(M) broadcast (price λ, consensus mean
-m, Anderson coefficients) and answers with an O(M) ``LocalIterate``.
+m, Anderson coefficients) and answers with an O(M) ``LocalIterate``. The agent sets its step up
+itself (its ρ_i, its local QP, its warm start); the iterations run in an
+:class:`~wfdmpc.admm.batch.AgentBatch` — its own batch of one, or, in an agent host, one row of
+the batch of the host's agents (:meth:`AdmmAgent.batched`), where its numbers are the same.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from wfdmpc.admm.anderson import LocalSecants
+from wfdmpc.admm.batch import AgentBatch
 from wfdmpc.admm.local_qp import LocalQP, curvature_rho, mean_force_penalty
 from wfdmpc.admm.messages import Broadcast, LocalIterate
 from wfdmpc.admm.settings import AdmmSettings
@@ -36,9 +39,11 @@ class AdmmAgent:
         self._state: np.ndarray | None = None  # final state of the last step, for warm starts
         self._last_y: np.ndarray | None = None
         self._admm_rho_prev: float | None = None
-        # iteration -> (commands c, state T(s), aggregator point z) of this step
-        self._history: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
         self._commands: np.ndarray | None = None
+        self.start_state = np.zeros(2 * self.M)  # the step's start state s (s_P, s_m), (2M,)
+        # the batch that iterates this agent's step, and the agent's row in it
+        self.batch: AgentBatch | None = None
+        self.row = 0
 
     # -- step start -----------------------------------------------------------------------
     def begin_step(self, step: int, U_mps: float, ct_filtered: float, ct_prev: float,
@@ -63,7 +68,7 @@ class AdmmAgent:
         self.admm_rho = (s_set.admm_rho0 if s_set.admm_rho0 > 0
                     else s_set.admm_rho_factor * curvature_rho(self.qp, np.array([self.beta])))
         self.admm_rho_m = mean_force_penalty(p, s_set)
-        self._price_gain = self.alpha**2 / self.admm_rho  # α²/ρ, the sharing step needs its sum
+        self.price_gain = self.alpha**2 / self.admm_rho  # α²/ρ, the sharing step needs its sum
         self.qp.setup(self.alpha, self.beta, ct_filtered, ct_prev, self.admm_rho, self.admm_rho_m)
         M = self.M
         if warm and self._state is not None and self.settings.warm_start:
@@ -80,62 +85,43 @@ class AdmmAgent:
             c_hold = float(np.clip(ct_prev, p.ct_min, p.ct_max))
             sP = self.qp.g + self.qp.G @ np.full(M, c_hold)
             sm = self.beta * sP
-        weight = np.concatenate([np.full(M, self.admm_rho), np.full(M, self.admm_rho_m)])
-        memory = s_set.anderson_memory if s_set.acceleration == "anderson" else 0
-        self.secants = LocalSecants(memory, weight)
         self._start_from(np.concatenate([sP, sm]))
         return LocalIterate(
             step=self.step, iteration=-1, turbine=self.turbine, evaluated=False,
             power_W=np.full(M, np.nan), mean_force_N=np.full(M, np.nan),
             state_power_W=self.alpha * sP * UNIT_W, state_force_N=sm * UNIT_N,
-            gain_power_W=self.alpha * UNIT_W, price_gain=self._price_gain)
+            gain_power_W=self.alpha * UNIT_W, price_gain=self.price_gain)
 
     # -- one iteration ----------------------------------------------------------------------
     def iterate(self, broadcast: Broadcast) -> LocalIterate:
         """Mix the state, solve the local QP against the broadcast targets, report."""
-        b = broadcast
-        if b.step != self.step:
-            raise ValueError(f"broadcast for step {b.step}, agent is at step {self.step}")
-        if b.done:
-            raise ValueError("iterate() got a 'done' broadcast; pass it to finish()")
-        M = self.M
-        if b.restart:
-            self.secants.clear()
-        s = self.secants.mix(b.mix)
-        sP, sm = s[:M], s[M:]
-        m = b.mean_force_N * (1.0 / UNIT_N)
-        # aggregator's prox at s, evaluated locally from the broadcast (sharing closed form):
-        # y = s_P + (α/ρ) λ, so the scaled dual u_P = s_P − y is −(α/ρ) λ
-        u_P = -(self.alpha / self.admm_rho) * b.price
-        y = sP - u_P
-        ym = np.concatenate([y, m])  # the aggregator's point z
-        c, x, m_i = self.qp.solve(y + y - sP, m + m - sm)
-        r = np.concatenate([x, m_i]) - ym  # primal residual A x + B z
-        f = r if self.settings.over_relaxation == 1.0 else self.settings.over_relaxation * r
-        T = s + f
-        row, rhs = self.secants.push(T, f)
-        self._history[b.iteration] = (c, T, ym)
-        u_m = sm - m  # scaled duals
-        admm_rho, admm_rho_m = self.admm_rho, self.admm_rho_m
-        Gt_rP, Gt_u = (self.qp.Gt @ np.stack([r[:M], u_P], axis=1)).T  # Gᵀ r_P, Gᵀ u_P
-        r_m = r[M:]
-        return LocalIterate(
-            step=self.step, iteration=b.iteration, turbine=self.turbine, evaluated=True,
-            power_W=(self.alpha * UNIT_W) * x, mean_force_N=m_i * UNIT_N,
-            state_power_W=(self.alpha * UNIT_W) * T[:M], state_force_N=T[M:] * UNIT_N,
-            gain_power_W=self.alpha * UNIT_W, price_gain=self._price_gain,
-            gram_row=row, gram_rhs=rhs,
-            residual_sq=float(r @ r),
-            dual_sq=float(admm_rho**2 * (Gt_rP @ Gt_rP) + admm_rho_m**2 * (r_m @ r_m)),
-            x_sq=float(x @ x + m_i @ m_i), z_sq=float(ym @ ym),
-            dual_var_sq=float(admm_rho**2 * (Gt_u @ Gt_u) + admm_rho_m**2 * (u_m @ u_m)),
-            fixed_point_sq=float(f @ (self.secants.weight * f)))
+        batch = self._own_batch()
+        return batch.iterate(broadcast).local_iterate(0)
+
+    @staticmethod
+    def batched(agents: list[AdmmAgent]) -> AgentBatch:
+        """One batch for ``agents`` (all set up for the same step, none iterated in it): from
+        now on their iterations run as its rows (an agent host's whole step in one pass)."""
+        for a in agents:
+            if a.batch is None or a.batch.history:
+                raise ValueError(f"agent of turbine {a.turbine} has no fresh step to batch")
+        batch = AgentBatch(agents)
+        for j, a in enumerate(agents):
+            a.batch, a.row = batch, j
+        return batch
+
+    def _own_batch(self) -> AgentBatch:
+        if self.batch is None:
+            raise RuntimeError("no step set up: call begin_step first")
+        if len(self.batch) != 1:
+            raise RuntimeError(f"turbine {self.turbine}'s agent is iterated by its host's batch")
+        return self.batch
 
     def _finish(self, b: Broadcast) -> None:
-        if b.select_iteration not in self._history:
+        if self.batch is None:
             raise ValueError(f"no local iterate {b.select_iteration} in step {self.step}")
-        c, T, y = self._history[b.select_iteration]
-        self._commands, self._state, self._last_y = c, T, y
+        self._commands, self._state, self._last_y = self.batch.selected(b.select_iteration,
+                                                                        self.row)
         self._admm_rho_prev = self.admm_rho
 
     def finish(self, broadcast: Broadcast) -> np.ndarray:
@@ -148,16 +134,17 @@ class AdmmAgent:
     def commands(self) -> np.ndarray:
         """The step's commands c_i(k), k = 0..M−1 (C'_T), shape (M,)."""
         if self._commands is None:
-            if not self._history:
+            last = None if self.batch is None else self.batch.latest_iteration()
+            if last is None:
                 raise RuntimeError("no commands yet: run the step to a 'done' broadcast")
-            return self._history[max(self._history)][0].copy()
+            return self.iteration_commands(last)
         return self._commands.copy()
 
     def iteration_commands(self, iteration: int) -> np.ndarray:
         """Commands c_i (M,) of local iterate ``iteration`` of this step (sent for verification)."""
-        if iteration not in self._history:
+        if self.batch is None:
             raise ValueError(f"no local iterate {iteration} in step {self.step}")
-        return self._history[iteration][0].copy()
+        return self.batch.selected(iteration, self.row)[0]
 
     def restart_from(self, state_power_W: np.ndarray, state_force_N: np.ndarray) -> None:
         """Take a reported start-of-step state in place of this step's own (call after
@@ -174,6 +161,6 @@ class AdmmAgent:
 
     def _start_from(self, state: np.ndarray) -> None:
         """Start the step's iterations from ``state`` (s_P, s_m stacked, (2M,), solver units)."""
-        self.secants.reset(state)
-        self._history = {}
+        self.start_state = np.array(state, dtype=float)
         self._commands = None
+        self.batch, self.row = AgentBatch([self]), 0

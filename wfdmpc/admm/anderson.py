@@ -5,7 +5,8 @@ few differences ΔT_j, ΔF_j, the accelerated state is s⁺ = T(s) − ΔT γ wi
 γ = argmin ‖f − ΔF γ‖² + η‖γ‖² (Walker & Ni 2011; Fu, Zhang & Boyd 2019, A2DR). The Gram
 matrix ΔFᵀΔF and ΔFᵀf are sums of per-agent inner products, so each agent sends O(memory)
 numbers, the aggregator solves the tiny least squares and broadcasts γ; every agent mixes its own
-state, the aggregator mixes the sums it needs (the map's sums are linear in s).
+state (its secants: :class:`wfdmpc.admm.batch.AgentBatch`), the aggregator mixes the sums it
+needs (the map's sums are linear in s).
 """
 
 from __future__ import annotations
@@ -13,57 +14,6 @@ from __future__ import annotations
 from collections import deque
 
 import numpy as np
-
-
-class LocalSecants:
-    """An agent's memory of its own part of ΔT and ΔF (rows, oldest first, of its state size)."""
-
-    def __init__(self, memory: int, weight: np.ndarray) -> None:
-        self.memory = memory
-        self.weight = np.asarray(weight, dtype=float)  # inner-product weights (ρ per entry)
-        n = self.weight.size
-        self._dT = np.zeros((memory, n))
-        self._dF = np.zeros((memory, n))
-        self._wdF = np.zeros((memory, n))  # weight * dF, kept to save a product per iteration
-        self.count = 0
-        self.last_T: np.ndarray | None = None
-        self.last_F: np.ndarray | None = None
-
-    def clear(self) -> None:
-        """Drop the differences (the last evaluation stays as the base of the next one)."""
-        self.count = 0
-
-    def reset(self, state: np.ndarray) -> None:
-        """Start a step: ``state`` plays the role of T(s⁻¹); no residual yet."""
-        self.clear()
-        self.last_T, self.last_F = np.array(state, dtype=float), None
-
-    def mix(self, gamma: np.ndarray) -> np.ndarray:
-        """The next state T(s) − ΔT γ (γ empty: plain step T(s))."""
-        assert self.last_T is not None
-        if gamma.size != self.count and gamma.size != 0:
-            raise ValueError(f"{gamma.size} Anderson coefficients for {self.count} differences")
-        if gamma.size == 0:
-            return self.last_T.copy()
-        return self.last_T - gamma @ self._dT[:self.count]
-
-    def push(self, T: np.ndarray, F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Record an evaluation; return the local Gram row of the new ΔF and ⟨ΔF_j, F⟩."""
-        if self.last_F is not None and self.memory > 0:
-            if self.count == self.memory:  # drop the oldest
-                for buf in (self._dT, self._dF, self._wdF):
-                    buf[:-1] = buf[1:]
-                self.count -= 1
-            k = self.count
-            self._dT[k] = T - self.last_T
-            self._dF[k] = F - self.last_F
-            self._wdF[k] = self.weight * self._dF[k]
-            self.count += 1
-        self.last_T, self.last_F = T.copy(), F.copy()
-        if self.count == 0:
-            return np.zeros(0), np.zeros(0)
-        wdF = self._wdF[:self.count]
-        return self._dF[:self.count] @ wdF[-1], wdF @ F
 
 
 class GlobalMixer:
@@ -86,7 +36,8 @@ class GlobalMixer:
         self._started = False
 
     def push(self, T_sum: np.ndarray, gram_row: np.ndarray) -> None:
-        """Record the summed map value and the summed Gram row (same rule as LocalSecants)."""
+        """Record the summed map value and the summed Gram row (the rule of the agents' own secants,
+        :meth:`wfdmpc.admm.batch.AgentBatch._push`)."""
         if self._started and self.memory > 0:
             self.dSum.append(T_sum - self.last_sum)
             n_old = self.gram.shape[0]

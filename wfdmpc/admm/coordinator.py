@@ -21,7 +21,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from wfdmpc.admm.anderson import GlobalMixer
-from wfdmpc.admm.messages import Broadcast, LocalIterate
+from wfdmpc.admm.batch import IterateBlock
+from wfdmpc.admm.messages import SQUARED_NORM_FIELDS, Broadcast, LocalIterate
 from wfdmpc.admm.settings import AdmmSettings
 from wfdmpc.qp.instance import QPParameters, SolveStatus
 from wfdmpc.qp.scaling import UNIT_N, UNIT_W, ScaledWeights
@@ -114,20 +115,25 @@ class AdmmCoordinator:
                          mean_force_N=np.zeros(self.M), mix=np.zeros(0), restart=False,
                          done=True, select_iteration=select)
 
-    def _collect(self, iterates: dict[int, LocalIterate]) -> list[LocalIterate]:
-        missing = self.live - set(iterates)
-        if missing:
+    def _check(self, blocks: list[IterateBlock]) -> None:
+        """The blocks must hold every live turbine's iterate of this iteration, once each."""
+        turbines = np.concatenate([b.turbines for b in blocks]) if blocks else np.zeros(0, int)
+        got = set(turbines.tolist())
+        if missing := self.live - got:
             raise ValueError(f"no iterate from live turbines {sorted(missing)}")
-        out = []
-        for i in sorted(self.live):
-            it = iterates[i]
-            if it.turbine != i or it.step != self.step or it.iteration != self._k + (
-                    1 if it.evaluated else 0):
-                raise ValueError(f"iterate of turbine {it.turbine} (step {it.step}, iteration "
-                                 f"{it.iteration}) does not match turbine {i}, step "
+        if got - self.live or turbines.size != len(self.live):
+            raise ValueError(f"iterates of turbines {sorted(got - self.live)} outside the live "
+                             "set, or a live turbine's twice")
+        evaluated = blocks[0].evaluated
+        for b in blocks:
+            if b.evaluated != evaluated:
+                raise ValueError("mixed initial and evaluated iterates")
+            if b.step != self.step or b.iteration != self._k + (1 if b.evaluated else 0):
+                raise ValueError(f"iterates of turbines {b.turbines[:5].tolist()} (step "
+                                 f"{b.step}, iteration {b.iteration}) do not match step "
                                  f"{self.step}, iteration {self._k + 1}")
-            out.append(it)
-        return out
+            if b.gram_row.shape[1] != blocks[0].gram_row.shape[1]:
+                raise ValueError("Anderson Gram rows of two lengths")
 
     # -- the iteration ----------------------------------------------------------------------
     def abort(self, status: SolveStatus = SolveStatus.TIME_LIMIT) -> Broadcast:
@@ -137,36 +143,54 @@ class AdmmCoordinator:
 
     def update(self, iterates: dict[int, LocalIterate]) -> Broadcast:
         """Consume the live agents' iterates, return the next broadcast (or a 'done' one)."""
-        its = self._collect(iterates)
+        if missing := self.live - set(iterates):
+            raise ValueError(f"no iterate from live turbines {sorted(missing)}")
+        its = [iterates[i] for i in sorted(self.live)]  # a non-live turbine's is ignored
+        for i, it in zip(sorted(self.live), its, strict=True):
+            if it.turbine != i or it.step != self.step or it.iteration != self._k + (
+                    1 if it.evaluated else 0):
+                raise ValueError(f"iterate of turbine {it.turbine} (step {it.step}, iteration "
+                                 f"{it.iteration}) does not match turbine {i}, step "
+                                 f"{self.step}, iteration {self._k + 1}")
+        if any(it.evaluated != its[0].evaluated for it in its):
+            raise ValueError("mixed initial and evaluated iterates")
+        return self.update_blocks([IterateBlock.of_iterates(its)])
+
+    def update_blocks(self, blocks: list[IterateBlock]) -> Broadcast:
+        """:meth:`update` for iterates that come as blocks (an agent host's batch, or one
+        agent's): together they hold every live turbine's iterate once. The sums the
+        aggregator needs are taken over the blocks' rows at once."""
+        self._check(blocks)
         s_set, M = self.settings, self.M
-        T_sum = np.concatenate([sum(it.state_power_W for it in its) / UNIT_W,
-                                sum(it.state_force_N for it in its) / UNIT_N])
-        self._price_gain = float(sum(it.price_gain for it in its))
-        if not its[0].evaluated:
-            if any(it.evaluated for it in its):
-                raise ValueError("mixed initial and evaluated iterates")
+        total = lambda name: sum(getattr(b, name).sum(axis=0) for b in blocks)  # noqa: E731
+        T_sum = np.concatenate([total("state_power_W") / UNIT_W,
+                                total("state_force_N") / UNIT_N])
+        gains = total("gains")  # Σ α_i (W), Σ α_i²/ρ_i
+        self._price_gain = float(gains[1])
+        if not blocks[0].evaluated:
             self.mixer.reset(T_sum)
             # ρ_i = α_i²/(α_i²/ρ_i); a turbine estimated at U = 0 (α = 0) carries no ρ here
-            rhos = [it.gain_power_W**2 / UNIT_W**2 / it.price_gain for it in its
-                    if it.price_gain > 0]
-            self.stats.mean_rho = float(np.mean(rhos)) if rhos else math.nan
+            g = np.concatenate([b.gains for b in blocks])
+            has_rho = g[:, 1] > 0
+            rhos = (g[has_rho, 0] / UNIT_W) ** 2 / g[has_rho, 1]
+            self.stats.mean_rho = float(np.mean(rhos)) if rhos.size else math.nan
             return self._broadcast(T_sum, np.zeros(0), restart=False)
         self._k += 1
         k, st = self._k, self.stats
         st.iterations = k + 1
-        row = sum(it.gram_row for it in its)
-        rhs = sum(it.gram_rhs for it in its)
+        row, rhs = total("gram_row"), total("gram_rhs")
         self.mixer.push(T_sum, np.asarray(row, dtype=float))
-        n_live = len(its)
+        n_live = len(self.live)
         p = n = 2 * M * n_live
-        r = math.sqrt(sum(it.residual_sq for it in its))
-        d = math.sqrt(sum(it.dual_sq for it in its))
+        # Σ over agents of each squared norm (solver units)
+        sq = dict(zip(SQUARED_NORM_FIELDS, total("squared_norms").tolist(), strict=True))
+        r, d = math.sqrt(sq["residual_sq"]), math.sqrt(sq["dual_sq"])
         tight = tolerance_scale(n_live)
-        eps_p = tight * (math.sqrt(p) * s_set.eps_abs + s_set.eps_rel * math.sqrt(
-            max(sum(it.x_sq for it in its), sum(it.z_sq for it in its))))
-        eps_d = tight * (math.sqrt(n) * s_set.eps_abs + s_set.eps_rel * math.sqrt(
-            sum(it.dual_var_sq for it in its)))
-        fp = math.sqrt(sum(it.fixed_point_sq for it in its))
+        eps_p = tight * (math.sqrt(p) * s_set.eps_abs
+                         + s_set.eps_rel * math.sqrt(max(sq["x_sq"], sq["z_sq"])))
+        eps_d = tight * (math.sqrt(n) * s_set.eps_abs
+                         + s_set.eps_rel * math.sqrt(sq["dual_var_sq"]))
+        fp = math.sqrt(sq["fixed_point_sq"])
         st.primal.append(r)
         st.dual.append(d)
         st.eps_primal.append(eps_p)

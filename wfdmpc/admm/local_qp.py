@@ -124,10 +124,10 @@ class LocalQP:
                    - 2.0 * w.r * self.E.T @ (e1 * ct_prev)
                    + (2.0 * self.kappa_m * beta**2 + admm_rho) * (self.Gt @ g))
         # solve's linear term: h0 − Gᵀ(ρ t_P + 2 κ_m β t_m)
-        self._lin_m = 2.0 * self.kappa_m * beta
+        self.lin_m = 2.0 * self.kappa_m * beta
         we = w.w_equalise
-        self._m_x = 2.0 * we * beta / (2.0 * we + admm_rho_m) if we > 0 else 0.0
-        self._m_t = admm_rho_m / (2.0 * we + admm_rho_m) if we > 0 else 1.0
+        self.m_x = 2.0 * we * beta / (2.0 * we + admm_rho_m) if we > 0 else 0.0
+        self.m_t = admm_rho_m / (2.0 * we + admm_rho_m) if we > 0 else 1.0
         rate = np.full(m, p.dct_max)
         b = [np.full(m, p.ct_max), np.full(m, -p.ct_min), rate + e1 * ct_prev,
              rate - e1 * ct_prev]
@@ -158,32 +158,37 @@ class LocalQP:
         self.daqp.settings = {"eps_prox": 0.0, "primal_tol": 1e-10}
         self.daqp.setup(H, self.h0, self.A_daqp, *self._daqp_bounds)
 
+    def linear_term(self, target_x: np.ndarray, target_m_MN: np.ndarray) -> np.ndarray:
+        """The QP's linear term (M,) for targets t_P (ĉ, (M,)) and t_m (MN, (M,))."""
+        return self.h0 - self.Gt @ (self.admm_rho * target_x + self.lin_m * target_m_MN)
+
+    def solve_commands(self, lin: np.ndarray) -> np.ndarray:
+        """The minimising commands c (M,) for the linear term ``lin`` (M,) of this step."""
+        if self.daqp is not None:
+            self.daqp.update(f=lin)
+            c, _, exitflag, _ = self.daqp.solve()
+            if exitflag != 1:
+                raise LocalInfeasible(f"local QP (DAQP) exit flag {exitflag}")
+            return np.asarray(c, dtype=float)
+        if self.solver is None:
+            raise RuntimeError("LocalQP.solve called before setup")
+        self.solver.update(q=lin)
+        sol = self.solver.solve()
+        status = str(sol.status)
+        if status not in ("Solved", "AlmostSolved"):
+            raise LocalInfeasible(f"local QP status {status}")
+        return np.asarray(sol.x, dtype=float)
+
     def solve(self, target_x: np.ndarray, target_m_MN: np.ndarray
               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Minimise for targets t_P (ĉ, (M,)) and t_m (MN, (M,)).
 
         Returns c (M,), x = ĉ(1..M) (M,) and the mean-thrust copy m_i (MN, (M,)).
         """
-        if self.solver is None and self.daqp is None:
-            raise RuntimeError("LocalQP.solve called before setup")
-        lin = self.h0 - self.Gt @ (self.admm_rho * target_x + self._lin_m * target_m_MN)
-        if self.daqp is not None:
-            self.daqp.update(f=lin)
-            c, _, exitflag, _ = self.daqp.solve()
-            if exitflag != 1:
-                raise LocalInfeasible(f"local QP (DAQP) exit flag {exitflag}")
-            c = np.asarray(c, dtype=float)
-        else:
-            assert self.solver is not None  # checked above
-            self.solver.update(q=lin)
-            sol = self.solver.solve()
-            status = str(sol.status)
-            if status not in ("Solved", "AlmostSolved"):
-                raise LocalInfeasible(f"local QP status {status}")
-            c = np.asarray(sol.x, dtype=float)
+        c = self.solve_commands(self.linear_term(target_x, target_m_MN))
         x = self.g + self.G @ c
         # m_i = (2 w_e β x + ρ_m t_m)/(2 w_e + ρ_m); the target itself when w_e = 0
-        m_i = self._m_x * x + self._m_t * target_m_MN
+        m_i = self.m_x * x + self.m_t * target_m_MN
         return c, x, m_i
 
 

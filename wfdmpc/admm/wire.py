@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from wfdmpc.admm.batch import IterateBlock
 from wfdmpc.admm.messages import GAIN_FIELDS, SQUARED_NORM_FIELDS, Broadcast, LocalIterate
 from wfdmpc.bus.schema import AdmmBroadcast, AdmmIterate, HostIterates
 
@@ -108,12 +109,38 @@ def pack_iterates(host: int, items: list[AdmmIterate]) -> HostIterates:
         extras=np.concatenate([m.extras for m in items]))
 
 
-def unpack_iterates(msg: HostIterates, horizon: int) -> list[AdmmIterate]:
-    """The agents' iterates of a HostIterates; ValueError if the blocks do not fit together
-    (K turbines, K·M values per array, extras of the announced lengths)."""
+def block_to_host(host: int, block: IterateBlock, rows: list[int], time_s: float
+                  ) -> HostIterates:
+    """Rows ``rows`` of a batch's iterates as one HostIterates of host ``host``: the layout
+    :func:`pack_iterates` gives the same iterates packed one by one, built from the block's
+    arrays at once."""
+    if not rows:
+        raise ValueError("block_to_host: no rows to send")
+    idx = np.asarray(rows, dtype=int)
+    K = idx.size
+    r = block.gram_row.shape[1]
+    counts = np.full((K, 1), float(r))
+    extras = np.concatenate([
+        np.ones((K, 1)), block.gains[idx], block.squared_norms[idx], counts, counts,
+        block.gram_row[idx], block.gram_rhs[idx], block.state_power_W[idx],
+        block.state_force_N[idx]], axis=1)
+    return HostIterates(
+        step=block.step, iteration=block.iteration, time_s=time_s, turbine=host,
+        turbines=block.turbines[idx].astype(float),
+        power_W=block.power_W[idx].ravel(), mean_force_N=block.mean_force_N[idx].ravel(),
+        ct=block.ct[idx].ravel(), extras_len=np.full(K, float(extras.shape[1])),
+        extras=extras.ravel())
+
+
+def _check_host_layout(msg: HostIterates, horizon: int) -> tuple[int, np.ndarray]:
+    """K and the extras' end offsets (K,) of a HostIterates; ValueError if its blocks do not
+    fit together (K distinct turbines, K·M values per array, extras of the announced
+    lengths)."""
     turbines = np.asarray(msg.turbines)
     K, M = turbines.size, int(horizon)
     lengths = np.asarray(msg.extras_len)
+    if K == 0:
+        raise ValueError("host iterates: no turbines")
     if not np.all(turbines == np.floor(turbines)) or np.unique(turbines).size != K:
         raise ValueError("host iterates: turbine ids are not distinct integers")
     if not np.all(lengths == np.floor(lengths)) or lengths.size != K:
@@ -126,52 +153,85 @@ def unpack_iterates(msg: HostIterates, horizon: int) -> list[AdmmIterate]:
     if ends[-1] != msg.extras.size:
         raise ValueError(f"host iterates: extras have {msg.extras.size} values, lengths say "
                          f"{ends[-1]}")
+    return K, ends
+
+
+def unpack_iterates(msg: HostIterates, horizon: int) -> list[AdmmIterate]:
+    """The agents' iterates of a HostIterates; ValueError if the blocks do not fit together
+    (K turbines, K·M values per array, extras of the announced lengths)."""
+    K, ends = _check_host_layout(msg, horizon)
+    M = int(horizon)
+    turbines = np.asarray(msg.turbines)
     P, F, C = (np.asarray(getattr(msg, n)).reshape(K, M) for n in ("power_W", "mean_force_N",
                                                                   "ct"))
-    starts = ends - lengths.astype(int)
+    starts = ends - np.asarray(msg.extras_len).astype(int)
     return [AdmmIterate(step=msg.step, iteration=msg.iteration, time_s=msg.time_s,
                         turbine=int(turbines[j]), power_W=P[j], mean_force_N=F[j], ct=C[j],
                         extras=msg.extras[starts[j]:ends[j]]) for j in range(K)]
 
 
-def iterates_from_host(msg: HostIterates, horizon: int
-                       ) -> list[tuple[LocalIterate, np.ndarray | None]]:
-    """The ADMM iterates (and commands) of a HostIterates, as :func:`iterate_from_bus` gives
-    them one by one. When every agent's extras have one length (the usual case: the agents
-    of a step keep the same Anderson memory) the layout is checked once for the whole (K, E)
-    block and the agents get views of its rows — no per-agent parsing. ValueError as there."""
-    items = unpack_iterates(msg, horizon)
+def block_from_bus(msg: AdmmIterate) -> IterateBlock:
+    """One agent's iterate as a block of one row (:func:`iterate_from_bus` checks it)."""
+    it, ct = iterate_from_bus(msg)
+    return IterateBlock.of_iterates([it], [ct])
+
+
+def blocks_from_host(msg: HostIterates, horizon: int
+                     ) -> tuple[list[IterateBlock], list[tuple[LocalIterate, np.ndarray | None]]]:
+    """The ADMM iterates of a HostIterates as blocks (one per (evaluated, Anderson length)
+    group; a host's batch gives one), and those that fit no block (Anderson parts of two
+    lengths, parsed as :func:`iterate_from_bus` does: no honest agent sends them). When every
+    agent's extras have one length (the usual case: the agents of a step keep the same
+    Anderson memory) the layout is checked once for the whole (K, E) block and parsed as
+    arrays — no per-agent objects. ValueError as :func:`iterate_from_bus`."""
+    K, _ = _check_host_layout(msg, horizon)
     lengths = np.asarray(msg.extras_len)
-    K, M = len(items), int(horizon)
-    if K == 0 or np.any(lengths != lengths[0]):
-        return [iterate_from_bus(m) for m in items]
+    M = int(horizon)
+    one_by_one = lambda: _group([iterate_from_bus(m)  # noqa: E731
+                                 for m in unpack_iterates(msg, horizon)])
+    if np.any(lengths != lengths[0]):
+        return one_by_one()
     E = int(lengths[0])
-    e = np.asarray(msg.extras).reshape(K, E)
+    e = np.asarray(msg.extras, dtype=float).reshape(K, E)
     if E < _HEAD:
         raise ValueError(f"ADMM iterate extras too short ({E} < {_HEAD})")
     flags = e[:, 0]
     if np.any((flags != 0.0) & (flags != 1.0)):
         raise ValueError("ADMM iterate 'evaluated' flag is not 0 or 1")
     n_row, n_rhs = e[:, _HEAD - 2], e[:, _HEAD - 1]
-    if np.any(n_row != n_row[0]) or np.any(n_rhs != n_rhs[0]) or n_row[0] < 0 or n_rhs[0] < 0 \
-            or not float(n_row[0]).is_integer() or not float(n_rhs[0]).is_integer():
-        return [iterate_from_bus(m) for m in items]
-    r, q = int(n_row[0]), int(n_rhs[0])
-    if E != _HEAD + r + q + 2 * M:
+    if np.any(flags != flags[0]) or np.any(n_row != n_row[0]) or np.any(n_rhs != n_row[0]) \
+            or n_row[0] < 0 or not float(n_row[0]).is_integer():
+        return one_by_one()
+    r = int(n_row[0])
+    if E != _HEAD + 2 * r + 2 * M:
         raise ValueError(f"ADMM iterate extras have {E} values, layout needs "
-                         f"{_HEAD + r + q + 2 * M}")
-    k = _HEAD + r + q
-    scalars = e[:, 1:1 + len(_SCALARS)].tolist()
-    out: list[tuple[LocalIterate, np.ndarray | None]] = []
-    nan = np.full(M, np.nan)
-    for j, m in enumerate(items):
-        evaluated = bool(flags[j] == 1.0)
-        it = LocalIterate(
-            step=m.step, iteration=m.iteration if evaluated else -1, turbine=m.turbine,
-            evaluated=evaluated, power_W=m.power_W if evaluated else nan,
-            mean_force_N=m.mean_force_N if evaluated else nan,
-            state_power_W=e[j, k:k + M], state_force_N=e[j, k + M:k + 2 * M],
-            gram_row=e[j, _HEAD:_HEAD + r], gram_rhs=e[j, _HEAD + r:k],
-            **dict(zip(_SCALARS, scalars[j], strict=True)))
-        out.append((it, m.ct if evaluated else None))
-    return out
+                         f"{_HEAD + 2 * r + 2 * M}")
+    evaluated = bool(flags[0] == 1.0)
+    k = _HEAD + 2 * r
+    n_gain = len(GAIN_FIELDS)
+    shaped = lambda name: np.asarray(getattr(msg, name), dtype=float).reshape(K, M)  # noqa: E731
+    nan = np.full((K, M), np.nan)
+    return [IterateBlock(
+        step=msg.step, iteration=msg.iteration if evaluated else -1,
+        turbines=np.asarray(msg.turbines).astype(int),
+        power_W=shaped("power_W") if evaluated else nan,
+        mean_force_N=shaped("mean_force_N") if evaluated else nan,
+        state_power_W=e[:, k:k + M], state_force_N=e[:, k + M:k + 2 * M],
+        ct=shaped("ct") if evaluated else nan, gains=e[:, 1:1 + n_gain],
+        gram_row=e[:, _HEAD:_HEAD + r], gram_rhs=e[:, _HEAD + r:k],
+        squared_norms=e[:, 1 + n_gain:1 + len(_SCALARS)], evaluated=evaluated)], []
+
+
+def _group(parsed: list[tuple[LocalIterate, np.ndarray | None]]
+           ) -> tuple[list[IterateBlock], list[tuple[LocalIterate, np.ndarray | None]]]:
+    """Iterates parsed one by one, as blocks of one (evaluated, Anderson length) each; those
+    whose two Anderson parts differ in length fit no block and come back as they are."""
+    groups: dict[tuple[bool, int], list[tuple[LocalIterate, np.ndarray | None]]] = {}
+    odd = []
+    for it, ct in parsed:
+        if it.gram_row.size != it.gram_rhs.size:
+            odd.append((it, ct))
+        else:
+            groups.setdefault((it.evaluated, it.gram_row.size), []).append((it, ct))
+    return [IterateBlock.of_iterates([it for it, _ in members], [ct for _, ct in members])
+            for members in groups.values()], odd
