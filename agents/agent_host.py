@@ -244,8 +244,7 @@ class AgentHost:
             or batch.next_iteration != b.iteration else {
                 i: h for i, h in taking.items() if h.agent.admm.batch is batch}
         if not members:  # a new step (or a re-opened one): batch the agents that set it up
-            members = {i: h for i, h in taking.items() if h.agent.admm.batch is not None
-                       and not h.agent.admm.batch.history}
+            members = {i: h for i, h in taking.items() if h.agent.admm.fresh}
             if not members:
                 return set()
             batch = self.batch = AdmmAgent.batched([h.agent.admm for h in members.values()])

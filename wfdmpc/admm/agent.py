@@ -95,30 +95,37 @@ class AdmmAgent:
     # -- one iteration ----------------------------------------------------------------------
     def iterate(self, broadcast: Broadcast) -> LocalIterate:
         """Mix the state, solve the local QP against the broadcast targets, report."""
-        batch = self._own_batch()
-        return batch.iterate(broadcast).local_iterate(0)
+        return self._own_batch().iterate(broadcast).local_iterate(0)
 
     @staticmethod
     def batched(agents: list[AdmmAgent]) -> AgentBatch:
         """One batch for ``agents`` (all set up for the same step, none iterated in it): from
         now on their iterations run as its rows (an agent host's whole step in one pass)."""
         for a in agents:
-            if a.batch is None or a.batch.history:
+            if not a.fresh:
                 raise ValueError(f"agent of turbine {a.turbine} has no fresh step to batch")
         batch = AgentBatch(agents)
         for j, a in enumerate(agents):
             a.batch, a.row = batch, j
         return batch
 
+    @property
+    def fresh(self) -> bool:
+        """Set up for a step and not iterated in it yet (it may join a host's batch)."""
+        return self.step >= 0 and (self.batch is None or not self.batch.history)
+
     def _own_batch(self) -> AgentBatch:
         if self.batch is None:
-            raise RuntimeError("no step set up: call begin_step first")
+            if self.step < 0:
+                raise RuntimeError("no step set up: call begin_step first")
+            self.batch, self.row = AgentBatch([self]), 0  # made on first use: a host's
+            # agents iterate in the host's batch and never need their own
         if len(self.batch) != 1:
             raise RuntimeError(f"turbine {self.turbine}'s agent is iterated by its host's batch")
         return self.batch
 
     def _finish(self, b: Broadcast) -> None:
-        if self.batch is None:
+        if self.batch is None or b.select_iteration not in self.batch.history:
             raise ValueError(f"no local iterate {b.select_iteration} in step {self.step}")
         self._commands, self._state, self._last_y = self.batch.selected(b.select_iteration,
                                                                         self.row)
@@ -163,4 +170,4 @@ class AdmmAgent:
         """Start the step's iterations from ``state`` (s_P, s_m stacked, (2M,), solver units)."""
         self.start_state = np.array(state, dtype=float)
         self._commands = None
-        self.batch, self.row = AgentBatch([self]), 0
+        self.batch, self.row = None, 0

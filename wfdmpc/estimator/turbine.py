@@ -110,20 +110,29 @@ class TurbineEstimator:
         out[1] = math.log(max(c, CT_FLOOR))
         return out
 
-    def _physical(self, x: np.ndarray) -> np.ndarray:
-        """Readings [P (MW), F (MN), ĉ, U (m/s)] of the configured set at log state ``x``."""
-        U, c = math.exp(x[0]), math.exp(x[1])
-        rho = math.exp(x[2]) if self.shape else 1.0
-        power = self.kP * U**3 * c
-        if self.P_cap is not None:
-            power = min(power, self.P_cap)
-        values = {"power": power, "thrust": self.kF * (rho * U) ** 2 * c,
-                  "ct_applied": c, "U_disk": U}
-        return np.array([values[m] for m in self.meas])
+    def _physical(self, X: np.ndarray) -> np.ndarray:
+        """Readings [P (MW), F (MN), ĉ, U (m/s)] of the configured set at log states ``X``
+        (rows, (n, dim_x)) → (n, len(meas))."""
+        U, c = np.exp(X[:, 0]), np.exp(X[:, 1])
+        rho = np.exp(X[:, 2]) if self.shape else 1.0
+        cols = []
+        for m in self.meas:
+            if m == "power":
+                power = self.kP * U**3 * c
+                cols.append(power if self.P_cap is None else np.minimum(power, self.P_cap))
+            elif m == "thrust":
+                cols.append(self.kF * (rho * U) ** 2 * c)
+            else:
+                cols.append(c if m == "ct_applied" else U)
+        return np.stack(cols, axis=1)
+
+    def _hx_points(self, X: np.ndarray) -> np.ndarray:
+        """The filter's measurement function at the rows of ``X`` (all sigma points at once)."""
+        Y = self._physical(X)
+        return np.where(self.is_log, np.log(np.maximum(Y, 0.0) + self.y0), Y)
 
     def _hx(self, x: np.ndarray) -> np.ndarray:
-        y = self._physical(x)
-        return np.where(self.is_log, np.log(np.maximum(y, 0.0) + self.y0), y)
+        return self._hx_points(np.asarray(x, dtype=float)[None, :])[0]
 
     def _q_ln(self, x: np.ndarray, q_U_ln: float | None = None) -> np.ndarray:
         """Process noise of the log state at ``x``: the physical walks over the values (delta
@@ -222,7 +231,7 @@ class TurbineEstimator:
         ukf, s = self.ukf, self.settings
         ukf.Q = self._q_ln(ukf.x, self.q_U_ln)
         ukf.predict(ct_command=float(ct_command))
-        sigmas_h = np.array([self._hx(s) for s in ukf.sigmas_f])
+        sigmas_h = self._hx_points(ukf.sigmas_f)
         R = self._R(np.dot(ukf.Wm, sigmas_h))
         zp, S = unscented_transform(sigmas_h, ukf.Wm, ukf.Wc, R)
         innovation = z - zp
@@ -247,7 +256,10 @@ class TurbineEstimator:
             # keep filterpy's posterior consistent with the prior we keep
             ukf.x_post, ukf.P_post = ukf.x.copy(), ukf.P.copy()
         else:
-            ukf.update(z, R=R)
+            # filterpy maps each sigma point through hx in order: hand it the rows computed
+            # above at once (the same numbers; one vectorised call instead of 2n + 1)
+            rows = iter(sigmas_h)
+            ukf.update(z, R=R, hx=lambda _x: next(rows))
             if s.adaptive:
                 self._adapt(innovation, S)
         ukf.P = 0.5 * (ukf.P + ukf.P.T)  # symmetric by construction, kept so numerically
