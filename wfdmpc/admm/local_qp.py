@@ -152,6 +152,12 @@ class LocalQP:
         lower = [-b[1], -b[3]] + ([np.full(self.G.shape[0], -_NO_BOUND)]
                                   if self.p_rated_MW is not None else [])
         self._daqp_bounds = (np.concatenate(upper), np.concatenate(lower))
+        if self.daqp is not None:
+            # a new step: same sizes, new data; the model keeps its memory and starts from
+            # the last step's active set (the optimum it finds is the same: H is definite)
+            if self.daqp.update(H=H, f=self.h0, bupper=self._daqp_bounds[0],
+                                blower=self._daqp_bounds[1]) >= 0:
+                return
         self.daqp = daqp.Model()
         # exact active-set solve: no proximal regularisation (H is positive definite, r > 0),
         # constraint tolerance far below the 1e-3 C'_T the verification allows
