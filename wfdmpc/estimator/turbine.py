@@ -251,6 +251,7 @@ class TurbineEstimator:
             U = math.exp(ukf.x[0])
             ukf.P[0, 0] = max(ukf.P[0, 0], min(s.U_var0 / U**2, LN_VAR_MAX))
             ukf.sigmas_f = ukf.points_fn.sigma_points(ukf.x, ukf.P)
+            sigmas_h = self._hx_points(ukf.sigmas_f)  # the update maps the widened points
             self.n_consecutive = 0
         if rejected and not recover:
             # keep filterpy's posterior consistent with the prior we keep
