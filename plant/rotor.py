@@ -73,7 +73,7 @@ import numpy as np
 from scipy.interpolate import RegularGridInterpolator
 
 from plant.bem import induction_from_thrust
-from plant.bem_tables import PITCH_GRID_DEG, load_tables
+from plant.bem_tables import PITCH_GRID_DEG, TABLE_VERSION, load_tables
 from wfdmpc.config.rotor import RotorConfig
 
 RPM = 2.0 * math.pi / 60.0  # rad/s per rpm
@@ -355,15 +355,21 @@ class RotorTurbines:
         return {"rotor_omega": self.omega.copy(), "rotor_torque": self.torque_Nm.copy(),
                 "rotor_beta": self.beta_deg.copy(), "rotor_pitch_int": self.pitch_int.copy(),
                 "rotor_power_ref": self.power_ref_W.copy(), "rotor_U_ref": self.U_ref_mps.copy(),
-                "rotor_model_version": np.array(ROTOR_MODEL_VERSION)}
+                "rotor_model_version": np.array(ROTOR_MODEL_VERSION),
+                "rotor_table_version": np.array(TABLE_VERSION)}
 
     def set_state(self, snap: dict[str, np.ndarray]) -> None:
-        """Continue from :meth:`state`; a snapshot of another rotor model version (or none) is
-        refused (ValueError), so a cache built by an older model is rebuilt."""
+        """Continue from :meth:`state`; a snapshot of another rotor model version or BEM table
+        version (or none) is refused (ValueError), so a cache built by an older model is
+        rebuilt."""
         version = snap.get("rotor_model_version")
         if version is None or int(version) != ROTOR_MODEL_VERSION:
             raise ValueError(f"snapshot of rotor model version {version}, this is "
                              f"{ROTOR_MODEL_VERSION}")
+        table = snap.get("rotor_table_version")
+        if table is None or int(table) != TABLE_VERSION:
+            raise ValueError(f"snapshot of rotor model with BEM table version {table}, this is "
+                             f"{TABLE_VERSION}")
         for key in ("rotor_omega", "rotor_torque", "rotor_beta", "rotor_pitch_int",
                     "rotor_power_ref", "rotor_U_ref"):
             if np.shape(snap[key]) != (self.n,):

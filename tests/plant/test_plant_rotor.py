@@ -151,12 +151,16 @@ def test_rotor_given_zero_keeps_its_lowest_ct_so_its_readings_still_tell_the_win
     assert np.all(farm.rotor.omega >= farm.config.turbines.rotor.min_rotor_speed_rpm * RPM * 0.99)
 
 
-def test_snapshot_of_another_rotor_model_version_is_refused(make_plant):
+def test_snapshot_of_another_rotor_model_or_table_version_is_refused(make_plant):
     a = _farm(make_plant)
     a.step_power(np.array([1e6, 1e6]))
     snap = a.snapshot()
     snap["rotor_model_version"] = np.array(-1)
     with pytest.raises(ValueError, match="rotor model version"):
+        _farm(make_plant).restore(snap)
+    snap = a.snapshot()
+    snap["rotor_table_version"] = np.array(-1)
+    with pytest.raises(ValueError, match="BEM table version"):
         _farm(make_plant).restore(snap)
 
 
