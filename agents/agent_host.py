@@ -32,6 +32,8 @@ import time
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
 from agents.turbine_agent import TurbineAgent
 from wfdmpc.admm.agent import AdmmAgent
 from wfdmpc.admm.batch import AgentBatch, IterateBlock
@@ -179,12 +181,19 @@ class AgentHost:
         # interpreter and a core) and from then to the last answer published (its agents' work)
         self.broadcasts = 0
         self.wait_s = self.busy_s = 0.0
+        # per step: its first measurement's arrival → the last start-of-step state published
+        # (the agents' filters and step set-ups; the step's ADMM cannot start before)
+        self.step_start: dict[int, list[float]] = {}
+        self._measured: set[int] = set()  # steps whose measurements wait in the outbox
 
     def on_received(self, ev: Received) -> float | None:
         """Handle one message (answers wait in the outbox); for an ADMM iteration's broadcast
         return when its handling began (for the timing), else None."""
         msg = ev.message
         t0 = time.monotonic()
+        if isinstance(msg, Measurement) and msg.turbine in self.agents:
+            self.step_start.setdefault(msg.step, [ev.t_recv_s, ev.t_recv_s])
+            self._measured.add(msg.step)
         self.on_message(msg)
         if isinstance(msg, AdmmBroadcast) and not msg.done and msg.select_iteration == -1:
             self.broadcasts += 1
@@ -214,10 +223,18 @@ class AgentHost:
             self.bus.publish(self.ctx.keys.host_iterates(self.host),  # type: ignore[arg-type]
                              pack_iterates(self.host, items))  # type: ignore[arg-type]
 
+    def measurements_answered(self, now: float) -> None:
+        """The answers to the measurements just handled are published (at ``now``)."""
+        for step in self._measured:
+            self.step_start[step][1] = now
+        self._measured.clear()
+
     def timing(self) -> dict:
         n = max(self.broadcasts, 1)
+        starts = [end - first for first, end in self.step_start.values()]
         return {"broadcasts": self.broadcasts, "wait_ms": 1e3 * self.wait_s / n,
-                "busy_ms": 1e3 * self.busy_s / n}
+                "busy_ms": 1e3 * self.busy_s / n,
+                "step_start_ms": 1e3 * float(np.median(starts)) if starts else None}
 
     def on_message(self, msg: object) -> None:
         if isinstance(msg, Measurement):
@@ -353,6 +370,7 @@ def run_host(ctx: RoleContext, turbines: list[int], host: int | None,
                     if (t0 := state.on_received(ev)) is not None:
                         began.append(t0)
             state.flush()
+            state.measurements_answered(time.monotonic())
             if began:
                 state.busy_s += time.monotonic() - began[0]
         state.write_reports(None if host is not None else state.timing())

@@ -186,6 +186,7 @@ class Aggregator:
         self.waiting_iteration = -1
         self.wait_since = 0.0
         self.step_t0 = 0.0
+        self.gather_s = 0.0
         self.last_done_step = -1
         self.records: list[dict] = []
         self.dropped: list[dict] = []  # {turbine, step, reason, detection_s}
@@ -419,6 +420,7 @@ class Aggregator:
         self.coordinator.begin_step(s, p_ref, live)
         self.active, self.active_live = s, live
         self.step_t0 = now
+        self.gather_s = now - st.first_seen_s  # the step's first message → its ADMM starts
         st.consumed[-1] = dict(first)
         b = self.coordinator.update_blocks(_blocks_of(first, live))
         self._send(b, now)
@@ -481,6 +483,7 @@ class Aggregator:
             "primal_residual": stats.primal[-1] if stats.primal else float("nan"),
             "dual_residual": stats.dual[-1] if stats.dual else float("nan"),
             "restarts": stats.restarts, "aborted": aborted, "reopened": st.reopened,
+            "gather_s": self.gather_s,
         }
         # tell the plant which turbines owe it a setpoint for this step (the others hold theirs)
         self.publish(self.ctx.keys.admm_done(), AdmmDone(

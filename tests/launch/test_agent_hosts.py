@@ -61,6 +61,9 @@ def test_agents_in_hosts_fault_alone_and_together(tmp_path, monkeypatch):
     host0 = json.loads((tmp_path / "run" / "roles" / "host-0.json").read_text())
     assert host0["agents"] == 5 and host0["broadcast_timing"]["broadcasts"] > 0
     assert s["iteration_breakdown_ms"]["total"] > 0
+    parts = s["step_breakdown_ms"]  # the ADMM and the agents' step start happen inside control
+    assert 0 < parts["admm"] < parts["control"] and 0 < parts["agents_step_start"]
+    assert 0 < parts["aggregator_gather"] < parts["control"] and parts["plant_flow"] > 0
     for p in (tmp_path / "run" / "roles").glob("*.json"):  # nothing left running
         with pytest.raises(ProcessLookupError):
             os.kill(json.loads(p.read_text())["pid"], 0)

@@ -71,7 +71,7 @@ def bench_scenario(agents: int, duration_s: float, agents_per_process: int = 0,
 BENCH_KEYS = ("agent_processes", "agents_per_process", "steps", "verified_steps",
               "step_wall_s_median", "step_wall_s_max", "admm_status_counts",
               "max_ct_gap_vs_centralized", "max_rel_objective_gap", "startup_s",
-              "iteration_breakdown_ms", "rss_MB_per_agent", "pss_MB_per_agent",
+              "iteration_breakdown_ms", "step_breakdown_ms", "rss_MB_per_agent", "pss_MB_per_agent",
               "steps_cut_by_deadline", "agents_dropped", "messages_total", "status")
 METRICS = ("rms_tracking_error_W", "dF_N", "eF_N", "del_m4_N", "farm_power_mean_W")
 

@@ -138,6 +138,9 @@ class RunSummary(BaseModel):
     iteration_breakdown_ms: dict[str, float] | None = _f(
         "mean ADMM iteration split: aggregator, agents, bus, waiting, total (and iterations)",
         "ms")
+    step_breakdown_ms: dict[str, float | None] | None = _f(
+        "median control step split: control (measurements out → setpoints in), "
+        "agents_step_start, aggregator_gather, admm, and plant_flow after it", "ms")
     steps_cut_by_deadline: int | None = _f("real time: steps the wall-time cap ended early")
     cut_steps_max_ct_gap: float | None = _f("real time: largest C'_T gap of a cut step")
     rejoin_latency_steps_max: float | None = _f(

@@ -465,6 +465,28 @@ def iteration_breakdown_ms(aggregator: dict, processes: list[dict]) -> dict | No
             "iterations": clock["iterations"]}
 
 
+def step_breakdown_ms(plant: dict, records: list[dict], processes: list[dict]
+                      ) -> dict | None:
+    """Medians (ms) of what a distributed control step is made of: ``control`` (the plant's
+    measurements published → every owed setpoint in, which the three after it add up to with
+    the bus between them), ``agents_step_start`` (the slowest agent process: its first
+    measurement in → the last start-of-step state out: filters and local QP set-ups),
+    ``aggregator_gather`` (the step's first message at the aggregator → its ADMM starts),
+    ``admm`` (the iterations) and ``plant_flow`` (the flow solver's step, after the control)."""
+    starts = [p["broadcast_timing"]["step_start_ms"] for p in processes
+              if (p.get("broadcast_timing") or {}).get("step_start_ms") is not None]
+    gathers = [r["gather_s"] for r in records if "gather_s" in r]
+    admm = [r["admm_wall_s"] for r in records if "admm_wall_s" in r]
+    if not records or plant.get("mpc_solve_s_median") is None:
+        return None  # (``plant``: the plant's summary as a JSON dict)
+    med = lambda v: 1e3 * float(np.median(v)) if v else None  # noqa: E731
+    return {"control": 1e3 * plant["mpc_solve_s_median"],
+            "agents_step_start": max(starts) if starts else None,
+            "aggregator_gather": med(gathers), "admm": med(admm),
+            "plant_flow": 1e3 * plant["plant_step_s_median"]
+            if plant.get("plant_step_s_median") is not None else None}
+
+
 def _deadline_cuts(records: list[dict]) -> dict:
     """Real-time mode: steps the wall-time cap ended before the tolerance, and their gap."""
     cut = [r for r in records if r.get("status") == "time_limit"]
@@ -552,6 +574,7 @@ def merge_results(out_dir: Path, n_turbines: int, wall_s: float, status: str, *,
         **_rejoin_latency(out_dir, agg.get("rejoined", [])),
         **_deadline_cuts(records),
         "iteration_breakdown_ms": iteration_breakdown_ms(agg, [*hosts, *lone]),
+        "step_breakdown_ms": step_breakdown_ms(summary, records, [*hosts, *lone]),
         "admm_steps_skipped": len(agg.get("skipped_steps", [])),
     })
     return merged.to_json_dict()
