@@ -1,7 +1,11 @@
 """The aggregator's verification worker: the centralized QP on exactly the agents' data.
 
 It runs in its own process (spawn), fed through a queue, so that solving the centralized QP never
-delays the control loop, whatever the GIL does inside the solver.
+delays the control loop, whatever the GIL does inside the solver; and at a lower scheduling
+priority (:data:`VERIFIER_NICE`): where the machine has fewer cores than the deployment has busy
+processes (2 cores, a plant, two agent hosts and the aggregator), the check takes the cores'
+idle time, not the control loop's, and catches up between steps (its answers are due a step or
+two later, the audit keeps AUDIT_KEEP_STEPS).
 """
 
 from __future__ import annotations
@@ -19,6 +23,7 @@ from wfdmpc.qp.clarabel_qp import ClarabelFarmQP
 from wfdmpc.qp.instance import QPParameters, QPStepData
 from wfdmpc.qp.prediction import objective_SI
 
+VERIFIER_NICE = 5  # niceness added to the worker's (see the module doc)
 
 @dataclass(frozen=True)
 class VerifyTask:
@@ -71,6 +76,7 @@ def verify(params: QPParameters, solvers: dict, task: VerifyTask) -> VerifyResul
 
 def _worker(params: QPParameters, tasks: mp.Queue, results: mp.Queue, parent_pid: int) -> None:
     die_with_parent(parent_pid)  # a SIGKILLed aggregator leaves no verifier behind
+    os.nice(VERIFIER_NICE)
     solvers: dict = {}
     while True:
         task = tasks.get()
