@@ -57,6 +57,7 @@ class Farm:
         self.leave_mid_step: tuple[int, int, int] | None = None  # (step, iteration, turbine)
         self.ct = np.full(N, 1.6)
         self.results: dict[int, VerifyResult] = {}
+        self.setpoints: dict[int, Setpoint] = {}  # each agent's last, as the plant got it
         self.solvers: dict = {}
 
     def submit(self, task) -> None:
@@ -78,15 +79,23 @@ class Farm:
             self.agg.on_verified(r)
         self.tasks = []
 
-    def run_step(self, step: int) -> None:
-        U = np.linspace(6.0, 9.0, N) + 0.05 * np.sin(0.7 * step + np.arange(N))
-        p_ref = np.full(self.M, (0.7 + 0.02 * step) * np.sum(
-            self.agents[0].params.kappa_P * U**3 * 2.0))
-        pending, self.tasks = self.tasks, []
+    def run_step(self, step: int, U: np.ndarray | None = None, p_ref: np.ndarray | None = None,
+                 power_W: np.ndarray | None = None) -> None:
+        """One control step: the plant measures every turbine (speeds ``U``, default a slow
+        drift; ``power_W``, default the lag model's at the last commands), the agents that
+        have not left (``gone``) answer, the aggregator runs the ADMM to its end; the last
+        step's verification arrives meanwhile."""
         p = self.agents[0].params
+        if U is None:
+            U = np.linspace(6.0, 9.0, N) + 0.05 * np.sin(0.7 * step + np.arange(N))
+        if p_ref is None:
+            p_ref = np.full(self.M, (0.7 + 0.02 * step) * np.sum(p.kappa_P * U**3 * 2.0))
+        if power_W is None:
+            power_W = p.kappa_P * U**3 * self.ct
+        pending, self.tasks = self.tasks, []
         for i in range(N):
             m = Measurement(step=step, time_s=float(step), turbine=i,
-                            power_W=float(p.kappa_P * U[i]**3 * self.ct[i]),
+                            power_W=float(power_W[i]),
                             thrust_N=float(p.kappa_F * U[i]**2 * self.ct[i]),
                             ct_applied=float(self.ct[i]),
                             ct_command=float(self.ct[i]), U_disk_mps=float(U[i]),
@@ -115,6 +124,7 @@ class Farm:
                     for _key, out in self.agents[i].on_broadcast(b):
                         if isinstance(out, Setpoint):
                             self.ct[i] = out.ct_command
+                            self.setpoints[i] = out
                         else:
                             self.agg.on_message(self._from_agent(i, out))
         assert self.agg.last_done_step == step, "the step did not finish"
