@@ -22,9 +22,9 @@ of blade-element forces and annulus momentum (e.g. Hansen, *Aerodynamics of Wind
 - the kinematic closure tan φ = (1 − a) / (λ_r (1 + a')), written as the residual
   R(φ) = sin φ / (1 − a) − cos φ (1 − k') / λ_r = 0, which stays finite everywhere in
   0 < φ ≤ π/2 (the form of Ning, Wind Energy 17, 2014, who shows a root lies in that bracket
-  in the windmill state); it is solved by bisection on every annulus at once; an annulus
-  without a sign change there (deep stall or a feathered, propeller-like blade) is searched in
-  the propeller-brake bracket −π/4 ≤ φ < 0 with the same balance.
+  in the windmill state); it is solved by bisection on every annulus at once. Every annulus of
+  the 5-MW's table (λ 1..25, β 0..40°) has its root there; an operating point with an annulus
+  that has none (the propeller-brake state, φ < 0) is refused rather than guessed.
 
 Rotor coefficients sum the elements (midpoint rule on the published element lengths):
 C_T = Σ B c W̃² C_n Δr / (π R²), C_P = λ Σ B c W̃² C_t r Δr / (π R³), with the relative speed
@@ -203,10 +203,14 @@ def rotor_coefficients(blade: Blade, tsr: np.ndarray,
     def res(phi: float) -> np.ndarray:
         return _annulus(blade, np.full(lam_r.shape, phi), lam_r, sigma, theta).residual
 
-    # windmill bracket first; annuli with no sign change there go to the propeller-brake one
     windmill = np.sign(res(_PHI_EPS)) != np.sign(res(math.pi / 2))
-    lo = np.where(windmill, _PHI_EPS, -math.pi / 4)
-    hi = np.where(windmill, math.pi / 2, -_PHI_EPS)
+    if not np.all(windmill):
+        k = int(np.nonzero(~windmill.all(axis=1))[0][0])
+        raise ValueError(f"tsr = {lam.reshape(-1)[k]:g}, pitch_deg = {beta.reshape(-1)[k]:g}: "
+                         "an annulus has no windmill-state solution (0 < phi <= 90 deg); the "
+                         "propeller-brake state is outside this solver")
+    lo = np.full(lam_r.shape, _PHI_EPS)
+    hi = np.full(lam_r.shape, math.pi / 2)
     phi = _bisect(blade, lo, hi, lam_r, sigma, theta)
     sol = _annulus(blade, phi, lam_r, sigma, theta)
     w2 = (1.0 - sol.a) ** 2 + (lam_r * (1.0 + sol.a_prime)) ** 2
