@@ -45,6 +45,8 @@ from agents.plausibility import (
     LiarBook,
     PowerEnvelope,
     impossible_iterate,
+    impossible_rows,
+    rows_within,
 )
 from agents.verifier import Verifier, VerifyResult, VerifyTask
 from wfdmpc.admm.batch import IterateBlock
@@ -294,15 +296,9 @@ class Aggregator:
             out = np.isin(t, list(self.liars.excluded))
             self.messages_dropped["iterate of an excluded agent"] += int(out.sum())
             keep &= ~out
-        impossible = np.asarray((block.gains < 0).any(axis=1)
-                                | (block.squared_norms < 0).any(axis=1), dtype=bool)
-        if block.gram_row.shape[1] > self.agent_settings.anderson_memory:
-            impossible[:] = True
-        implausible = np.zeros(t.size, dtype=bool)
-        if block.evaluated:
-            P = block.power_W
-            implausible = ~((P >= self.power_lo_W[t][:, None])
-                            & (P <= self.power_hi_W[t][:, None])).all(axis=1)
+        impossible = impossible_rows(block, self.agent_settings.anderson_memory)
+        implausible = ~rows_within(block.power_W, self.power_lo_W[t], self.power_hi_W[t]) \
+            if block.evaluated else np.zeros(t.size, dtype=bool)
         for j in np.flatnonzero(keep & (impossible | implausible)).tolist():
             keep[j] = False
             why = "impossible iterate" if impossible[j] else "implausible iterate"

@@ -31,6 +31,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from wfdmpc.admm.batch import IterateBlock
 from wfdmpc.admm.messages import SQUARED_NORM_FIELDS, LocalIterate
 
 REL_TOLERANCE = 0.1
@@ -63,13 +64,27 @@ class PowerEnvelope:
 
     def plausible(self, power_W: np.ndarray, U_disk_mps: float, power_meas_W: float,
                   ct_applied: float) -> bool:
-        return self.within(power_W, self.bounds_W(U_disk_mps, power_meas_W, ct_applied))
+        lo, hi = self.bounds_W(U_disk_mps, power_meas_W, ct_applied)
+        return bool(rows_within(np.asarray(power_W, dtype=float)[None, :], np.array([lo]),
+                                np.array([hi]))[0])
 
-    @staticmethod
-    def within(power_W: np.ndarray, bounds_W: tuple[float, float]) -> bool:
-        """Every claimed power inside ``bounds_W`` (from :meth:`bounds_W`)."""
-        p = np.asarray(power_W, dtype=float)
-        return bool(np.all((p >= bounds_W[0]) & (p <= bounds_W[1])))
+
+def rows_within(power_W: np.ndarray, lo_W: np.ndarray, hi_W: np.ndarray) -> np.ndarray:
+    """Per row of claimed powers (K, M): every entry inside that row's [lo, hi] (K,) each,
+    from :meth:`PowerEnvelope.bounds_W` → bool (K,)."""
+    return np.asarray(((power_W >= lo_W[:, None]) & (power_W <= hi_W[:, None])).all(axis=1),
+                      dtype=bool)
+
+
+def impossible_rows(block: IterateBlock, anderson_memory: int) -> np.ndarray:
+    """:func:`impossible_iterate` for the rows of a block (bool (K,)): a negative squared norm
+    or gain, or Anderson parts longer than the memory (a block's rows have one length, and
+    two equal ones: its other cases cannot occur in a block)."""
+    bad = np.asarray((block.gains < 0).any(axis=1) | (block.squared_norms < 0).any(axis=1),
+                     dtype=bool)
+    if block.gram_row.shape[1] > anderson_memory:
+        bad[:] = True
+    return bad
 
 
 

@@ -14,7 +14,8 @@ import numpy as np
 import pytest
 from farm_harness import Farm
 
-from agents.plausibility import LIE_LIMIT, LIES_REASON, impossible_iterate
+from agents.plausibility import LIE_LIMIT, LIES_REASON, impossible_iterate, impossible_rows
+from wfdmpc.admm.batch import IterateBlock
 from wfdmpc.admm.messages import LocalIterate
 from wfdmpc.bus.schema import AdmmIterate
 
@@ -42,6 +43,15 @@ def test_impossible_iterates_are_named(change, word) -> None:
     assert impossible_iterate(_iterate(), 5) is None
     why = impossible_iterate(_iterate(**change), 5)
     assert why is not None and word in why
+    # the aggregator's check of a host's block flags the same rows (a block holds equal-length
+    # Anderson parts only: an iterate whose two parts differ never reaches one)
+    bad = _iterate(**change)
+    if bad.gram_row.size == bad.gram_rhs.size:
+        honest = _iterate(turbine=2, gram_row=np.ones(bad.gram_row.size),
+                          gram_rhs=np.ones(bad.gram_row.size))
+        block = IterateBlock.of_iterates([honest, bad])
+        expect = [False, True] if bad.gram_row.size <= 5 else [True, True]
+        assert impossible_rows(block, 5).tolist() == expect
 
 
 def _negative_residual(i: int, msg: object) -> object:
