@@ -163,11 +163,13 @@ class PlantServer:
         the bounds and the rate limit from the held command, P* against the claim at the
         turbine's recent speeds) into ``p_star``, so nothing an honest agent could not have
         sent is ever applied — whatever an agent sends."""
+        if not fresh:
+            return
         t = self.ctx.scenario.plant.turbines
         U_seen = np.array([u for u, _ in self.seen])  # (window, N), latest last
         ct_seen = np.array([c for _, c in self.seen])
         ct_prev = np.asarray(self.meas.ct_command, dtype=float)  # the converters' last command
-        U = self.farm.measure().U_disk_mps  # the speeds the turbines convert P* with now
+        asked_W = []
         for i, sp in fresh.items():
             a = self.guard.admit(sp.power_setpoint_W, sp.ct_command, float(self.ct_cmd[i]),
                                  U_seen[:, i].tolist(), ct_seen[:, i].tolist())
@@ -176,13 +178,19 @@ class PlantServer:
             self.setpoint_bound_violations += int(a.bound_violation)
             self.setpoint_rate_violations += int(a.rate_violation)
             self.setpoint_power_violations += int(a.power_violation)
-            asked, applied = ct_from_power(
-                np.array([sp.power_setpoint_W if math.isfinite(sp.power_setpoint_W) else 0.0,
-                          a.power_W]), np.full(2, U[i]), self.guard.kappa_P, t.ct_min,
-                t.ct_max, t.rated_power_W)
-            self.implied_ct_step_max = max(self.implied_ct_step_max, abs(asked - ct_prev[i]))
-            self.applied_ct_step_max = max(self.applied_ct_step_max, abs(applied - ct_prev[i]))
+            asked_W.append(sp.power_setpoint_W if math.isfinite(sp.power_setpoint_W) else 0.0)
             self.p_star[i] = a.power_W
+        # the C'_T steps the turbines' conversion gives (asked, and applied), all at once
+        idx = np.fromiter(fresh, dtype=int)
+        U = self.farm.measure().U_disk_mps[idx]  # the speeds the turbines convert P* with now
+        ct_asked, ct_applied = (ct_from_power(np.asarray(P, dtype=float), U,
+                                              self.guard.kappa_P, t.ct_min, t.ct_max,
+                                              t.rated_power_W)
+                                for P in (asked_W, self.p_star[idx]))
+        self.implied_ct_step_max = max(self.implied_ct_step_max,
+                                       float(np.max(np.abs(ct_asked - ct_prev[idx]))))
+        self.applied_ct_step_max = max(self.applied_ct_step_max,
+                                       float(np.max(np.abs(ct_applied - ct_prev[idx]))))
 
     def _wait_holds(self, t: int) -> None:
         """Simulation: while the launcher holds the clock (a restarted agent is starting), wait

@@ -124,18 +124,12 @@ class AdmmAgent:
             raise RuntimeError(f"turbine {self.turbine}'s agent is iterated by its host's batch")
         return self.batch
 
-    def _finish(self, b: Broadcast) -> None:
-        if self.batch is None or b.select_iteration not in self.batch.history:
-            raise ValueError(f"no local iterate {b.select_iteration} in step {self.step}")
-        self._commands, self._state, self._last_y = self.batch.selected(b.select_iteration,
-                                                                        self.row)
-        self._admm_rho_prev = self.admm_rho
-
     def finish(self, broadcast: Broadcast) -> np.ndarray:
         """Accept the final broadcast: keep the selected iterate as commands and warm state."""
         if not broadcast.done:
             raise ValueError("finish() needs a broadcast with done = True")
-        self._finish(broadcast)
+        self._commands, self._state, self._last_y = self._selected(broadcast.select_iteration)
+        self._admm_rho_prev = self.admm_rho
         return self.commands()
 
     def commands(self) -> np.ndarray:
@@ -149,9 +143,13 @@ class AdmmAgent:
 
     def iteration_commands(self, iteration: int) -> np.ndarray:
         """Commands c_i (M,) of local iterate ``iteration`` of this step (sent for verification)."""
+        return self._selected(iteration)[0]
+
+    def _selected(self, iteration: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """This agent's (commands, state T, aggregator point z) of iterate ``iteration``."""
         if self.batch is None:
             raise ValueError(f"no local iterate {iteration} in step {self.step}")
-        return self.batch.selected(iteration, self.row)[0]
+        return self.batch.selected(iteration, self.row)
 
     def restart_from(self, state_power_W: np.ndarray, state_force_N: np.ndarray) -> None:
         """Take a reported start-of-step state in place of this step's own (call after

@@ -27,14 +27,31 @@ _SCALARS = GAIN_FIELDS + SQUARED_NORM_FIELDS
 _HEAD = 1 + len(_SCALARS) + 2
 
 
+def _extras(evaluated: bool, scalars: np.ndarray, gram_row: np.ndarray, gram_rhs: np.ndarray,
+            state_power_W: np.ndarray, state_force_N: np.ndarray) -> np.ndarray:
+    """The extras layout above for K iterates at once: (K, E) from the scalars (K, 8, in
+    ``_SCALARS`` order), the Anderson parts (K, r) and (K, q) and the states (K, M) each."""
+    K = scalars.shape[0]
+    lengths = np.tile([float(gram_row.shape[1]), float(gram_rhs.shape[1])], (K, 1))
+    return np.concatenate([np.full((K, 1), float(evaluated)), scalars, lengths, gram_row,
+                           gram_rhs, state_power_W, state_force_N], axis=1)
+
+
+def _columns(e: np.ndarray, r: int, q: int, M: int) -> dict[str, np.ndarray]:
+    """The fields of extras rows ``e`` (K, E) with Anderson parts of r and q values (views)."""
+    n_gain, k = len(GAIN_FIELDS), _HEAD + r + q
+    return {"gains": e[:, 1:1 + n_gain], "squared_norms": e[:, 1 + n_gain:1 + len(_SCALARS)],
+            "gram_row": e[:, _HEAD:_HEAD + r], "gram_rhs": e[:, _HEAD + r:k],
+            "state_power_W": e[:, k:k + M], "state_force_N": e[:, k + M:k + 2 * M]}
+
+
 def iterate_to_bus(it: LocalIterate, time_s: float, ct: np.ndarray | None) -> AdmmIterate:
     """Pack a local iterate; ``ct`` are the iterate's commands (None before the first solve)."""
     M = it.state_power_W.size
     zeros = np.zeros(M)
-    extras = np.concatenate([
-        [float(it.evaluated)], [float(getattr(it, n)) for n in _SCALARS],
-        [it.gram_row.size, it.gram_rhs.size], it.gram_row, it.gram_rhs,
-        it.state_power_W, it.state_force_N])
+    row = lambda v: np.asarray(v, dtype=float)[None, :]  # noqa: E731
+    extras = _extras(it.evaluated, row([getattr(it, n) for n in _SCALARS]), row(it.gram_row),
+                     row(it.gram_rhs), row(it.state_power_W), row(it.state_force_N))[0]
     return AdmmIterate(
         step=it.step, iteration=max(it.iteration, 0) if not it.evaluated else it.iteration,
         time_s=time_s, turbine=it.turbine,
@@ -62,18 +79,17 @@ def iterate_from_bus(msg: AdmmIterate) -> tuple[LocalIterate, np.ndarray | None]
     if e.size != _HEAD + n_row + n_rhs + 2 * M:
         raise ValueError(f"ADMM iterate extras have {e.size} values, layout needs "
                          f"{_HEAD + n_row + n_rhs + 2 * M}")
-    k = _HEAD
-    row, rhs = e[k:k + n_row], e[k + n_row:k + n_row + n_rhs]
-    k += n_row + n_rhs
+    c = {name: v[0].copy() for name, v in _columns(e[None, :], n_row, n_rhs, M).items()}
     nan = np.full(M, np.nan)
     it = LocalIterate(
         step=msg.step, iteration=msg.iteration if evaluated else -1, turbine=msg.turbine,
         evaluated=evaluated,
         power_W=np.array(msg.power_W) if evaluated else nan,
         mean_force_N=np.array(msg.mean_force_N) if evaluated else nan.copy(),
-        state_power_W=e[k:k + M].copy(), state_force_N=e[k + M:k + 2 * M].copy(),
-        gram_row=row.copy(), gram_rhs=rhs.copy(),
-        **{n: float(v) for n, v in zip(_SCALARS, e[1:1 + len(_SCALARS)], strict=True)})
+        state_power_W=c["state_power_W"], state_force_N=c["state_force_N"],
+        gram_row=c["gram_row"], gram_rhs=c["gram_rhs"],
+        **dict(zip(_SCALARS, np.concatenate([c["gains"], c["squared_norms"]]).tolist(),
+                   strict=True)))
     return it, (np.array(msg.ct) if evaluated else None)
 
 
@@ -118,12 +134,9 @@ def block_to_host(host: int, block: IterateBlock, rows: list[int], time_s: float
         raise ValueError("block_to_host: no rows to send")
     idx = np.asarray(rows, dtype=int)
     K = idx.size
-    r = block.gram_row.shape[1]
-    counts = np.full((K, 1), float(r))
-    extras = np.concatenate([
-        np.ones((K, 1)), block.gains[idx], block.squared_norms[idx], counts, counts,
-        block.gram_row[idx], block.gram_rhs[idx], block.state_power_W[idx],
-        block.state_force_N[idx]], axis=1)
+    extras = _extras(True, np.concatenate([block.gains[idx], block.squared_norms[idx]], axis=1),
+                     block.gram_row[idx], block.gram_rhs[idx], block.state_power_W[idx],
+                     block.state_force_N[idx])
     return HostIterates(
         step=block.step, iteration=block.iteration, time_s=time_s, turbine=host,
         turbines=block.turbines[idx].astype(float),
@@ -207,8 +220,6 @@ def blocks_from_host(msg: HostIterates, horizon: int
         raise ValueError(f"ADMM iterate extras have {E} values, layout needs "
                          f"{_HEAD + 2 * r + 2 * M}")
     evaluated = bool(flags[0] == 1.0)
-    k = _HEAD + 2 * r
-    n_gain = len(GAIN_FIELDS)
     shaped = lambda name: np.asarray(getattr(msg, name), dtype=float).reshape(K, M)  # noqa: E731
     nan = np.full((K, M), np.nan)
     return [IterateBlock(
@@ -216,10 +227,8 @@ def blocks_from_host(msg: HostIterates, horizon: int
         turbines=np.asarray(msg.turbines).astype(int),
         power_W=shaped("power_W") if evaluated else nan,
         mean_force_N=shaped("mean_force_N") if evaluated else nan,
-        state_power_W=e[:, k:k + M], state_force_N=e[:, k + M:k + 2 * M],
-        ct=shaped("ct") if evaluated else nan, gains=e[:, 1:1 + n_gain],
-        gram_row=e[:, _HEAD:_HEAD + r], gram_rhs=e[:, _HEAD + r:k],
-        squared_norms=e[:, 1 + n_gain:1 + len(_SCALARS)], evaluated=evaluated)], []
+        ct=shaped("ct") if evaluated else nan, evaluated=evaluated,
+        **_columns(e, r, r, M))], []
 
 
 def _group(parsed: list[tuple[LocalIterate, np.ndarray | None]]

@@ -51,10 +51,25 @@ def warmup_scenario(scenario: Scenario) -> Scenario:
     return scenario_from_dict(data, "warm-up scenario")
 
 
+# a scenario's JSON -> its warm-up key, per process: deriving the key validates a whole
+# scenario (8 ms at 64 turbines, its spacing check O(N²)), and every agent of a host asks for
+# the same one at its first step
+_KEYS: dict[str, str] = {}
+# (warm-up cache file, its modification time) -> its filters' arrays
+_OBSERVER_STATES: dict[tuple[Path, int], dict[str, np.ndarray]] = {}
+_MEMO_MAX = 16
+
+
 def warmup_key(scenario: Scenario) -> str:
-    text = "\n".join((warmup_scenario(scenario).model_dump_json(), SOLVER_VERSION,
-                      WARMUP_VERSION))
-    return hashlib.sha256(text.encode()).hexdigest()
+    given = scenario.model_dump_json()
+    if (key := _KEYS.get(given)) is None:
+        text = "\n".join((warmup_scenario(scenario).model_dump_json(), SOLVER_VERSION,
+                          WARMUP_VERSION))
+        key = hashlib.sha256(text.encode()).hexdigest()
+        if len(_KEYS) >= _MEMO_MAX:
+            _KEYS.clear()
+        _KEYS[given] = key
+    return key
 
 
 def warmup_cache_path(scenario: Scenario, cache_dir: Path | None = None) -> Path:
@@ -184,7 +199,14 @@ def restore_estimator(scenario: Scenario, turbine: int, estimator: TurbineEstima
     before it starts the roles, so an agent only reads its own filter's arrays."""
     if scenario.run.warmup_s == 0:
         return False
-    state = _prefixed(_cached_arrays(scenario, cache_dir), _OBSERVER)
+    path = warmup_cache_path(scenario, cache_dir)
+    seen = (path, path.stat().st_mtime_ns) if path.exists() else None
+    state = _OBSERVER_STATES.get(seen) if seen is not None else None
+    if state is None:  # read once per process and file, not once per agent of a host
+        state = _prefixed(_cached_arrays(scenario, cache_dir), _OBSERVER)
+        if len(_OBSERVER_STATES) >= _MEMO_MAX:
+            _OBSERVER_STATES.clear()
+        _OBSERVER_STATES[(path, path.stat().st_mtime_ns)] = state
     if not state:
         return False
     estimator.set_state({k: v[turbine] for k, v in state.items()})

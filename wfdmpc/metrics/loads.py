@@ -21,7 +21,13 @@ from wfdmpc.metrics._arrays import series_1d, series_2d
 def dynamic_load_N(F_N: ArrayLike) -> tuple[float, NDArray[np.float64]]:
     """``(dF, dF_i)``: farm dynamic load (N) and per turbine (shape (N,)); needs T ≥ 2."""
     F = series_2d(F_N, "F_N", min_steps=2)
-    per_turbine = np.sqrt(np.mean(np.diff(F, axis=0) ** 2, axis=0))
+    return step_change_rms_N(np.diff(F, axis=0))
+
+
+def step_change_rms_N(dF_steps_N: NDArray[np.float64]) -> tuple[float, NDArray[np.float64]]:
+    """``(Σ_i rms_i, rms_i)`` of per-step thrust changes (T − 1, N) (N): the dynamic load's
+    reduction, also for a part of the changes (e.g. the wind's share of them)."""
+    per_turbine = np.sqrt(np.mean(np.asarray(dF_steps_N, dtype=float) ** 2, axis=0))
     return float(per_turbine.sum()), per_turbine
 
 

@@ -31,17 +31,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from wfdmpc.config import load_scenario
-from wfdmpc.metrics.loads import dynamic_load_N, load_equalisation_N
+from wfdmpc.metrics.loads import dynamic_load_N, load_equalisation_N, step_change_rms_N
 from wfdmpc.sweep.grid import CLAIM_POINTS, format_weight
 
 COLUMNS = 8  # the paper's farm: 8 turbines per line along the flow
 PARTS = 3  # the window's thirds
 AT_MAX = 0.999  # a C'_T command at ≥ 99.9 % of C'_T,max sits on its bound (no room for load)
-
-
-def _farm_rms_N(dF_steps: NDArray[np.float64]) -> float:
-    """Σ_i sqrt(mean_t ΔF_i²) of per-step thrust changes (T − 1, N) (N)."""
-    return float(np.sum(np.sqrt(np.mean(dF_steps ** 2, axis=0))))
 
 
 def thrust_split(F_N: NDArray[np.float64], U_disk_mps: NDArray[np.float64],
@@ -59,8 +54,8 @@ def thrust_split(F_N: NDArray[np.float64], U_disk_mps: NDArray[np.float64],
     by_ct = kappa * np.diff(c, axis=0) * 0.5 * (U2[1:] + U2[:-1])
     by_wind = kappa * 0.5 * (c[1:] + c[:-1]) * np.diff(U2, axis=0)
     col = np.arange(F.shape[1]) % columns
-    return {"dF_N": dynamic_load_N(F)[0], "dF_controller_N": _farm_rms_N(by_ct),
-            "dF_wind_N": _farm_rms_N(by_wind), "ct_mean": float(np.mean(c)),
+    return {"dF_N": dynamic_load_N(F)[0], "dF_controller_N": step_change_rms_N(by_ct)[0],
+            "dF_wind_N": step_change_rms_N(by_wind)[0], "ct_mean": float(np.mean(c)),
             "ct_by_column": [float(np.mean(c[:, col == k])) for k in range(columns)],
             "F_by_column_N": [float(np.mean(F[:, col == k])) for k in range(columns)]}
 
