@@ -64,6 +64,11 @@ def test_agents_in_hosts_fault_alone_and_together(tmp_path, monkeypatch):
     parts = s["step_breakdown_ms"]  # the ADMM and the agents' step start happen inside control
     assert 0 < parts["admm"] < parts["control"] and 0 < parts["agents_step_start"]
     assert 0 < parts["aggregator_gather"] < parts["control"] and parts["plant_flow"] > 0
+    phases = s["launch_phases_s"]  # the launcher's wall time, phase by phase, in order
+    assert list(phases) == ["router", "roles", "first_step", "stepping", "shutdown", "merge"]
+    assert all(v > 0 for v in phases.values())
+    assert phases["roles"] == pytest.approx(s["startup_s"], abs=0.05)
+    assert sum(phases.values()) - phases["merge"] == pytest.approx(s["wall_s"], abs=0.05)
     for p in (tmp_path / "run" / "roles").glob("*.json"):  # nothing left running
         with pytest.raises(ProcessLookupError):
             os.kill(json.loads(p.read_text())["pid"], 0)

@@ -148,11 +148,13 @@ def run_distributed(scenario: Scenario, out_dir: Path, *, progress: bool = True,
     started_utc = utc_now()
     status = "failed"
     startup_s = None
+    marks = PhaseClock()
     with ProcessGroup(out_dir / "logs") as group:
         deny_log = ["--deny-log", str(out_dir / "logs" / ACL_DENIAL_LOG)] if plan.acl else []
         group.start("router", [*plan.router_args, *deny_log])
         # the router imports the whole CLI first: on a loaded machine that takes long
         _wait_port(plan.port, max(ROUTER_WAIT_S, scenario.distributed.startup_timeout_s), group)
+        marks.mark("router")
         bus = _launcher_endpoint(scenario, plan.launcher, farm)
         try:
             t_roles = time.perf_counter()
@@ -166,18 +168,39 @@ def run_distributed(scenario: Scenario, out_dir: Path, *, progress: bool = True,
                 _wait_port(monitor.port, scenario.distributed.startup_timeout_s, group)
                 print(f"monitor: {monitor.url}", flush=True)
             startup_s = time.perf_counter() - t_roles
+            marks.mark("roles")
             faulter = Faulter(group, bus, roles, start, scenario)
-            status = _drive(bus, group, scenario, faults, faulter, progress, on_start)
+            status = _drive(bus, group, scenario, faults, faulter, progress, on_start, marks)
         finally:
             bus.close()  # roles that follow the launcher see its token go and exit
             group.wait([r for r in group.roles if r != "router"], SHUTDOWN_WAIT_S)
+    marks.mark("shutdown")  # the roles' exits and the router's stop (the group's exit)
     summary = merge_results(out_dir, n, time.perf_counter() - wall0, status,
                             started_utc=started_utc)
+    marks.mark("merge")
     summary["startup_s"] = startup_s
+    summary["launch_phases_s"] = marks.phases()
     summary["agents_per_process"] = max(len(r.turbines) for r in roles)
     summary["agent_processes"] = sum(1 for r in roles if r.turbines)  # as started
     write_json_atomic(out_dir / "summary.json", summary)
     return summary
+
+
+class PhaseClock:
+    """Where a deployment's wall time goes: ``mark(name)`` ends phase ``name`` (started where
+    the previous one ended); ``phases()`` → {name: seconds} in order."""
+
+    def __init__(self) -> None:
+        self._last = time.perf_counter()
+        self._phases: dict[str, float] = {}
+
+    def mark(self, name: str) -> None:
+        now = time.perf_counter()
+        self._phases[name] = self._phases.get(name, 0.0) + now - self._last
+        self._last = now
+
+    def phases(self) -> dict[str, float]:
+        return dict(self._phases)
 
 
 def _launcher_endpoint(scenario: Scenario, settings: BusSettings, farm: str):
@@ -328,7 +351,7 @@ class Faulter:
 
 
 def _drive(bus, group: ProcessGroup, scenario: Scenario, faults: list[Fault],
-           faulter: Faulter, progress: bool, on_start) -> str:
+           faulter: Faulter, progress: bool, on_start, marks: PhaseClock | None = None) -> str:
     """Start the run, follow the plant's steps, inject faults; returns the run status."""
     h = scenario.plant.time.h
     steps = scenario.controlled_steps
@@ -346,6 +369,8 @@ def _drive(bus, group: ProcessGroup, scenario: Scenario, faults: list[Fault],
         return None
 
     def on_step(step: int) -> None:
+        if marks is not None and step == 0:
+            marks.mark("first_step")  # START → the plant's first step announcement
         bar.update(step + 1 - bar.n)
         faulter.on_step(step)
         while pending and pending[0].at_s <= step * h:
@@ -364,6 +389,8 @@ def _drive(bus, group: ProcessGroup, scenario: Scenario, faults: list[Fault],
     try:
         status, _ = follow(bus, steps, h_s=h, on_start=on_start, on_step=on_step,
                            on_liveness=faulter.on_liveness, check=check)
+        if marks is not None:
+            marks.mark("stepping")
         group.wait(["plant"], SHUTDOWN_WAIT_S)
         return status
     finally:
