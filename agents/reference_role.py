@@ -17,7 +17,7 @@ import argparse
 from wfdmpc.bus.control_guard import ControlGuard
 from wfdmpc.bus.endpoint import Received
 from wfdmpc.bus.schema import Command, Control, Reference
-from wfdmpc.closedloop.warmup import start_available_power_W
+from wfdmpc.closedloop.warmup_cache import start_available_power_W
 from wfdmpc.launch.role import (
     RoleContext,
     StopFlag,

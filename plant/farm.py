@@ -31,9 +31,6 @@ from plant.rotor import RotorTurbines, greedy_ct_prime
 if TYPE_CHECKING:
     from wfdmpc.config import PlantConfig
 
-# Bump when the discrete model or the solver changes results: it invalidates spin-up caches.
-SOLVER_VERSION = "wfsim-projection-1"
-
 
 @dataclass(frozen=True)
 class PlantMeasurement:

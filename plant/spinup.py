@@ -1,37 +1,28 @@
 """Spin-up to a developed wake state, cached on disk and reused across runs of the same case.
 
 The cache key is the SHA-256 of the plant configuration (canonical JSON) and
-:data:`plant.farm.SOLVER_VERSION`, so any change of the case or of the solver's results gives a
-new entry. Files are written atomically (temporary file + rename in the same directory); a file
-that cannot be read or does not fit the case is ignored and rebuilt.
+:data:`plant.cache_files.SOLVER_VERSION`, so any change of the case or of the solver's results
+gives a new entry. Files are written atomically (temporary file + rename in the same directory,
+:func:`plant.cache_files.save_npz_atomic`); a file that cannot be read or does not fit the case
+is ignored and rebuilt.
 """
 
 from __future__ import annotations
 
 import contextlib
 import hashlib
-import os
-import tempfile
 import zipfile
 from collections.abc import Callable
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from plant.farm import SOLVER_VERSION, WindFarm
+from plant.cache_files import SOLVER_VERSION, default_cache_dir, save_npz_atomic
+from plant.farm import WindFarm
 
 if TYPE_CHECKING:
     from wfdmpc.config import PlantConfig
-
-CACHE_ENV = "WFDMPC_CACHE"
-
-
-def default_cache_dir() -> Path:
-    """``$WFDMPC_CACHE`` if set, else ``~/.cache/wfdmpc``."""
-    env = os.environ.get(CACHE_ENV)
-    return Path(env) if env else Path.home() / ".cache" / "wfdmpc"
-
 
 def cache_key(config: PlantConfig) -> str:
     text = config.model_dump_json() + "\n" + SOLVER_VERSION
@@ -62,23 +53,6 @@ def _load(path: Path, farm: WindFarm, key: str) -> bool:
 
 def _save_atomic(path: Path, snap: dict[str, np.ndarray], key: str) -> None:
     save_npz_atomic(path, {"cache_key": np.frombuffer(key.encode(), dtype=np.uint8), **snap})
-
-
-def save_npz_atomic(path: Path, arrays: dict[str, Any]) -> None:
-    # Any: numpy's stub matches unpacked **arrays against savez's allow_pickle flag
-    """Write ``arrays`` to ``path`` (.npz) atomically: temporary file, fsync, rename."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.stem, suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            np.savez(f, **arrays)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
 
 
 def spin_up(farm: WindFarm, on_progress: Callable[[int, int], None] | None = None) -> None:

@@ -10,8 +10,7 @@ the package never pay for xarray, the solvers or the monitor.
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
+from wfdmpc.lazy import lazy_attributes
 
 __version__ = "0.1.0"
 
@@ -24,15 +23,4 @@ _LAZY: dict[str, str] = {
 }
 __all__ = ["__version__", *_LAZY]
 
-
-def __getattr__(name: str) -> Any:
-    module = _LAZY.get(name)
-    if module is None:
-        raise AttributeError(f"module 'wfdmpc' has no attribute {name!r}")
-    value = getattr(importlib.import_module(module), name)
-    globals()[name] = value  # later lookups skip __getattr__
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_LAZY))
+__getattr__, __dir__ = lazy_attributes(__name__, _LAZY)

@@ -21,8 +21,9 @@ LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
 )
 
 # modules every layer may import: the package root holds only the version string and the lazy
-# (PEP 562, by name) attributes of the Python API, this table holds only data
-SHARED: tuple[str, ...] = ("wfdmpc", "wfdmpc.layers")
+# (PEP 562, by name) attributes of the Python API, this table holds only data, wfdmpc.lazy only
+# the helper that makes a package's attributes lazy (plant, closedloop and launch use it)
+SHARED: tuple[str, ...] = ("wfdmpc", "wfdmpc.layers", "wfdmpc.lazy")
 
 
 def package_of(module: str) -> str | None:

@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 from wfdmpc.closedloop import run_closed_loop
-from wfdmpc.closedloop.warmup import starting_state, warmup_cache_path, warmup_key
+from wfdmpc.closedloop.warmup import starting_state
+from wfdmpc.closedloop.warmup_cache import warmup_cache_path, warmup_key
 from wfdmpc.config import load_scenario, with_overrides
 from wfdmpc.signals import GridReference
 

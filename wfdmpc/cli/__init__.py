@@ -3,58 +3,55 @@
 Each module in :data:`COMMANDS` exposes ``register(subparsers)``, which adds its parser and sets
 ``func(args) -> int``. Handlers parse, build a config, and call library code; no logic lives here.
 The CLI is the top layer (see :mod:`wfdmpc.layers`): it imports the bus processes directly.
+
+Only the module of the subcommand being run is imported: every role of a deployment is a
+``python -m wfdmpc <role>`` process, and importing every subcommand (the closed loop, the plant,
+the solvers, the estimator) cost each of them about 1.2 s of CPU on a 2-core machine where five
+start at once. ``--help``, no command or an unknown one import them all, to list them.
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib
 import os
 import sys
 import traceback
-from types import ModuleType
+from collections.abc import Sequence
 
-from agents import agent_host, aggregator, reference_role
 from wfdmpc import __version__
-from wfdmpc.cli import (
-    bench,
-    compare,
-    launch,
-    monitor,
-    mpc,
-    plant,
-    report,
-    run,
-    scenarios,
-    soak,
-    sweep,
-)
 from wfdmpc.config.base import UsageError
 from wfdmpc.io.lifeline import follow_parent_from_env
-from wfdmpc.launch import router
 
 DEBUG_ENV = "WFDMPC_DEBUG"  # "1": every error shows its traceback (as --debug); set for roles
 
-# subcommand -> module; one line per subcommand, in the order shown by --help.
-COMMANDS: dict[str, ModuleType] = {
-    "scenarios": scenarios,
-    "mpc": mpc,
-    "run": run,
-    "compare": compare,
-    "launch": launch,
-    "monitor": monitor,
-    "agent": agent_host,
-    "aggregator": aggregator,
-    "reference": reference_role,
-    "router": router,
-    "plant": plant,
-    "bench": bench,
-    "sweep": sweep,
-    "soak": soak,
-    "report": report,
+# subcommand -> the module that registers it (imported when it runs, or to list it); one line
+# per subcommand, in the order shown by --help.
+COMMANDS: dict[str, str] = {
+    "scenarios": "wfdmpc.cli.scenarios",
+    "mpc": "wfdmpc.cli.mpc",
+    "run": "wfdmpc.cli.run",
+    "compare": "wfdmpc.cli.compare",
+    "launch": "wfdmpc.cli.launch",
+    "monitor": "wfdmpc.cli.monitor",
+    "agent": "agents.agent_host",
+    "aggregator": "agents.aggregator",
+    "reference": "agents.reference_role",
+    "router": "wfdmpc.launch.router",
+    "plant": "wfdmpc.cli.plant",
+    "bench": "wfdmpc.cli.bench",
+    "sweep": "wfdmpc.cli.sweep",
+    "soak": "wfdmpc.cli.soak",
+    "report": "wfdmpc.cli.report",
 }
 
+# the options of the top-level parser that may stand before the subcommand without changing
+# what the subcommand's parser alone does (argparse also takes unique prefixes, "--deb")
+_PASS_THROUGH = ("--debug",)
 
-def build_parser() -> argparse.ArgumentParser:
+
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The parser of every subcommand, or of ``command`` alone (a key of :data:`COMMANDS`)."""
     parser = argparse.ArgumentParser(
         prog="wfdmpc", description="Distributed MPC of wind farms: power tracking with minimal "
         "fatigue loads, on a WFSim-class 2-D dynamic wake model.")
@@ -62,9 +59,26 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--debug", action="store_true",
                         help=f"show the traceback of any error (also: {DEBUG_ENV}=1)")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for module in COMMANDS.values():
-        module.register(sub)
+    for name, module in COMMANDS.items():
+        if command is None or name == command:
+            importlib.import_module(module).register(sub)
     return parser
+
+
+def command_of(argv: Sequence[str]) -> str | None:
+    """The subcommand ``argv`` runs, when its parser alone parses ``argv`` as the full one does.
+
+    None (the full parser is needed) for no command, an unknown one, or any top-level option
+    before it other than ``--debug`` (``-h`` and ``--version`` act before the subcommand; an
+    unknown option is an error that lists nothing).
+    """
+    for arg in argv:
+        if arg.startswith("-"):
+            if len(arg) > 2 and any(o.startswith(arg) for o in _PASS_THROUGH):
+                continue
+            return None
+        return arg if arg in COMMANDS else None
+    return None
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -75,7 +89,7 @@ def main(argv: list[str] | None = None) -> int:
     An unexpected error (a bug) exits 1 with one line; ``--debug`` shows its traceback.
     """
     follow_parent_from_env()  # a role of a deployment dies with its launcher (no orphans)
-    parser = build_parser()
+    parser = build_parser(command_of(sys.argv[1:] if argv is None else argv))
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
         parser.print_help()

@@ -9,71 +9,40 @@ turbulence state and clock), every turbine's Kalman filter, the sensor-noise str
 available power the reference is built from. Every (w, s) run of the scenario, centralized or
 distributed, starts its measured window from that snapshot, and the reference continues from
 signal time ``warmup_s``; a distributed agent restores its own filter with
-:func:`restore_estimator` at start-up.
+:func:`~wfdmpc.closedloop.warmup_cache.restore_estimator` at start-up.
 
-Cached like the spin-up: the key is the SHA-256 of the warm-up scenario's canonical JSON (the
-scenario with w = 0, s = 1, centralized, default distributed settings, no name) with the plant
-solver's and this module's versions; files are written atomically; a file that cannot be read
-or does not fit is ignored and rebuilt.
+Cached like the spin-up (key, path and reading in :mod:`wfdmpc.closedloop.warmup_cache`, which
+the roles import without this module's plant and MPC); files are written atomically; a file
+that cannot be read or does not fit is ignored and rebuilt.
 """
 
 from __future__ import annotations
 
-import hashlib
-import zipfile
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from plant import SOLVER_VERSION, WindFarm, default_cache_dir, spun_up_farm
-from plant.spinup import save_npz_atomic, spun_up_with_available_power
-from wfdmpc.config import DistributedConfig, Scenario, scenario_from_dict
+from plant import WindFarm, spun_up_farm
+from plant.cache_files import save_npz_atomic
+from plant.spinup import spun_up_with_available_power
+from wfdmpc.closedloop.warmup_cache import (
+    OBSERVER_PREFIX,
+    PLANT_PREFIX,
+    SENSORS_PREFIX,
+    read_cache,
+    warmup_cache_path,
+    warmup_key,
+    warmup_scenario,
+    with_prefix,
+)
+from wfdmpc.config import Scenario
 from wfdmpc.control.mpc import MpcController
 from wfdmpc.control.observer import KalmanObserver, Observer, make_observer
 from wfdmpc.control.params import qp_parameters
 from wfdmpc.control.sensors import Sensors
-from wfdmpc.estimator import TurbineEstimator
 from wfdmpc.signals import GridReference
-
-# Bump when the warm-up's controller or what it snapshots changes: it invalidates the caches.
-WARMUP_VERSION = "warmup-3"  # 3: the filter in log state (ln U, ln ĉ, ln ρ)
-_PLANT, _OBSERVER, _SENSORS = "plant.", "observer.", "sensors."
-
-
-def warmup_scenario(scenario: Scenario) -> Scenario:
-    """The scenario the common warm-up runs: w = 0, s = 1, centralized, nothing run-specific."""
-    data = scenario.model_dump()
-    data["name"], data["description"] = "warmup", ""
-    data["control"].update(w=0.0, s=1.0, mode="centralized")
-    data["distributed"] = DistributedConfig().model_dump()
-    return scenario_from_dict(data, "warm-up scenario")
-
-
-# a scenario's JSON -> its warm-up key, per process: deriving the key validates a whole
-# scenario (8 ms at 64 turbines, its spacing check O(N²)), and every agent of a host asks for
-# the same one at its first step
-_KEYS: dict[str, str] = {}
-# (warm-up cache file, its modification time) -> its filters' arrays
-_OBSERVER_STATES: dict[tuple[Path, int], dict[str, np.ndarray]] = {}
-_MEMO_MAX = 16
-
-
-def warmup_key(scenario: Scenario) -> str:
-    given = scenario.model_dump_json()
-    if (key := _KEYS.get(given)) is None:
-        text = "\n".join((warmup_scenario(scenario).model_dump_json(), SOLVER_VERSION,
-                          WARMUP_VERSION))
-        key = hashlib.sha256(text.encode()).hexdigest()
-        if len(_KEYS) >= _MEMO_MAX:
-            _KEYS.clear()
-        _KEYS[given] = key
-    return key
-
-
-def warmup_cache_path(scenario: Scenario, cache_dir: Path | None = None) -> Path:
-    return (cache_dir or default_cache_dir()) / f"warmup-{warmup_key(scenario)[:32]}.npz"
 
 
 @dataclass
@@ -92,22 +61,6 @@ class StartState:
             observer.set_state(self.observer_state)
         if self.sensors_state is not None:
             sensors.set_state(self.sensors_state)
-
-
-def _prefixed(arrays: dict[str, np.ndarray], prefix: str) -> dict[str, np.ndarray]:
-    return {k[len(prefix):]: v for k, v in arrays.items() if k.startswith(prefix)}
-
-
-def _read(path: Path, key: str) -> dict[str, np.ndarray] | None:
-    """The cached arrays, or None if the file is missing, unreadable or of another scenario."""
-    try:
-        with np.load(path, allow_pickle=False) as data:
-            arrays = {name: data[name] for name in data.files}
-        if bytes(arrays.pop("cache_key")).decode() != key:
-            return None
-        return arrays
-    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile, UnicodeDecodeError):
-        return None
 
 
 def _warm_up(scenario: Scenario, farm: WindFarm, available_W: float,
@@ -150,64 +103,23 @@ def starting_state(scenario: Scenario, cache_dir: Path | None = None,
         return StartState(farm, available_W)
     key = warmup_key(scenario)
     path = warmup_cache_path(scenario, cache_dir)
-    arrays = _read(path, key) if path.exists() else None
+    arrays = read_cache(path, key) if path.exists() else None
     if arrays is not None:
         try:
-            farm.restore(_prefixed(arrays, _PLANT))
+            farm.restore(with_prefix(arrays, PLANT_PREFIX))
             return StartState(farm, float(arrays["available_power_W"]),
-                              _prefixed(arrays, _OBSERVER) or None, _prefixed(arrays, _SENSORS))
+                              with_prefix(arrays, OBSERVER_PREFIX) or None,
+                              with_prefix(arrays, SENSORS_PREFIX))
         except (ValueError, KeyError):
             farm = spun_up_farm(scenario.plant, cache_dir)  # a failed restore: start over
     start = _warm_up(scenario, farm, available_W, on_warmup)
     arrays = {"cache_key": np.frombuffer(key.encode(), dtype=np.uint8),
               "available_power_W": np.array(available_W)}
-    arrays.update({_PLANT + k: v for k, v in farm.snapshot().items()})
-    arrays.update({_OBSERVER + k: v for k, v in (start.observer_state or {}).items()})
-    arrays.update({_SENSORS + k: v for k, v in (start.sensors_state or {}).items()})
+    arrays.update({PLANT_PREFIX + k: v for k, v in farm.snapshot().items()})
+    arrays.update({OBSERVER_PREFIX + k: v for k, v in (start.observer_state or {}).items()})
+    arrays.update({SENSORS_PREFIX + k: v for k, v in (start.sensors_state or {}).items()})
     try:
         save_npz_atomic(path, arrays)
     except OSError:  # a read-only cache only costs the warm-up next time
         pass
     return start
-
-
-def _cached_arrays(scenario: Scenario, cache_dir: Path | None) -> dict[str, np.ndarray]:
-    """The warm-up cache's arrays (built first if missing), without building a farm from them:
-    what a role that needs only a part of the starting state reads."""
-    path = warmup_cache_path(scenario, cache_dir)
-    arrays = _read(path, warmup_key(scenario)) if path.exists() else None
-    if arrays is None:
-        starting_state(scenario, cache_dir)  # builds and caches it (the launcher normally has)
-        arrays = _read(path, warmup_key(scenario))
-    if arrays is None:
-        raise OSError(f"the warm-up cache {path} cannot be written or read")
-    return arrays
-
-
-def start_available_power_W(scenario: Scenario, cache_dir: Path | None = None) -> float:
-    """The available power the scenario's reference is built from (W), as :func:`starting_state`
-    gives it, but read from the warm-up cache without restoring a farm (the reference role)."""
-    if scenario.run.warmup_s == 0:
-        return starting_state(scenario, cache_dir).available_power_W
-    return float(_cached_arrays(scenario, cache_dir)["available_power_W"])
-
-
-def restore_estimator(scenario: Scenario, turbine: int, estimator: TurbineEstimator,
-                      cache_dir: Path | None = None) -> bool:
-    """A distributed agent's start-up: put turbine ``turbine``'s filter where the warm-up left
-    it. False (filter untouched) when the scenario has no warm-up; the launcher builds the cache
-    before it starts the roles, so an agent only reads its own filter's arrays."""
-    if scenario.run.warmup_s == 0:
-        return False
-    path = warmup_cache_path(scenario, cache_dir)
-    seen = (path, path.stat().st_mtime_ns) if path.exists() else None
-    state = _OBSERVER_STATES.get(seen) if seen is not None else None
-    if state is None:  # read once per process and file, not once per agent of a host
-        state = _prefixed(_cached_arrays(scenario, cache_dir), _OBSERVER)
-        if len(_OBSERVER_STATES) >= _MEMO_MAX:
-            _OBSERVER_STATES.clear()
-        _OBSERVER_STATES[(path, path.stat().st_mtime_ns)] = state
-    if not state:
-        return False
-    estimator.set_state({k: v[turbine] for k, v in state.items()})
-    return True

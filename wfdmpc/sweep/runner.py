@@ -21,7 +21,7 @@ from pathlib import Path
 from tqdm import tqdm
 
 from plant import cache_path
-from wfdmpc.closedloop.warmup import warmup_cache_path
+from wfdmpc.closedloop.warmup_cache import warmup_cache_path
 from wfdmpc.io.summary import write_json_atomic
 from wfdmpc.sweep import worker
 from wfdmpc.sweep.plan import (

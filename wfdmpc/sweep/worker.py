@@ -12,7 +12,8 @@ import traceback
 from pathlib import Path
 
 from plant import cache_path
-from wfdmpc.closedloop.warmup import starting_state, warmup_cache_path
+from wfdmpc.closedloop.warmup import starting_state
+from wfdmpc.closedloop.warmup_cache import warmup_cache_path
 from wfdmpc.config import load_scenario
 
 
