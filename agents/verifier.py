@@ -10,6 +10,7 @@ two later, the audit keeps AUDIT_KEEP_STEPS).
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing as mp
 import os
 import queue
@@ -74,15 +75,23 @@ def verify(params: QPParameters, solvers: dict, task: VerifyTask) -> VerifyResul
         status=sol.status.value, info=task.info)
 
 
-def _worker(params: QPParameters, tasks: mp.Queue, results: mp.Queue, parent_pid: int) -> None:
+def _worker(params: QPParameters, tasks: mp.Queue, results: mp.Queue, parent_pid: int,
+            niceness: int) -> None:
     die_with_parent(parent_pid)  # a SIGKILLed aggregator leaves no verifier behind
-    os.nice(VERIFIER_NICE)
+    _lower_priority(0, niceness)  # the parent has already, unless it lost the race
     solvers: dict = {}
     while True:
         task = tasks.get()
         if task is None:
             return
         results.put(verify(params, solvers, task))
+
+
+def _lower_priority(pid: int, niceness: int) -> None:
+    """Set process ``pid``'s (0: this one's) niceness to ``niceness`` if that lowers it."""
+    with contextlib.suppress(OSError):  # gone already, or not ours: it keeps its priority
+        if os.getpriority(os.PRIO_PROCESS, pid) < niceness:
+            os.setpriority(os.PRIO_PROCESS, pid, niceness)
 
 
 class Verifier:
@@ -92,10 +101,17 @@ class Verifier:
         ctx = mp.get_context("spawn")
         self._tasks: mp.Queue = ctx.Queue()
         self._results: mp.Queue = ctx.Queue()
+        niceness = os.getpriority(os.PRIO_PROCESS, 0) + VERIFIER_NICE
         self._proc = ctx.Process(target=_worker,
-                                 args=(params, self._tasks, self._results, os.getpid()),
+                                 args=(params, self._tasks, self._results, os.getpid(),
+                                       niceness),
                                  daemon=True, name="wfdmpc-verifier")
         self._proc.start()
+        # at once, not when the worker runs: its start-up (a new interpreter importing numpy,
+        # scipy.sparse and Clarabel, 0.4 s of CPU) falls in the deployment's start-up, where
+        # every role is importing at the same time on too few cores
+        if self._proc.pid is not None:
+            _lower_priority(self._proc.pid, niceness)
         self.pending = 0
 
     def submit(self, task: VerifyTask) -> None:

@@ -9,8 +9,9 @@ import netCDF4
 import numpy as np
 import pytest
 
+from plant import cache_path
 from wfdmpc.closedloop import run_closed_loop
-from wfdmpc.closedloop.warmup import starting_state
+from wfdmpc.closedloop.warmup import caches_ready, starting_state
 from wfdmpc.closedloop.warmup_cache import warmup_cache_path, warmup_key
 from wfdmpc.config import load_scenario, with_overrides
 from wfdmpc.signals import GridReference
@@ -88,3 +89,21 @@ def test_summary_reports_estimate_errors_and_rejections(cache: Path, tmp_path: P
     assert len(summary["estimator_rejections"]) == 9
     assert summary["warmup_s"] == 30.0
     assert 0.0 < summary["u_estimate_rms_error_mps_max"] < 0.2
+
+
+def test_caches_ready_says_whether_starting_state_would_only_read(cache: Path) -> None:
+    """The launcher skips its own starting_state when both caches hold the scenario's keys."""
+    sc = _scenario()
+    assert not caches_ready(sc)  # empty cache directory
+    starting_state(sc)
+    assert caches_ready(sc)
+    assert caches_ready(with_overrides(sc, ["w=1e4", "mode=distributed"]))  # same warm-up
+    assert not caches_ready(with_overrides(sc, ["run.warmup_s=31.0"]))  # another warm-up
+    assert not caches_ready(with_overrides(sc, ["plant.site.u_inf=9.0"]))  # another spin-up
+    warmup_cache_path(sc).write_bytes(b"not a zip file")
+    assert not caches_ready(sc)
+    starting_state(sc)  # rebuilt
+    assert caches_ready(sc)
+    spin_up = cache_path(sc.plant)
+    spin_up.unlink()
+    assert not caches_ready(sc)

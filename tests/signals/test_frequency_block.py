@@ -74,3 +74,16 @@ def test_derivative_refuses_bad_arguments():
         filtered_derivative(np.ones(3), -1.0, 1.0)
     with pytest.raises(ValueError, match="1-D"):
         filtered_derivative(np.ones((2, 2)), 0.1, 1.0)
+
+
+@pytest.mark.parametrize(("dt_s", "tau_s"), [(0.1, 1.0), (0.001, 0.05), (0.1, 0.01)])
+def test_low_pass_is_scipys_first_order_filter_bit_for_bit(dt_s, tau_s):
+    """The recursion in plain floats (no scipy.signal import, for start-up time) gives what
+    scipy's lfilter gave before, to the last bit, on a random-walk frequency."""
+    from scipy.signal import lfilter
+
+    x = 50.0 + 0.01 * np.cumsum(np.random.default_rng(3).standard_normal(5000))
+    a = math.exp(-dt_s / tau_s)
+    y, _ = lfilter([1.0 - a], [1.0, -a], x[1:], zi=[a * x[0]])
+    expected = np.concatenate(([0.0], np.diff(np.concatenate(([x[0]], y))) / dt_s))
+    assert np.array_equal(filtered_derivative(x, dt_s, tau_s), expected)

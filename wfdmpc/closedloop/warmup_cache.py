@@ -82,6 +82,16 @@ def read_cache(path: Path, key: str) -> dict[str, np.ndarray] | None:
         return None
 
 
+def has_key(path: Path, key: str) -> bool:
+    """True if the cache file ``path`` (.npz) is readable and was written under ``key``; reads
+    only its ``cache_key`` entry (an .npz loads its arrays one by one, when asked)."""
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            return bool(bytes(data["cache_key"]).decode() == key)
+    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile, UnicodeDecodeError):
+        return False
+
+
 def _build(scenario: Scenario, cache_dir: Path | None) -> float:
     """Run the spin-up and warm-up here (caching them); the available power (W).
 

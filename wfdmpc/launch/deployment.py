@@ -27,7 +27,7 @@ from wfdmpc.bus.endpoint import Endpoint
 from wfdmpc.bus.keys import FarmKeys
 from wfdmpc.bus.schema import FAULT_CODES, FaultEvent
 from wfdmpc.bus.zconfig import BusSettings, free_loopback_port
-from wfdmpc.closedloop.warmup import starting_state
+from wfdmpc.closedloop.warmup import caches_ready, starting_state
 from wfdmpc.config import Scenario, scenario_to_toml
 from wfdmpc.io.progress import StepsBar
 from wfdmpc.io.provenance import provenance
@@ -131,9 +131,10 @@ def run_distributed(scenario: Scenario, out_dir: Path, *, progress: bool = True,
     scenario_path = out_dir / "scenario.toml"
     scenario_path.write_text(scenario_to_toml(scenario))
     # fill the spin-up and warm-up caches once, before the roles read them
-    starting_state(
-        scenario, on_progress=StepsBar(f"{scenario.name} spin-up", progress),
-        on_warmup=StepsBar(f"{scenario.name} warm-up", progress))
+    if not caches_ready(scenario):
+        starting_state(
+            scenario, on_progress=StepsBar(f"{scenario.name} spin-up", progress),
+            on_warmup=StepsBar(f"{scenario.name} warm-up", progress))
     n = scenario.plant.turbines.count
     plan = bus_plan or DeploymentBus.loopback()
     common = common_role_args(str(scenario_path), plan.connect, farm, str(out_dir))
