@@ -6,6 +6,9 @@ from wfdmpc.io.lifeline import follow_parent_from_env
 # machine), and a role whose launcher dies meanwhile must not outlive it (no orphans).
 follow_parent_from_env()
 
-from wfdmpc.cli import main  # noqa: E402  (after the lifeline, see above)
+from wfdmpc.cli import QUICK_EXIT, command_of, main, quick_exit  # noqa: E402  (see above)
 
-sys.exit(main())
+code = main()
+if command_of(sys.argv[1:]) in QUICK_EXIT:
+    quick_exit(code)
+sys.exit(code)

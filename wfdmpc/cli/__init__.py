@@ -18,6 +18,7 @@ import os
 import sys
 import traceback
 from collections.abc import Sequence
+from typing import NoReturn
 
 from wfdmpc import __version__
 from wfdmpc.config.base import UsageError
@@ -44,6 +45,13 @@ COMMANDS: dict[str, str] = {
     "soak": "wfdmpc.cli.soak",
     "report": "wfdmpc.cli.report",
 }
+
+# Subcommands whose process leaves the moment its work is done, without the interpreter's
+# teardown: the roles of a deployment (they close their bus session, files and helper processes
+# themselves), whose exits the launcher waits for. Tearing down their modules and heaps took each
+# 0.1-0.5 s of CPU, all at once on 2 cores (the deployment's shutdown: 0.6-0.9 s, 0.3-0.4 s
+# without). Not the aggregator: its verifier's multiprocessing queues unregister at teardown.
+QUICK_EXIT = frozenset({"agent", "plant", "reference", "router"})
 
 # the options of the top-level parser that may stand before the subcommand without changing
 # what the subcommand's parser alone does (argparse also takes unique prefixes, "--deb")
@@ -108,6 +116,17 @@ def main(argv: list[str] | None = None) -> int:
     except Exception as err:
         return _report(err, debug, code=1, text=f"internal error ({type(err).__name__}): {err} "
                        "(rerun with --debug for the traceback)")
+
+
+def quick_exit(code: int) -> NoReturn:
+    """Flush stdout and stderr and end the process now, skipping the interpreter's teardown
+    (atexit handlers, module finalisation); see :data:`QUICK_EXIT`."""
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):  # a closed pipe or stream: nothing left to say there
+            pass
+    os._exit(code)
 
 
 def _report(err: BaseException, debug: bool, *, code: int, text: str | None = None) -> int:
