@@ -32,7 +32,7 @@ from wfdmpc.bus.schema import AdmmDone, Command, Control, Measurement, Reference
 from wfdmpc.closedloop.flowfile import write_end_flow
 from wfdmpc.closedloop.series import RUN_SERIES
 from wfdmpc.closedloop.summary import run_base
-from wfdmpc.closedloop.warmup import starting_state
+from wfdmpc.closedloop.warmup import StartState, starting_state
 from wfdmpc.control.observer import estimator_settings
 from wfdmpc.control.params import qp_parameters
 from wfdmpc.control.sensors import Sensors
@@ -56,11 +56,12 @@ REFERENCE_WAIT_S = 1.0
 class PlantServer:
     """Steps the farm with the setpoints that arrive; owns the run's time series."""
 
-    def __init__(self, ctx: RoleContext, bus: Endpoint, stop: StopFlag) -> None:
+    def __init__(self, ctx: RoleContext, bus: Endpoint, stop: StopFlag,
+                 start: StartState) -> None:
+        """``start``: the scenario's common start (:func:`starting_state`: spin-up, warm-up)."""
         self.ctx, self.bus, self.stop = ctx, bus, stop
         sc = ctx.scenario
         self.params = qp_parameters(sc)
-        start = starting_state(sc)  # the scenario's common start (spin-up, warm-up)
         self.farm, self.available_W = start.farm, start.available_power_W
         self.n = self.farm.n_turbines
         self.h = sc.plant.time.h
@@ -297,15 +298,19 @@ def run_plant_server(ctx: RoleContext, start_now: bool = False) -> int:
     stop = StopFlag()
     keys, sc = ctx.keys, ctx.scenario
     wall0 = time.perf_counter()
+    print("plant: spinning up or loading the spun-up flow", flush=True)
+    # before the bus: the farm's set-up (0.6 s of CPU, most of it the ambient field's
+    # synthesis) then overlaps the other roles' start-up instead of following it while they
+    # wait for the first step
+    start = starting_state(sc)
     with ctx.endpoint("plant", 0) as bus:
         for sel, kind in keys.subscriptions("plant"):
             bus.subscribe(sel, kind)
+        server = PlantServer(ctx, bus, stop, start)
         bus.announce()
-        print(f"plant: on the bus as farm '{keys.farm}'; spinning up or loading the spun-up "
-              "flow", flush=True)
-        server = PlantServer(ctx, bus, stop)
-        print(f"plant: {server.n} turbines ready (t = {server.farm.time_s:g} s of spin-up); "
-              f"waiting for the launcher's START", flush=True)
+        print(f"plant: on the bus as farm '{keys.farm}'; {server.n} turbines ready "
+              f"(t = {server.farm.time_s:g} s of spin-up); waiting for the launcher's START",
+              flush=True)
         # wait for the launcher's START (or start at once when run by hand with --start-now)
         while not (start_now or stop or server.started):
             event = bus.recv(timeout_s=0.5)
