@@ -33,7 +33,7 @@ from wfdmpc.closedloop.flowfile import write_end_flow
 from wfdmpc.closedloop.series import RUN_SERIES
 from wfdmpc.closedloop.summary import run_base
 from wfdmpc.closedloop.warmup import StartState, starting_state
-from wfdmpc.control.observer import estimator_settings
+from wfdmpc.control.filter_settings import estimator_settings
 from wfdmpc.control.params import qp_parameters
 from wfdmpc.control.sensors import Sensors
 from wfdmpc.io.recorder import History, RunRecorder

@@ -18,7 +18,7 @@ from wfdmpc.admm.settings import AdmmSettings
 from wfdmpc.admm.wire import RESTART_STEP, broadcast_from_bus, iterate_to_bus
 from wfdmpc.bus.schema import AdmmBroadcast, Measurement, Setpoint, StepData
 from wfdmpc.closedloop.warmup_cache import restore_estimator
-from wfdmpc.control.observer import estimator_settings, readings_for
+from wfdmpc.control.filter_settings import estimator_settings, readings_for
 from wfdmpc.control.params import qp_parameters
 from wfdmpc.control.setpoint import power_setpoint_W
 from wfdmpc.estimator import TurbineEstimator

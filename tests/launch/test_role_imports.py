@@ -56,14 +56,16 @@ ROLE_ARGS = ["--scenario", "paper-9ms", "--connect", "tcp/127.0.0.1:7447"]
     (["aggregator", *ROLE_ARGS],
      (*HEAVY, "filterpy", "wfdmpc.estimator", "scipy.interpolate", "agents.agent_host")),
     (["plant", "serve", *ROLE_ARGS, "--run-dir", "/tmp/unused"],
-     ("cvxpy", "wfdmpc.launch.deployment", "agents.agent_host", "agents.aggregator")),
+     ("cvxpy", "filterpy", "scipy.stats", "wfdmpc.estimator.turbine", "wfdmpc.control.mpc",
+      "wfdmpc.closedloop.warmup_run", "wfdmpc.launch.deployment", "agents.agent_host",
+      "agents.aggregator")),
 ], ids=["router", "reference", "agent-host", "aggregator", "plant"])
 def test_a_role_process_imports_only_its_own_code(argv: list[str], forbidden: tuple) -> None:
     loaded = _parsed(argv)
     assert not [m for m in forbidden if m in loaded]
 
 
-def test_the_reference_sets_up_without_the_plant_or_scipy_signal(tmp_path: Path) -> None:
+def test_the_roles_set_up_from_the_caches_without_what_they_do_not_run(tmp_path: Path) -> None:
     """The reference role's own set-up: the available power from the launcher's warm-up cache
     and the grid signals (the df/dt filter used to import scipy.signal, 0.5–1 s of CPU)."""
     scenario = ("from wfdmpc.config import load_scenario, with_overrides\n"
@@ -82,6 +84,15 @@ assert ref.horizon(0.0, 10, sc.plant.time.h).shape == (10,)
 """, env)
     assert not [m for m in (*HEAVY, "scipy.signal", "filterpy", "wfdmpc.closedloop.warmup")
                 if m in loaded]
+    # the plant restores its farm from the same caches without the warm-up's MPC and filters
+    loaded = _modules_after(scenario + """
+from agents.plant_process import starting_state
+start = starting_state(sc)
+assert start.farm.time_s == 70.0 and start.observer_state
+""", env)
+    assert "plant.farm" in loaded
+    assert not [m for m in ("cvxpy", "filterpy", "scipy.stats", "wfdmpc.closedloop.warmup_run",
+                            "wfdmpc.control.observer") if m in loaded]
 
 
 def test_the_dispatcher_picks_the_subcommand_only_when_that_changes_nothing() -> None:

@@ -21,6 +21,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -35,15 +36,13 @@ from wfdmpc.closedloop.warmup_cache import (
     read_cache,
     warmup_cache_path,
     warmup_key,
-    warmup_scenario,
     with_prefix,
 )
 from wfdmpc.config import Scenario
-from wfdmpc.control.mpc import MpcController
-from wfdmpc.control.observer import KalmanObserver, Observer, make_observer
-from wfdmpc.control.params import qp_parameters
 from wfdmpc.control.sensors import Sensors
-from wfdmpc.signals import GridReference
+
+if TYPE_CHECKING:
+    from wfdmpc.control.observer import Observer
 
 
 @dataclass
@@ -58,37 +57,13 @@ class StartState:
 
     def restore(self, observer: Observer, sensors: Sensors) -> None:
         """Continue ``observer`` (a Kalman observer; others keep no state) and ``sensors``."""
-        if self.observer_state is not None and isinstance(observer, KalmanObserver):
-            observer.set_state(self.observer_state)
+        # the Kalman observer is the one with a state (looked up by name: importing its class
+        # here would load the filter into every process that only restores a farm, the plant's)
+        set_state = getattr(observer, "set_state", None)
+        if self.observer_state is not None and set_state is not None:
+            set_state(self.observer_state)
         if self.sensors_state is not None:
             sensors.set_state(self.sensors_state)
-
-
-def _warm_up(scenario: Scenario, farm: WindFarm, available_W: float,
-             on_progress: Callable[[int, int], None] | None = None) -> StartState:
-    """Run the common warm-up on ``farm`` (in place) and return the state it ends in;
-    ``on_progress(done, total)`` after every step."""
-    ws = warmup_scenario(scenario)
-    params = qp_parameters(ws)
-    h, M = ws.plant.time.h, params.horizon
-    reference = GridReference.for_scenario(ws, available_W, phase="warmup")
-    controller = MpcController(params, farm.n_turbines, "centralized", ws.control.setpoint)
-    observer = make_observer(ws, params)
-    sensors = Sensors(ws.sensors)
-    meas = farm.measure()
-    ct_prev = np.asarray(meas.ct_command, dtype=float).copy()
-    steps = round(ws.run.warmup_s / h)
-    for t in range(steps):
-        if on_progress is not None:
-            on_progress(t + 1, steps)
-        readings = sensors.read(meas.power_W, meas.thrust_N, meas.U_disk_mps, meas.ct_applied,
-                                meas.ct_command)
-        obs = observer.observe(t * h, readings, ct_prev)
-        action = controller.compute(obs, reference.horizon(t * h, M, h))
-        meas = farm.step_power(action.power_setpoint_W)
-        ct_prev = np.asarray(action.ct_command, dtype=float)
-    obs_state = observer.state() if isinstance(observer, KalmanObserver) else None
-    return StartState(farm, available_W, obs_state, sensors.state())
 
 
 def starting_state(scenario: Scenario, cache_dir: Path | None = None,
@@ -113,7 +88,11 @@ def starting_state(scenario: Scenario, cache_dir: Path | None = None,
                               with_prefix(arrays, SENSORS_PREFIX))
         except (ValueError, KeyError):
             farm = spun_up_farm(scenario.plant, cache_dir)  # a failed restore: start over
-    start = _warm_up(scenario, farm, available_W, on_warmup)
+    # imported here: the warm-up's controller and filters (cvxpy, filterpy) are needed only to
+    # build the cache, never by a process that restores from it (the plant role)
+    from wfdmpc.closedloop.warmup_run import warm_up
+
+    start = warm_up(scenario, farm, available_W, on_warmup)
     arrays = {"cache_key": np.frombuffer(key.encode(), dtype=np.uint8),
               "available_power_W": np.array(available_W)}
     arrays.update({PLANT_PREFIX + k: v for k, v in farm.snapshot().items()})
