@@ -21,15 +21,15 @@ from typing import TYPE_CHECKING
 from wfdmpc.lazy import lazy_attributes
 
 if TYPE_CHECKING:
-    from plant.cache_files import SOLVER_VERSION, default_cache_dir
+    from plant.cache_files import SOLVER_VERSION, cache_path, default_cache_dir
     from plant.farm import PlantMeasurement, WindFarm
-    from plant.spinup import cache_path, spun_up_farm, spun_up_with_available_power
+    from plant.spinup import spun_up_farm, spun_up_with_available_power
 
 # attribute -> module that defines it, loaded on first use (PEP 562): a process that needs one
 # light module of the package (plant.cache_files, plant.actuator) does not import the solver
 _LAZY: dict[str, str] = {
     "SOLVER_VERSION": "plant.cache_files", "default_cache_dir": "plant.cache_files",
-    "PlantMeasurement": "plant.farm", "WindFarm": "plant.farm", "cache_path": "plant.spinup",
+    "PlantMeasurement": "plant.farm", "WindFarm": "plant.farm", "cache_path": "plant.cache_files",
     "spun_up_farm": "plant.spinup", "spun_up_with_available_power": "plant.spinup",
 }
 __all__ = ["SOLVER_VERSION", "PlantMeasurement", "WindFarm", "cache_path", "default_cache_dir",

@@ -1,19 +1,24 @@
-"""The plant's on-disk caches: where they live, the solver version that keys them, atomic writes.
+"""The plant's on-disk caches: where they live, their keys (the solver version), atomic writes.
 
 Light on purpose (numpy only): a role that only reads a cache (the reference's available power,
-an agent's filter after the warm-up) derives the cache's key and path from here without
-importing the wake solver (numba, scipy: about 0.5 s per process).
+an agent's filter after the warm-up, a launcher checking that the caches are there) derives
+the caches' keys and paths from here without importing the wake solver (numba, scipy: about
+0.5 s per process). The spin-up itself is :mod:`plant.spinup`.
 """
 
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import os
 import tempfile
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from wfdmpc.config import PlantConfig
 
 CACHE_ENV = "WFDMPC_CACHE"
 
@@ -25,6 +30,18 @@ def default_cache_dir() -> Path:
     """``$WFDMPC_CACHE`` if set, else ``~/.cache/wfdmpc``."""
     env = os.environ.get(CACHE_ENV)
     return Path(env) if env else Path.home() / ".cache" / "wfdmpc"
+
+
+def cache_key(config: PlantConfig) -> str:
+    text = config.model_dump_json() + "\n" + SOLVER_VERSION
+    if config.site.inflow_source != "constant":  # the file's content, not only its name
+        with contextlib.suppress(OSError):
+            text += "\n" + hashlib.sha256(Path(config.site.inflow_source).read_bytes()).hexdigest()
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def cache_path(config: PlantConfig, cache_dir: Path | None = None) -> Path:
+    return (cache_dir or default_cache_dir()) / f"plant-spinup-{cache_key(config)[:32]}.npz"
 
 
 def save_npz_atomic(path: Path, arrays: dict[str, Any]) -> None:

@@ -10,7 +10,6 @@ is ignored and rebuilt.
 from __future__ import annotations
 
 import contextlib
-import hashlib
 import zipfile
 from collections.abc import Callable
 from pathlib import Path
@@ -18,23 +17,11 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from plant.cache_files import SOLVER_VERSION, default_cache_dir, save_npz_atomic
+from plant.cache_files import cache_key, cache_path, save_npz_atomic
 from plant.farm import WindFarm
 
 if TYPE_CHECKING:
     from wfdmpc.config import PlantConfig
-
-def cache_key(config: PlantConfig) -> str:
-    text = config.model_dump_json() + "\n" + SOLVER_VERSION
-    if config.site.inflow_source != "constant":  # the file's content, not only its name
-        with contextlib.suppress(OSError):
-            text += "\n" + hashlib.sha256(Path(config.site.inflow_source).read_bytes()).hexdigest()
-    return hashlib.sha256(text.encode()).hexdigest()
-
-
-def cache_path(config: PlantConfig, cache_dir: Path | None = None) -> Path:
-    return (cache_dir or default_cache_dir()) / f"plant-spinup-{cache_key(config)[:32]}.npz"
-
 
 def _load(path: Path, farm: WindFarm, key: str) -> bool:
     """Restore ``farm`` from ``path``; False if the file is missing, unreadable or foreign."""

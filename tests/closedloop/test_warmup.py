@@ -11,8 +11,8 @@ import pytest
 
 from plant import cache_path
 from wfdmpc.closedloop import run_closed_loop
-from wfdmpc.closedloop.warmup import caches_ready, starting_state
-from wfdmpc.closedloop.warmup_cache import warmup_cache_path, warmup_key
+from wfdmpc.closedloop.warmup import starting_state
+from wfdmpc.closedloop.warmup_cache import caches_ready, warmup_cache_path, warmup_key
 from wfdmpc.config import load_scenario, with_overrides
 from wfdmpc.signals import GridReference
 

@@ -59,7 +59,11 @@ ROLE_ARGS = ["--scenario", "paper-9ms", "--connect", "tcp/127.0.0.1:7447"]
      ("cvxpy", "filterpy", "scipy.stats", "wfdmpc.estimator.turbine", "wfdmpc.control.mpc",
       "wfdmpc.closedloop.warmup_run", "wfdmpc.launch.deployment", "agents.agent_host",
       "agents.aggregator")),
-], ids=["router", "reference", "agent-host", "aggregator", "plant"])
+    # the launcher of a distributed run, before its caches are checked: no plant, no loop
+    (["run", "paper-9ms", "--mode", "distributed"],
+     ("cvxpy", "filterpy", "plant.farm", "numba", "wfdmpc.closedloop.loop", "wfdmpc.control",
+      "agents")),
+], ids=["router", "reference", "agent-host", "aggregator", "plant", "launcher"])
 def test_a_role_process_imports_only_its_own_code(argv: list[str], forbidden: tuple) -> None:
     loaded = _parsed(argv)
     assert not [m for m in forbidden if m in loaded]

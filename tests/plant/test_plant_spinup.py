@@ -5,9 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+import plant.cache_files as cache_files
 import plant.spinup as spinup
+from plant.cache_files import cache_key, cache_path
 from plant.farm import WindFarm
-from plant.spinup import cache_key, cache_path, spun_up_farm
+from plant.spinup import spun_up_farm
 
 
 def _case(make_plant, **site):
@@ -59,7 +61,7 @@ def test_key_depends_on_case_and_solver_version(make_plant, monkeypatch):
     a, b = _case(make_plant), _case(make_plant, turbulence_seed=5)
     assert cache_key(a) != cache_key(b) and cache_key(a) == cache_key(_case(make_plant))
     before = cache_key(a)
-    monkeypatch.setattr(spinup, "SOLVER_VERSION", "another-solver")
+    monkeypatch.setattr(cache_files, "SOLVER_VERSION", "another-solver")
     assert cache_key(a) != before
 
 
@@ -69,7 +71,7 @@ def test_default_cache_dir_follows_the_environment(make_plant, tmp_path, monkeyp
     spun_up_farm(config)
     assert cache_path(config).parent == tmp_path / "cache" and cache_path(config).exists()
     monkeypatch.delenv("WFDMPC_CACHE")
-    assert spinup.default_cache_dir().name == "wfdmpc"
+    assert cache_files.default_cache_dir().name == "wfdmpc"
 
 
 def test_no_spin_up_gives_a_fresh_farm(make_plant, tmp_path):

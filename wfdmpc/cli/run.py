@@ -8,7 +8,6 @@ import re
 from pathlib import Path
 
 from wfdmpc.cli.monitor import add_monitor_arguments, monitor_plan
-from wfdmpc.closedloop import run_closed_loop
 from wfdmpc.config import DEFAULT_SCENARIO, Scenario, ScenarioError, load_scenario, with_overrides
 from wfdmpc.io.run_summary import HEADLINE_KEYS
 from wfdmpc.io.rundir import prepare_run_dir
@@ -135,6 +134,9 @@ def run(args: argparse.Namespace) -> int:
             raise ScenarioError("--monitor needs --mode distributed (the monitor watches a "
                                 "deployment's bus; replay a finished run with 'wfdmpc monitor "
                                 "RUN_DIR')")
+        # imported here (start-up time): a distributed launcher never runs the loop in process
+        from wfdmpc.closedloop import run_closed_loop
+
         summary = run_closed_loop(scenario, out, progress=not (args.quiet or args.json))
     if args.json:
         print(json.dumps(summary, indent=2))

@@ -27,12 +27,11 @@ import numpy as np
 
 from plant import WindFarm, spun_up_farm
 from plant.cache_files import save_npz_atomic
-from plant.spinup import cache_key, cache_path, spun_up_with_available_power
+from plant.spinup import spun_up_with_available_power
 from wfdmpc.closedloop.warmup_cache import (
     OBSERVER_PREFIX,
     PLANT_PREFIX,
     SENSORS_PREFIX,
-    has_key,
     read_cache,
     warmup_cache_path,
     warmup_key,
@@ -104,13 +103,3 @@ def starting_state(scenario: Scenario, cache_dir: Path | None = None,
         pass
     return start
 
-
-def caches_ready(scenario: Scenario, cache_dir: Path | None = None) -> bool:
-    """True if :func:`starting_state` would only read caches: the spin-up file and (with a
-    warm-up) the warm-up file hold this scenario's keys. A launcher asks before it fills them:
-    building the farm only to find them there costs it half a second (the ambient field's
-    synthesis) before it can start the roles."""
-    files = [(cache_path(scenario.plant, cache_dir), cache_key(scenario.plant))]
-    if scenario.run.warmup_s > 0:
-        files.append((warmup_cache_path(scenario, cache_dir), warmup_key(scenario)))
-    return all(has_key(path, key) for path, key in files)

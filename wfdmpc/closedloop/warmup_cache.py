@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from plant.cache_files import SOLVER_VERSION, default_cache_dir
+from plant.cache_files import SOLVER_VERSION, cache_key, cache_path, default_cache_dir
 from wfdmpc.config import DistributedConfig, Scenario, scenario_from_dict
 
 if TYPE_CHECKING:
@@ -90,6 +90,17 @@ def has_key(path: Path, key: str) -> bool:
             return bool(bytes(data["cache_key"]).decode() == key)
     except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile, UnicodeDecodeError):
         return False
+
+
+def caches_ready(scenario: Scenario, cache_dir: Path | None = None) -> bool:
+    """True if :func:`~wfdmpc.closedloop.warmup.starting_state` would only read caches: the
+    spin-up file and (with a warm-up) the warm-up file hold this scenario's keys. A launcher
+    asks before it fills them: building the farm only to find them there costs it the plant's
+    imports and half a second (the ambient field's synthesis) before it can start the roles."""
+    files = [(cache_path(scenario.plant, cache_dir), cache_key(scenario.plant))]
+    if scenario.run.warmup_s > 0:
+        files.append((warmup_cache_path(scenario, cache_dir), warmup_key(scenario)))
+    return all(has_key(path, key) for path, key in files)
 
 
 def _build(scenario: Scenario, cache_dir: Path | None) -> float:

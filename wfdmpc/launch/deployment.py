@@ -27,7 +27,7 @@ from wfdmpc.bus.endpoint import Endpoint
 from wfdmpc.bus.keys import FarmKeys
 from wfdmpc.bus.schema import FAULT_CODES, FaultEvent
 from wfdmpc.bus.zconfig import BusSettings, free_loopback_port
-from wfdmpc.closedloop.warmup import caches_ready, starting_state
+from wfdmpc.closedloop.warmup_cache import caches_ready
 from wfdmpc.config import Scenario, scenario_to_toml
 from wfdmpc.io.progress import StepsBar
 from wfdmpc.io.provenance import provenance
@@ -132,6 +132,10 @@ def run_distributed(scenario: Scenario, out_dir: Path, *, progress: bool = True,
     scenario_path.write_text(scenario_to_toml(scenario))
     # fill the spin-up and warm-up caches once, before the roles read them
     if not caches_ready(scenario):
+        # imported here: the plant's solver (and the warm-up's MPC, to build it) only when the
+        # caches are missing; a launcher that finds them imports neither (0.8 s of its start)
+        from wfdmpc.closedloop.warmup import starting_state
+
         starting_state(
             scenario, on_progress=StepsBar(f"{scenario.name} spin-up", progress),
             on_warmup=StepsBar(f"{scenario.name} warm-up", progress))
