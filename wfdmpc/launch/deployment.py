@@ -49,6 +49,7 @@ from wfdmpc.launch.supervisor import ProcessGroup
 ROUTER_WAIT_S = 60.0  # a secure router on a loaded 2-core machine took over 20 s to listen
 ACL_DENIAL_LOG = "acl-denials.jsonl"  # under DIR/logs/: what the secure router refused
 SHUTDOWN_WAIT_S = 30.0
+MONITOR_SUBSCRIBED_WAIT_S = 10.0  # bound on seeing the monitor's subscriptions (ms, normally)
 
 
 @dataclass(frozen=True)
@@ -171,6 +172,11 @@ def run_distributed(scenario: Scenario, out_dir: Path, *, progress: bool = True,
             _wait_tokens(bus, group, n, scenario.distributed.startup_timeout_s, progress)
             if monitor is not None:  # it holds no token (it publishes nothing): its port says
                 _wait_port(monitor.port, scenario.distributed.startup_timeout_s, group)
+                # and its subscriptions have reached the router: it declares the fault events
+                # (which only it follows here) last, and the router takes one session's
+                # declarations in order; else the first steps' measurements could pass it by
+                # (the plant is ready the moment its token is up)
+                bus.wait_subscribers(bus.keys.fault_event(), MONITOR_SUBSCRIBED_WAIT_S)
                 print(f"monitor: {monitor.url}", flush=True)
             startup_s = time.perf_counter() - t_roles
             marks.mark("roles")
