@@ -206,6 +206,11 @@ class AgentHost:
         HostIterates on the host's key; everything else (and a lone agent's) on its own key."""
         out, self.outbox = self.outbox, []
         blocks, self.blocks = self.blocks, []
+        with self.bus.burst():  # one burst (see Endpoint.burst): 2K + 1 messages at a step start
+            self._publish(out, blocks)
+
+    def _publish(self, out: list[tuple[str, object]],
+                 blocks: list[tuple[IterateBlock, list[int], float]]) -> None:
         for block, rows, time_s in blocks:
             assert self.host is not None  # only a host batches (run_host)
             self.bus.publish(self.ctx.keys.host_iterates(self.host),

@@ -207,17 +207,18 @@ class PlantServer:
         if not d.real_time:
             self._wait_holds(t)
         t0_s = t * self.h
-        bus.publish(keys.plant_step(), Control(step=t, time_s=t0_s, command=Command.STEP))
         m = self.meas
         self.seen.append((np.asarray(m.U_disk_mps, float).copy(),
                           np.asarray(m.ct_applied, float).copy()))
         r = self.sensors.read(m.power_W, m.thrust_N, m.U_disk_mps, m.ct_applied, m.ct_command)
-        for i in range(self.n):
-            bus.publish(keys.measurement(i), Measurement(
-                step=t, time_s=t0_s, turbine=i, power_W=float(r.power_W[i]),
-                thrust_N=float(r.thrust_N[i]), ct_applied=float(r.ct_applied[i]),
-                ct_command=float(r.ct_command[i]), U_disk_mps=float(r.U_disk_mps[i]),
-                ct_held=float(self.ct_cmd[i])))
+        with bus.burst():  # the step's announcement and its N measurements: one burst
+            bus.publish(keys.plant_step(), Control(step=t, time_s=t0_s, command=Command.STEP))
+            for i in range(self.n):
+                bus.publish(keys.measurement(i), Measurement(
+                    step=t, time_s=t0_s, turbine=i, power_W=float(r.power_W[i]),
+                    thrust_N=float(r.thrust_N[i]), ct_applied=float(r.ct_applied[i]),
+                    ct_command=float(r.ct_command[i]), U_disk_mps=float(r.U_disk_mps[i]),
+                    ct_held=float(self.ct_cmd[i])))
         t_pub = time.monotonic()
         # real time: a deadline per step; simulation: wait for the step's end (ADMM done, or
         # the aggregator gone), then at most step_timeout_s for the setpoints it announced

@@ -205,3 +205,31 @@ def test_queue_overflow_is_counted_not_blocking(pair: tuple[Endpoint, Endpoint])
         np.testing.assert_equal(small.recv(0), None)
     finally:
         small.close()
+
+
+def test_a_burst_arrives_whole_and_in_order_and_is_counted(
+        pair: tuple[Endpoint, Endpoint]) -> None:
+    """Batched puts ending with an express one: every message arrives, in publishing order
+    (setpoints of one turbine numbered by step), also when the burst's body raises."""
+    hub, spoke = pair
+    key = KEYS.setpoint(3)
+    hub.subscribe(key, Kind.SETPOINT)
+    assert spoke.wait_subscribers(key, WAIT_S)
+    sent = [Setpoint(step=k, time_s=float(k), turbine=3, power_setpoint_W=1e6 + k,
+                     ct_command=1.0) for k in range(40)]
+    with spoke.burst():
+        for msg in sent[:30]:
+            spoke.publish(key, msg)
+        with spoke.burst():  # nested: one burst
+            spoke.publish(key, sent[30])
+    with pytest.raises(RuntimeError), spoke.burst():
+        for msg in sent[31:]:
+            spoke.publish(key, msg)
+        raise RuntimeError("the body fails after publishing: what it published still goes")
+    got = _wait_for(hub, lambda e: isinstance(e, Received) and e.message.step == 39)
+    steps = [e.message.step for e in got if isinstance(e, Received)]
+    assert steps == list(range(40))
+    assert spoke.counters().sent[key] == 40
+    spoke.publish(key, sent[0])  # outside a burst: express again, alone
+    again = _wait_for(hub, lambda e: isinstance(e, Received))
+    assert [e.message.step for e in again if isinstance(e, Received)] == [0]

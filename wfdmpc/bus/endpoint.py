@@ -31,6 +31,8 @@ import queue
 import threading
 import time
 from collections import Counter
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -147,7 +149,9 @@ class Endpoint:
         self._lock = threading.Lock()
         self._counters = BusCounters()
         self._alive: dict[str, tuple[str, str]] = {}
-        self._publishers: dict[str, Any] = {}
+        self._publishers: dict[tuple[str, bool], Any] = {}  # (key, express) -> publisher
+        self._held: tuple[str, bytes] | None = None  # a burst's newest message (see burst())
+        self._in_burst = False
         self._subscribers: list[Any] = []
         self._closed = False
         impairment = impairment if impairment is not None else Impairment.from_env()
@@ -190,15 +194,36 @@ class Endpoint:
             self._token = self._session.liveliness().declare_token(self.alive_key)
 
     # ---- sending -------------------------------------------------------------------------
-    def _publisher(self, key: str) -> Any:
-        pub = self._publishers.get(key)
+    def _publisher(self, key: str, express: bool | None = None) -> Any:
+        """The publisher of ``key`` (declared once); ``express``: not batched by Zenoh (None:
+        this endpoint's default)."""
+        express = self._express if express is None else express
+        pub = self._publishers.get((key, express))
         if pub is None:
             self.keys.parse(key)  # only keys of this farm's key space
             pub = self._session.declare_publisher(
-                key, congestion_control=self._zenoh.CongestionControl.BLOCK,
-                express=self._express)
-            self._publishers[key] = pub
+                key, congestion_control=self._zenoh.CongestionControl.BLOCK, express=express)
+            self._publishers[(key, express)] = pub
         return pub
+
+    @contextmanager
+    def burst(self) -> Iterator[None]:
+        """Publish what is put inside as one burst: batched by Zenoh, in order, the last message
+        express (it flushes the batch). An express put is one write to the socket and one wake
+        of Zenoh's sender: measured through a router (lean runtime), 64 express puts took 2.8–10
+        ms of the publisher's time and 64 batched ones ending with an express one 0.3 ms, the
+        last arriving 2 ms after the first put instead of 4–6 ms. Nested bursts are one."""
+        if self._in_burst:
+            yield
+            return
+        self._in_burst = True
+        try:
+            yield
+        finally:
+            self._in_burst = False
+            held, self._held = self._held, None
+            if held is not None and not self._closed:
+                self._put(*held, express=None)
 
     def wait_subscribers(self, key: str, timeout_s: float) -> bool:
         """Block until some subscriber matches ``key`` (True) or ``timeout_s`` passes (False).
@@ -222,7 +247,15 @@ class Endpoint:
         """Put raw bytes on ``key`` (already-encoded messages; diagnostics and fault tests)."""
         if self._closed:
             raise RuntimeError("endpoint is closed")
-        pub = self._publisher(key)
+        if self._in_burst:  # hold the newest: the one that ends the burst goes out express
+            held, self._held = self._held, (key, payload)
+            if held is not None:
+                self._put(*held, express=False)
+            return
+        self._put(key, payload, express=None)
+
+    def _put(self, key: str, payload: bytes, express: bool | None) -> None:
+        pub = self._publisher(key, express)
         if self._line is None:
             pub.put(payload)
         elif not self._line.submit(pub, payload):
