@@ -48,6 +48,21 @@ def test_farm_power_is_the_sum_of_one_step_and_lines_up_with_p_ref_at_the_same_t
     assert new["wall"]["step_wall_s"] == [pytest.approx(0.8)]  # step 0 took 0.8 wall s
 
 
+def test_p_ref_that_arrives_after_its_step_s_measurements_is_shown_with_them():
+    """The reference role answers the step announcement: P_ref(t0) may come after t0's
+    measurements (one burst from the plant). It joins them; a reference for another time does
+    not replace it."""
+    st = _state(h=1.0)
+    _measure(st, 3, np.array([1e6, 2e6, 3e6, 4e6]))
+    assert st.snapshot()["p_ref_W"] is None  # t = 3 s: its reference is not in yet
+    st.on_reference(3.0, 9.5e6)
+    assert st.snapshot()["p_ref_W"] == 9.5e6 and st.snapshot()["time_s"] == 3.0
+    st.on_reference(4.0, 1.5e6)  # the next step's, before its measurements
+    assert st.snapshot()["p_ref_W"] == 9.5e6
+    _measure(st, 4, np.array([1e6, 1e6, 1e6, 1e6]))
+    assert st.snapshot()["p_ref_W"] == 1.5e6
+
+
 def test_faults_and_liveliness_set_each_turbines_status():
     st = _state()
     st.on_fault(3, 1, "kill")

@@ -127,6 +127,10 @@ class MonitorState:
         with self._lock:
             self._add("reference", time_s, p_ref_W)
             self._p_ref_at[round(time_s, 9)] = p_ref_W
+            # the reference role answers the plant's step announcement, so P_ref(t0) often
+            # arrives after the measurements of t0 it belongs with (they come in one burst)
+            if self.time_s is not None and round(self.time_s, 9) == round(time_s, 9):
+                self.p_ref_W = p_ref_W
             if len(self._p_ref_at) > 64:
                 self._p_ref_at.pop(next(iter(self._p_ref_at)))
 
