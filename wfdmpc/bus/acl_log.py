@@ -18,6 +18,7 @@ from __future__ import annotations
 import json
 import os
 import re
+import signal
 import subprocess
 import sys
 import time
@@ -152,6 +153,12 @@ def main(argv: list[str] | None = None) -> int:
         print("usage: python -m wfdmpc.bus.acl_log FILE  (Zenoh's ACL trace on stdin)",
               file=sys.stderr)
         return 2
+    # The router's signals reach this helper too (the launcher signals the router's whole
+    # session): ended by them it would lose the denials since its last periodic write (a run
+    # shorter than FLUSH_S lost them all). It ends at EOF instead, which comes when the router
+    # closes the pipe or dies; a SIGKILL still ends it.
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     follow(sys.stdin, Path(args[0]))
     return 0
 
