@@ -27,7 +27,10 @@ def _start(out: Path, duration_s: float, cache: Path) -> subprocess.Popen:
     return subprocess.Popen(
         [sys.executable, "-m", "wfdmpc", "run", "wfsim-9turb", "--duration", str(duration_s),
          "--set", "plant.time.spinup_s=100.0", "--quiet", "--out", str(out)],
-        env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        # Ctrl-C as at a terminal, however the suite was started: a shell's background job
+        # (`cmd &` without job control) inherits SIGINT ignored, and Python keeps it so
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
 
 
 def _summary(out: Path) -> dict:
