@@ -140,8 +140,9 @@ class RunSummary(BaseModel):
     agents_per_process: int | None = _f("most agents in one process (the packing in use)")
     startup_s: float | None = _f("first role started → every role's liveliness token", "s")
     launch_phases_s: dict[str, float] | None = _f(
-        "the launcher's wall time by phase, in order: router (start → listening), roles (→ "
-        "every token), first_step (START → step 0 announced), stepping, shutdown, merge", "s")
+        "the launcher's wall time by phase, in order: router (start → listening, the launcher "
+        "on the bus), roles (→ every token: startup_s), first_step (START → step 0 announced), "
+        "stepping, shutdown, merge", "s")
     admm_wall_s_median: float | None = _f("ADMM wall time per step, median", "s")
     iteration_breakdown_ms: dict[str, float] | None = _f(
         "mean ADMM iteration split: aggregator, agents, bus, waiting, total (and iterations)",

@@ -160,8 +160,8 @@ def run_distributed(scenario: Scenario, out_dir: Path, *, progress: bool = True,
         group.start("router", [*plan.router_args, *deny_log])
         # the router imports the whole CLI first: on a loaded machine that takes long
         _wait_port(plan.port, max(ROUTER_WAIT_S, scenario.distributed.startup_timeout_s), group)
-        marks.mark("router")
         bus = _launcher_endpoint(scenario, plan.launcher, farm)
+        marks.mark("router")  # the router listening and the launcher on the bus
         try:
             t_roles = time.perf_counter()
             for spec in roles:
