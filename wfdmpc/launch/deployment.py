@@ -158,7 +158,7 @@ def run_distributed(scenario: Scenario, out_dir: Path, *, progress: bool = True,
     with ProcessGroup(out_dir / "logs") as group:
         deny_log = ["--deny-log", str(out_dir / "logs" / ACL_DENIAL_LOG)] if plan.acl else []
         group.start("router", [*plan.router_args, *deny_log])
-        # the router imports the whole CLI first: on a loaded machine that takes long
+        # a secure router on a loaded machine can take long to listen (ROUTER_WAIT_S)
         _wait_port(plan.port, max(ROUTER_WAIT_S, scenario.distributed.startup_timeout_s), group)
         bus = _launcher_endpoint(scenario, plan.launcher, farm)
         marks.mark("router")  # the router listening and the launcher on the bus
