@@ -128,24 +128,25 @@ class HostedAgent:
     def live(self) -> bool:
         return self.token is not None
 
-    def handle(self, msg: object, outbox: list[tuple[str, object]],
+    def handle(self, msg: AdmmBroadcast, outbox: list[tuple[str, object]],
                b: Broadcast | None = None) -> None:
-        """Feed one message to the agent; its answers go to ``outbox`` (frozen or dead: none).
-        ``b``: a broadcast's ADMM form, made once for all the host's agents."""
+        """Feed an ADMM broadcast to the agent; its answers go to ``outbox`` (frozen or dead:
+        none). ``b``: the broadcast's ADMM form, made once for all the host's agents.
+        (Measurements: the host filters them as they come and opens the steps together,
+        :meth:`AgentHost.open_pending`.)"""
         if not self.live or self.frozen:
             return
         try:
-            if isinstance(msg, Measurement):
-                out = self.agent.on_measurement(msg)
-            elif isinstance(msg, AdmmBroadcast):
-                out = self.agent.on_broadcast(msg, b)
-            else:
-                return
+            out = self.agent.on_broadcast(msg, b)
         except ValueError as exc:  # a message that does not fit this agent's state
-            self.errors += 1
-            print(f"agent {self.turbine}: dropped {type(msg).__name__}: {exc}", flush=True)
+            self.dropped(msg, exc)
             return
         outbox.extend(out)
+
+    def dropped(self, msg: object, exc: ValueError) -> None:
+        """``msg`` did not fit this agent's state: counted and logged, nothing answered."""
+        self.errors += 1
+        print(f"agent {self.turbine}: dropped {type(msg).__name__}: {exc}", flush=True)
 
     def report(self, name: str, timing: dict | None = None,
                control: dict | None = None) -> None:
@@ -185,6 +186,9 @@ class AgentHost:
         # (the agents' filters and step set-ups; the step's ADMM cannot start before)
         self.step_start: dict[int, list[float]] = {}
         self._measured: set[int] = set()  # steps whose measurements wait in the outbox
+        # measurements of the drained events, filtered but not yet opened: the host opens
+        # its agents' steps together (one numpy pass sets their local QPs up)
+        self._pending: list[tuple[HostedAgent, Measurement]] = []
 
     def on_received(self, ev: Received) -> float | None:
         """Handle one message (answers wait in the outbox); for an ADMM iteration's broadcast
@@ -204,6 +208,7 @@ class AgentHost:
     def flush(self) -> None:
         """Publish the outbox: a host's ADMM iterates of one (step, iteration) go out as one
         HostIterates on the host's key; everything else (and a lone agent's) on its own key."""
+        self.open_pending()
         out, self.outbox = self.outbox, []
         blocks, self.blocks = self.blocks, []
         with self.bus.burst():  # one burst (see Endpoint.burst): 2K + 1 messages at a step start
@@ -244,14 +249,51 @@ class AgentHost:
     def on_message(self, msg: object) -> None:
         if isinstance(msg, Measurement):
             hosted = self.agents.get(msg.turbine)
-            if hosted is not None:
-                hosted.handle(msg, self.outbox)
-        elif isinstance(msg, AdmmBroadcast):
+            if hosted is None or not hosted.live or hosted.frozen:
+                return
+            if any(h is hosted for h, _ in self._pending):
+                self.open_pending()  # its earlier step first, as if one by one
+            try:
+                hosted.agent.observe(msg)
+            except ValueError as exc:
+                hosted.dropped(msg, exc)
+                return
+            self._pending.append((hosted, msg))
+            return
+        self.open_pending()  # in arrival order: the steps open before anything after them
+        if isinstance(msg, AdmmBroadcast):
             b = broadcast_from_bus(msg)  # one decode for all (the agents only read its arrays)
             batched = self._iterate_batch(b) if self.host is not None else set()
             for i, hosted in self.agents.items():
                 if i not in batched:
                     hosted.handle(msg, self.outbox, b)
+
+    def open_pending(self) -> None:
+        """Open the steps of the filtered measurements: every agent's local QP set up in one
+        pass (``AdmmAgent.begin_steps``), each agent's announcement to the outbox. An agent
+        whose inputs are out of range drops its measurement alone (the others open one by
+        one then)."""
+        ready, self._pending = self._pending, []
+        if not ready:
+            return
+        agents = [h.agent for h, _ in ready]
+        try:
+            firsts = AdmmAgent.begin_steps([a.admm for a in agents], [m.step for _, m in ready],
+                                           [a.U_mps for a in agents],
+                                           [a.ct_filtered for a in agents],
+                                           [a.ct_prev for a in agents])
+        except ValueError:
+            for hosted, m in ready:
+                a = hosted.agent
+                try:
+                    first = a.admm.begin_step(m.step, a.U_mps, a.ct_filtered, a.ct_prev)
+                except ValueError as exc:
+                    hosted.dropped(m, exc)
+                    continue
+                self.outbox.extend(a.opened(m, first))
+            return
+        for (hosted, m), first in zip(ready, firsts, strict=True):
+            self.outbox.extend(hosted.agent.opened(m, first))
 
     def _iterate_batch(self, b: Broadcast) -> set[int]:
         """Answer an ADMM iteration's broadcast for the agents of the host's batch; returns
@@ -287,6 +329,7 @@ class AgentHost:
         return set(members)
 
     def on_command(self, cmd: HostCommand) -> None:
+        self.open_pending()  # what arrived before the command is answered as before it
         hosted = self.agents[cmd.turbine]
         if cmd.action == "kill":
             hosted.withdraw()

@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from wfdmpc.admm.agent import AdmmAgent
-from wfdmpc.admm.messages import Broadcast
+from wfdmpc.admm.messages import Broadcast, LocalIterate
 from wfdmpc.admm.settings import AdmmSettings
 from wfdmpc.admm.wire import RESTART_STEP, broadcast_from_bus, iterate_to_bus
 from wfdmpc.bus.schema import AdmmBroadcast, Measurement, Setpoint, StepData
@@ -50,7 +50,14 @@ class TurbineAgent:
 
     def on_measurement(self, m: Measurement) -> list[tuple[str, object]]:
         """Filter the new readings and open the step's ADMM; returns messages to publish."""
-        keys, p = self.ctx.keys, self.params
+        self.observe(m)
+        return self.opened(m, self.admm.begin_step(m.step, self.U_mps, self.ct_filtered,
+                                                   self.ct_prev))
+
+    def observe(self, m: Measurement) -> None:
+        """Filter the new readings: the step's U, ĉ(0) and c(−1) for the step's QP (an agent
+        host then opens the steps of all its agents at once, see ``AdmmAgent.begin_steps``)."""
+        p = self.params
         missed = self.last_measured_step is not None and m.step > self.last_measured_step + 1
         if self.estimator is None or missed:
             # a filter that slept through steps (a frozen or stalled agent) or that starts in
@@ -73,7 +80,10 @@ class TurbineAgent:
         self.U_mps = max(float(est.U_mps), 0.0)
         self.ct_filtered = float(np.clip(est.ct_filtered, p.ct_min, p.ct_max))
         self.step, self.time_s = m.step, m.time_s
-        first = self.admm.begin_step(m.step, self.U_mps, self.ct_filtered, self.ct_prev)
+
+    def opened(self, m: Measurement, first: LocalIterate) -> list[tuple[str, object]]:
+        """The messages that open the step: its QP data and its start-of-step ADMM state."""
+        keys = self.ctx.keys
         return [
             (keys.step_data(self.turbine), StepData(
                 step=m.step, time_s=m.time_s, turbine=self.turbine, U_mps=self.U_mps,

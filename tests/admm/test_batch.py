@@ -47,12 +47,20 @@ def test_batched_agents_give_what_each_agent_gives_alone(over_relaxation: float)
     for step in range(3):
         d = seq.data()
         coord.begin_step(step, d.p_ref_W)
-        starts = {}
-        for i in range(N):
-            args = (step, float(d.U_mps[i]), float(d.ct_filtered[i]), float(d.ct_prev[i]))
-            starts[i] = lone[i].begin_step(*args)
-            twin = host[i].begin_step(*args)
-            assert _close(twin.state_power_W, starts[i].state_power_W)
+        starts = {i: lone[i].begin_step(step, float(d.U_mps[i]), float(d.ct_filtered[i]),
+                                        float(d.ct_prev[i])) for i in range(N)}
+        for h in hosts:  # each host sets its agents' steps up in one pass
+            twins = AdmmAgent.begin_steps([host[i] for i in h], [step] * len(h),
+                                          d.U_mps[h].tolist(), d.ct_filtered[h].tolist(),
+                                          d.ct_prev[h].tolist())
+            for i, twin in zip(h, twins, strict=True):
+                assert _close(twin.state_power_W, starts[i].state_power_W)
+                assert _close(twin.state_force_N, starts[i].state_force_N)
+                assert (twin.gain_power_W, twin.price_gain) == pytest.approx(
+                    (starts[i].gain_power_W, starts[i].price_gain), rel=TOL)
+                assert _close(host[i].qp.h0, lone[i].qp.h0)
+                assert _close(np.concatenate(host[i].qp._daqp_bounds),
+                              np.concatenate(lone[i].qp._daqp_bounds))
         batches = [AdmmAgent.batched([host[i] for i in h]) for h in hosts]
         b = coord.update(starts)
         while not b.done:
@@ -77,6 +85,17 @@ def test_batched_agents_give_what_each_agent_gives_alone(over_relaxation: float)
             assert _close(host[i].finish(b), lone[i].finish(b))
         seq.advance(np.array([a.commands() for a in lone]))
     assert iterations > 3 * settings.anderson_memory  # the memory wrapped around
+
+
+def test_a_host_step_start_refuses_a_bad_input_by_turbine_and_sets_nobody_up() -> None:
+    """One agent's non-finite or negative speed: the whole pass is refused with the turbine
+    named (the host then opens its agents one by one, so only that one drops its reading)."""
+    p = QPParameters(w=1e3, s=0.5, p_rated_W=5e6)
+    agents = [AdmmAgent(p, i, 4) for i in range(4)]
+    for bad, why in ((float("nan"), "must be finite"), (-1.0, "out of range")):
+        with pytest.raises(ValueError, match=f"turbine 2: U_mps = .*{why}"):
+            AdmmAgent.begin_steps(agents, [0] * 4, [8.0, 8.0, bad, 8.0], [1.5] * 4, [1.5] * 4)
+        assert all(a.step == -1 for a in agents)
 
 
 def test_a_batch_takes_only_agents_of_one_fresh_step() -> None:

@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from wfdmpc.admm.batch import AgentBatch
-from wfdmpc.admm.local_qp import LocalQP, curvature_rho, mean_force_penalty
+from wfdmpc.admm.local_qp import LocalQP, mean_force_penalty, own_rhos, setup_rows
 from wfdmpc.admm.messages import Broadcast, LocalIterate
 from wfdmpc.admm.settings import AdmmSettings
 from wfdmpc.qp.instance import QPParameters
@@ -51,25 +51,55 @@ class AdmmAgent:
         """Set the local QP up for this step and announce the initial state (``evaluated`` False).
 
         The agent picks its own power penalty ρ_i (ĉ units) from its own curvature
-        (``curvature_rho``) times ``admm_rho_factor``, or ``admm_rho0`` when > 0;
+        (``own_rhos``) times ``admm_rho_factor``, or ``admm_rho0`` when > 0;
         ρ_m = admm_rho_m_factor · 2 w_e is common to all agents. The aggregator learns α_i²/ρ_i
         from the iterate.
         """
+        return AdmmAgent.begin_steps([self], [step], [U_mps], [ct_filtered], [ct_prev],
+                                     warm)[0]
+
+    @staticmethod
+    def begin_steps(agents: list[AdmmAgent], steps: list[int], U_mps: list[float],
+                    ct_filtered: list[float], ct_prev: list[float], warm: bool = True
+                    ) -> list[LocalIterate]:
+        """:meth:`begin_step` for several agents (one list entry each), their local QPs set up
+        in one numpy pass (:func:`~wfdmpc.admm.local_qp.setup_rows`): an agent host's step
+        start. Every agent still picks its own ρ_i and keeps its own QP and warm start; the
+        numbers are those of :meth:`begin_step`, which is this with one agent. ValueError
+        (naming the turbine) if any input is out of range; then no agent is set up."""
+        a0 = agents[0]
+        for a in agents:
+            if a.params != a0.params or a.settings != a0.settings:
+                raise ValueError(f"agent of turbine {a.turbine} cannot set up with turbine "
+                                 f"{a0.turbine}: QP parameters and ADMM settings must agree")
+        for a, U, c0, c1 in zip(agents, U_mps, ct_filtered, ct_prev, strict=True):
+            for name, value in (("U_mps", U), ("ct_filtered", c0), ("ct_prev", c1)):
+                if not np.isfinite(value):
+                    raise ValueError(f"turbine {a.turbine}: {name} = {value!r} must be finite")
+            if U < 0:
+                raise ValueError(f"turbine {a.turbine}: U_mps = {U!r} is out of range "
+                                 "(allowed: ≥ 0 m/s)")
+        p, s_set = a0.params, a0.settings
+        U = np.asarray(U_mps, dtype=float)
+        alpha = p.kappa_P * U**3 / UNIT_W
+        beta = p.kappa_F * U**2 / UNIT_N
+        rho = (np.full(U.size, s_set.admm_rho0) if s_set.admm_rho0 > 0
+               else s_set.admm_rho_factor * own_rhos(a0.qp, beta))
+        rho_m = np.full(U.size, mean_force_penalty(p, s_set))
+        setup_rows([a.qp for a in agents], alpha, beta, np.asarray(ct_filtered, dtype=float),
+                   np.asarray(ct_prev, dtype=float), rho, rho_m)
+        return [a._open(int(st), float(alpha[k]), float(beta[k]), float(rho[k]),
+                        float(rho_m[k]), float(ct_prev[k]), warm)
+                for k, (a, st) in enumerate(zip(agents, steps, strict=True))]
+
+    def _open(self, step: int, alpha: float, beta: float, admm_rho: float, admm_rho_m: float,
+              ct_prev: float, warm: bool) -> LocalIterate:
+        """The step's own part after its QP is set up: ρ, warm (or cold) start, announcement."""
         p = self.params
-        for name, value in (("U_mps", U_mps), ("ct_filtered", ct_filtered), ("ct_prev", ct_prev)):
-            if not np.isfinite(value):
-                raise ValueError(f"{name} = {value!r} must be finite")
-        if U_mps < 0:
-            raise ValueError(f"U_mps = {U_mps!r} is out of range (allowed: ≥ 0 m/s)")
-        self.step = int(step)
-        self.alpha = p.kappa_P * U_mps**3 / UNIT_W
-        self.beta = p.kappa_F * U_mps**2 / UNIT_N
-        s_set = self.settings
-        self.admm_rho = (s_set.admm_rho0 if s_set.admm_rho0 > 0
-                    else s_set.admm_rho_factor * curvature_rho(self.qp, np.array([self.beta])))
-        self.admm_rho_m = mean_force_penalty(p, s_set)
+        self.step = step
+        self.alpha, self.beta = alpha, beta
+        self.admm_rho, self.admm_rho_m = admm_rho, admm_rho_m
         self.price_gain = self.alpha**2 / self.admm_rho  # α²/ρ, the sharing step needs its sum
-        self.qp.setup(self.alpha, self.beta, ct_filtered, ct_prev, self.admm_rho, self.admm_rho_m)
         M = self.M
         if warm and self._state is not None and self.settings.warm_start:
             sP, sm = self._state[:M].copy(), self._state[M:].copy()

@@ -79,6 +79,7 @@ class LocalQP:
         Ginv = np.linalg.inv(self.G)
         self._curv_dyn = Ginv.T @ self.EGtEG @ Ginv  # ĉ-unit curvature of the dynamic term
         self._curv_r = Ginv.T @ self.EtE @ Ginv  # ... of the command-change term
+        self._eye = np.eye(m)
         self.p_rated_MW = p_rated_MW(params)
         rows = [np.eye(m), -np.eye(m), self.E, -self.E]
         if self.p_rated_MW is not None:
@@ -95,48 +96,31 @@ class LocalQP:
         # DAQP form: simple bounds on c, then rate rows E c and (optionally) cap rows G c
         self.A_daqp = np.vstack([self.E] + ([self.G] if self.p_rated_MW is not None else []))
 
+    def hessians_x(self, betas_MN: np.ndarray) -> np.ndarray:
+        """Curvatures (K, M, M) of the turbines' own costs as functions of x = ĉ(1..M), one
+        per thrust gain β (MN) of ``betas_MN`` (K,)."""
+        w = self.weights
+        b2 = np.asarray(betas_MN, dtype=float)[:, None, None] ** 2
+        return 2.0 * (w.w_dynamic * b2 * self._curv_dyn + w.r * self._curv_r) \
+            + (2.0 * w.w_equalise * b2) * self._eye
+
     def hessian_x(self, beta_MN: float) -> np.ndarray:
         """Curvature (M, M) of the turbine's own cost as a function of x = ĉ(1..M)."""
-        w, b2 = self.weights, beta_MN**2
-        H = 2.0 * (w.w_dynamic * b2 * self._curv_dyn + w.r * self._curv_r)
-        H[np.diag_indices_from(H)] += 2.0 * w.w_equalise * b2
-        return H
+        return self.hessians_x(np.array([beta_MN]))[0]
 
     def setup(self, power_gain_MW: float, thrust_gain_MN: float, ct_filtered: float,
               ct_prev: float, admm_rho: float, admm_rho_m: float) -> None:
         """Build the step's Hessian and constraint bounds (solver units, see module doc)."""
-        p, w = self.params, self.weights
-        alpha, beta = float(power_gain_MW), float(thrust_gain_MN)
-        self.alpha, self.beta, self.admm_rho, self.admm_rho_m = alpha, beta, admm_rho, admm_rho_m
-        m = p.horizon
-        g = self.a_pow * ct_filtered
-        self.g = g
-        e1 = np.zeros(m)
-        e1[0] = 1.0
-        we = w.w_equalise
-        # min_m w_e‖y − m‖² + ρ_m/2‖m − t‖² = κ_m‖y − t‖², minimiser (2 w_e y + ρ_m t)/(2 w_e + ρ_m)
-        self.kappa_m = we * admm_rho_m / (2.0 * we + admm_rho_m) if we > 0 else 0.0
-        GtG = self.GtG
-        H = 2.0 * (w.w_dynamic * beta**2 * self.EGtEG + w.r * self.EtE
-                   + self.kappa_m * beta**2 * GtG) + admm_rho * GtG
-        dyn_off = self.E @ g - e1 * ct_filtered
-        self.h0 = (2.0 * w.w_dynamic * beta**2 * self.EG.T @ dyn_off
-                   - 2.0 * w.r * self.E.T @ (e1 * ct_prev)
-                   + (2.0 * self.kappa_m * beta**2 + admm_rho) * (self.Gt @ g))
-        # solve's linear term: h0 − Gᵀ(ρ t_P + 2 κ_m β t_m)
-        self.lin_m = 2.0 * self.kappa_m * beta
-        we = w.w_equalise
-        self.m_x = 2.0 * we * beta / (2.0 * we + admm_rho_m) if we > 0 else 0.0
-        self.m_t = admm_rho_m / (2.0 * we + admm_rho_m) if we > 0 else 1.0
-        rate = np.full(m, p.dct_max)
-        b = [np.full(m, p.ct_max), np.full(m, -p.ct_min), rate + e1 * ct_prev,
-             rate - e1 * ct_prev]
-        if self.p_rated_MW is not None:  # the shared, always-feasible form of the cap
-            bounds = rated_ct_bound(p, np.array([alpha * UNIT_W]), np.array([ct_filtered]),
-                                    np.array([ct_prev]))
-            assert bounds is not None  # params carry the cap
-            bound = bounds[0]
-            b.append(np.minimum(bound, 1e6) - g)
+        setup_rows([self], *(np.array([v], dtype=float) for v in (
+            power_gain_MW, thrust_gain_MN, ct_filtered, ct_prev, admm_rho, admm_rho_m)))
+
+    def _take_row(self, row: dict[str, np.ndarray], k: int, H: np.ndarray,
+                  b: list[np.ndarray]) -> None:
+        """Take row ``k`` of a :func:`setup_rows` pass as this step's QP and set its solver up."""
+        for name in ("alpha", "beta", "admm_rho", "admm_rho_m", "kappa_m", "lin_m", "m_x",
+                     "m_t"):
+            setattr(self, name, float(row[name][k]))
+        self.g, self.h0 = row["g"][k], row["h0"][k]
         if self.backend == "daqp":
             self._setup_daqp(H, b)
             return
@@ -198,18 +182,68 @@ class LocalQP:
         return c, x, m_i
 
 
+def setup_rows(qps: list[LocalQP], power_gain_MW: np.ndarray, thrust_gain_MN: np.ndarray,
+               ct_filtered: np.ndarray, ct_prev: np.ndarray, admm_rho: np.ndarray,
+               admm_rho_m: np.ndarray) -> None:
+    """Set the step's QP up for each of ``qps`` (one turbine each, all of the same
+    parameters) from its row of the arrays, shape (K,) each (α in MW, β in MN): the Hessians
+    and bounds of all of them in one numpy pass (an agent host's step start), then each
+    turbine's own solver. ``LocalQP.setup`` is this with K = 1."""
+    qp0 = qps[0]
+    p, w = qp0.params, qp0.weights
+    if any(q.params != p for q in qps):
+        raise ValueError("setup_rows needs local QPs of one set of QP parameters")
+    alpha, beta, c0, c_prev, rho, rho_m = (np.asarray(v, dtype=float) for v in (
+        power_gain_MW, thrust_gain_MN, ct_filtered, ct_prev, admm_rho, admm_rho_m))
+    m, we = p.horizon, w.w_equalise
+    b2 = beta**2
+    g = c0[:, None] * qp0.a_pow  # (K, M)
+    # min_m w_e‖y − m‖² + ρ_m/2‖m − t‖² = κ_m‖y − t‖², minimiser (2 w_e y + ρ_m t)/(2 w_e + ρ_m)
+    kappa_m = we * rho_m / (2.0 * we + rho_m) if we > 0 else np.zeros_like(rho_m)
+    col = lambda v: v[:, None, None]  # noqa: E731
+    H = 2.0 * (col(w.w_dynamic * b2) * qp0.EGtEG + w.r * qp0.EtE
+               + col(kappa_m * b2) * qp0.GtG) + col(rho) * qp0.GtG
+    e1 = np.zeros(m)
+    e1[0] = 1.0
+    dyn_off = g @ qp0.E.T - c0[:, None] * e1  # E g − e₁ĉ0 per row
+    h0 = ((2.0 * w.w_dynamic * b2)[:, None] * (dyn_off @ qp0.EG)
+          - (2.0 * w.r * c_prev)[:, None] * (e1 @ qp0.E)
+          + (2.0 * kappa_m * b2 + rho)[:, None] * (g @ qp0.G))
+    row = {"alpha": alpha, "beta": beta, "admm_rho": rho, "admm_rho_m": rho_m,
+           "kappa_m": kappa_m, "g": g, "h0": h0,
+           # solve's linear term: h0 − Gᵀ(ρ t_P + 2 κ_m β t_m)
+           "lin_m": 2.0 * kappa_m * beta,
+           "m_x": 2.0 * we * beta / (2.0 * we + rho_m) if we > 0 else np.zeros_like(beta),
+           "m_t": rho_m / (2.0 * we + rho_m) if we > 0 else np.ones_like(beta)}
+    rate = np.full(m, p.dct_max)
+    upper, lower = np.full(m, p.ct_max), np.full(m, -p.ct_min)
+    rate_up = rate + c_prev[:, None] * e1
+    rate_down = rate - c_prev[:, None] * e1
+    cap = None
+    if qp0.p_rated_MW is not None:  # the shared, always-feasible form of the cap
+        bounds = rated_ct_bound(p, alpha * UNIT_W, c0, c_prev)
+        assert bounds is not None  # params carry the cap
+        cap = np.minimum(bounds, 1e6) - g
+    for k, qp in enumerate(qps):
+        b = [upper, lower, rate_up[k], rate_down[k]] + ([] if cap is None else [cap[k]])
+        qp._take_row(row, k, H[k], b)
+
+
+def own_rhos(qp: LocalQP, thrust_gains_MN: np.ndarray) -> np.ndarray:
+    """Each turbine's own ρ (K,) from its local curvature: the geometric mean of the extreme
+    eigenvalues of its own Hessian in ĉ units (≥ 1e-9), for thrust gains β (MN) (K,)."""
+    ev = np.linalg.eigvalsh(qp.hessians_x(np.asarray(thrust_gains_MN, dtype=float)))
+    return np.maximum(np.sqrt(np.maximum(ev[:, 0], 1e-12) * ev[:, -1]), 1e-9)
+
+
 def curvature_rho(qp: LocalQP, thrust_gains_MN: np.ndarray) -> float:
     """ρ from the local curvature: the geometric mean of the extreme eigenvalues of the
     turbines' own Hessian in ĉ units, averaged over the turbines (≥ 1e-9)."""
     betas = np.asarray(thrust_gains_MN, dtype=float)
     if betas.size == 1:  # an agent's own ρ (once per step): no de-duplication needed
-        ev = np.linalg.eigvalsh(qp.hessian_x(float(betas[0])))
-        return max(float(np.sqrt(max(ev[0], 1e-12) * ev[-1])), 1e-9)
-    lo, hi = [], []
-    for beta in np.unique(np.round(betas, 6)):
-        ev = np.linalg.eigvalsh(qp.hessian_x(float(beta)))
-        lo.append(max(ev[0], 1e-12))
-        hi.append(ev[-1])
+        return float(own_rhos(qp, betas)[0])
+    ev = np.linalg.eigvalsh(qp.hessians_x(np.unique(np.round(betas, 6))))
+    lo, hi = np.maximum(ev[:, 0], 1e-12), ev[:, -1]
     return max(float(np.sqrt(np.mean(lo) * np.mean(hi))), 1e-9)
 
 

@@ -1,0 +1,81 @@
+"""An agent host opens its agents' steps together (one set-up pass over their local QPs): what
+it announces is what each agent alone announces, and a reading that does not fit one agent
+drops that agent's step only. The host runs on a real Zenoh session (alone on loopback)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from agents.agent_host import AgentHost
+from agents.turbine_agent import TurbineAgent
+from wfdmpc.bus.codec import Limits
+from wfdmpc.bus.endpoint import Endpoint
+from wfdmpc.bus.keys import FarmKeys
+from wfdmpc.bus.schema import AdmmIterate, Measurement, StepData
+from wfdmpc.bus.zconfig import BusSettings, free_loopback_port
+from wfdmpc.config import load_scenario, with_overrides
+from wfdmpc.control.params import qp_parameters
+from wfdmpc.launch.role import RoleContext
+
+TURBINES = [0, 1, 2, 3]
+
+
+def _ctx() -> RoleContext:
+    sc = with_overrides(load_scenario("wfsim-9turb"), ["run.warmup_s=0.0"])
+    return RoleContext(scenario=sc, keys=FarmKeys("test-host"),
+                       limits=Limits(9, sc.control.horizon), bus=BusSettings(), run_dir=None,
+                       follow_launcher=False)
+
+
+def _readings(ctx: RoleContext, step: int) -> list[Measurement]:
+    p = qp_parameters(ctx.scenario)
+    out = []
+    for i in TURBINES:
+        U, ct = 6.5 + 0.7 * i + 0.05 * np.sin(step + i), 1.4 + 0.05 * i
+        out.append(Measurement(step=step, time_s=float(step), turbine=i,
+                               power_W=float(p.kappa_P * U**3 * ct),
+                               thrust_N=float(p.kappa_F * U**2 * ct), ct_applied=ct,
+                               ct_command=ct, U_disk_mps=float(U), ct_held=ct))
+    return out
+
+
+def _by_turbine(out: list[tuple[str, object]], kind: type) -> dict[int, object]:
+    return {m.turbine: m for _, m in out if isinstance(m, kind)}  # type: ignore[attr-defined]
+
+
+def test_a_host_opens_its_agents_steps_as_each_agent_alone_and_drops_only_a_bad_reading(
+        ) -> None:
+    ctx = _ctx()
+    lone = {i: TurbineAgent(ctx, i) for i in TURBINES}
+    with Endpoint(BusSettings.hub(free_loopback_port()), ctx.keys, "host", 0, ctx.limits,
+                  announce=False) as bus:
+        host = AgentHost(ctx, bus, TURBINES, 0)
+        for hosted in host.agents.values():
+            hosted.announce()
+        for step in range(3):
+            readings = _readings(ctx, step)
+            if step == 2:  # turbine 2's power sensor gives NaN: its filter refuses the reading
+                readings[2] = Measurement(**{**readings[2].__dict__, "power_W": float("nan")})
+            want: list[tuple[str, object]] = []
+            for m in readings:
+                if np.isfinite(m.power_W):
+                    want += lone[m.turbine].on_measurement(m)
+            for m in readings:
+                host.on_message(m)
+            assert host.outbox == []  # filtered, waiting to be opened together
+            host.open_pending()
+            got, host.outbox = host.outbox, []
+            opened = sorted(_by_turbine(got, StepData))
+            assert opened == (TURBINES if step < 2 else [0, 1, 3])
+            for kind in (StepData, AdmmIterate):
+                g, w = _by_turbine(got, kind), _by_turbine(want, kind)
+                assert sorted(g) == sorted(w)
+                for i in g:
+                    a, b = g[i], w[i]
+                    for name, value in a.__dict__.items():
+                        if isinstance(value, np.ndarray):
+                            np.testing.assert_allclose(value, getattr(b, name), rtol=1e-12,
+                                                       atol=0.0, err_msg=f"{kind} {i} {name}")
+                        else:
+                            assert value == getattr(b, name), (kind, i, name)
+        assert [h.errors for h in host.agents.values()] == [0, 0, 1, 0]
