@@ -72,12 +72,12 @@ class AdmmAgent:
             if a.params != a0.params or a.settings != a0.settings:
                 raise ValueError(f"agent of turbine {a.turbine} cannot set up with turbine "
                                  f"{a0.turbine}: QP parameters and ADMM settings must agree")
-        for a, U, c0, c1 in zip(agents, U_mps, ct_filtered, ct_prev, strict=True):
-            for name, value in (("U_mps", U), ("ct_filtered", c0), ("ct_prev", c1)):
+        for a, speed, c0, c1 in zip(agents, U_mps, ct_filtered, ct_prev, strict=True):
+            for name, value in (("U_mps", speed), ("ct_filtered", c0), ("ct_prev", c1)):
                 if not np.isfinite(value):
                     raise ValueError(f"turbine {a.turbine}: {name} = {value!r} must be finite")
-            if U < 0:
-                raise ValueError(f"turbine {a.turbine}: U_mps = {U!r} is out of range "
+            if speed < 0:
+                raise ValueError(f"turbine {a.turbine}: U_mps = {speed!r} is out of range "
                                  "(allowed: ≥ 0 m/s)")
         p, s_set = a0.params, a0.settings
         U = np.asarray(U_mps, dtype=float)

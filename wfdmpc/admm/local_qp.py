@@ -117,9 +117,10 @@ class LocalQP:
     def _take_row(self, row: dict[str, np.ndarray], k: int, H: np.ndarray,
                   b: list[np.ndarray]) -> None:
         """Take row ``k`` of a :func:`setup_rows` pass as this step's QP and set its solver up."""
-        for name in ("alpha", "beta", "admm_rho", "admm_rho_m", "kappa_m", "lin_m", "m_x",
-                     "m_t"):
-            setattr(self, name, float(row[name][k]))
+        self.alpha, self.beta = float(row["alpha"][k]), float(row["beta"][k])
+        self.admm_rho, self.admm_rho_m = float(row["admm_rho"][k]), float(row["admm_rho_m"][k])
+        self.kappa_m, self.lin_m = float(row["kappa_m"][k]), float(row["lin_m"][k])
+        self.m_x, self.m_t = float(row["m_x"][k]), float(row["m_t"][k])
         self.g, self.h0 = row["g"][k], row["h0"][k]
         if self.backend == "daqp":
             self._setup_daqp(H, b)
