@@ -130,11 +130,14 @@ def test_sequence_feeds_back_the_applied_command() -> None:
 
 def test_safeguard_restarts_keep_both_sides_consistent() -> None:
     """A hair-trigger safeguard restarts the acceleration often; agents and aggregator must
-    drop their memories in step (a mismatch raises) and still reach the same optimum."""
+    drop their memories in step (a mismatch raises) and still reach the same optimum. (At
+    factor 0.2 this step's accelerated residual rises above its best; at the default 0.3 it
+    never does, on this step or seeds 1–11: no restart to test.)"""
     p = QPParameters(w=1e3, s=0.5)
     d = ClosedLoopSequence(p, 9, seed=6).data()
     ref = InProcessADMM(p, 9, AdmmSettings(max_wall_s=120.0)).solve(d)
-    solver = InProcessADMM(p, 9, AdmmSettings(safeguard=1.01, max_wall_s=120.0))
+    solver = InProcessADMM(p, 9, AdmmSettings(safeguard=1.01, admm_rho_factor=0.2,
+                                              max_wall_s=120.0))
     sol = solver.solve(d)
     assert solver.last_stats.restarts >= 1
     assert sol.status is SolveStatus.OPTIMAL

@@ -4,12 +4,16 @@ This section is the one definition (and the one validator) of the ADMM settings:
 :class:`wfdmpc.admm.settings.AdmmSettings` is this model. All penalties are in solver units
 (ĉ, MN). ρ_i follows each turbine's curvature, which moves with U: it changes only at a step
 boundary, where the agent rescales its scaled duals, so the map that Anderson accelerates stays
-fixed within a step; there is no within-step residual balancing. admm_rho_factor = 0.2: replaying
-the exact QP steps of real distributed runs in-process (paper farm at 9 m/s, 30 steps each),
-factor 1 → 0.2 took the median iterations from 36 to 19 at N = 64 and from 34 to 24 at N = 256,
-where factor 1 also stopped 3.8e-3 from the centralized optimum (0.2: 2.4e-4; 0.3: 1.2e-3); on
-synthetic closed-loop sequences (w 0..1e4, s 0..1, with and without the rated cap) 0.2 was within
-a few iterations of the best and never farther than 3.5e-4 (factor 1: up to 1.5e-3).
+fixed within a step; there is no within-step residual balancing. admm_rho_factor = 0.3: replaying
+the exact QP steps of real runs in-process (warm-started in sequence, tolerances scaled by
+√(64/N)), factor 0.2 → 0.3 took the median iterations from 22 to 20 (paper-9ms, N = 64, 100
+steps), from 29 to 25 (paper-12ms) and from 29 to 27 (paper256-9ms, 40 steps); 0.25 and 0.35
+took 21 on paper-9ms, 0.4 took 23, 0.1 took 27. The largest distance from the centralized C'_T
+was 5.6e-5, 6.6e-5 and 3.5e-4 (0.2: 9.7e-5, 4.4e-5, 1.3e-4). On synthetic closed-loop sequences
+(N = 64, 20 steps each, w 0/1e3/1e4 × s 0/0.5/1, with and without the rated cap) 0.3 took as
+many or fewer iterations than 0.2 in all 18 cases, never farther than 4.9e-4 (0.2: 4.1e-4).
+(An earlier replay, before the tolerances were scaled: factor 1 took 36 iterations at N = 64
+and stopped 3.8e-3 from the optimum at N = 256.)
 """
 
 from __future__ import annotations
@@ -36,8 +40,8 @@ class AdmmConfig(Section):
     admm_rho0: float = field(
         0.0, doc="power-coupling penalty ρ in (ĉ units)⁻²; 0: from each turbine's local "
         "curvature (wfdmpc.admm.local_qp.curvature_rho) times admm_rho_factor", ge=0.0, le=1e12)
-    admm_rho_factor: float = field(0.2, doc="multiplier on the curvature-based ρ when admm_rho0 "
-                                   "is 0 (0.2: fewest iterations on real runs, see module doc)",
+    admm_rho_factor: float = field(0.3, doc="multiplier on the curvature-based ρ when admm_rho0 "
+                                   "is 0 (0.3: fewest iterations on real runs, see module doc)",
                                    gt=0.0, le=1e6)
     admm_rho_m_factor: float = field(1.0, doc="mean-force penalty ρ_m as a multiple of 2 w_e "
                                      "(unused at w_e = 0)", gt=0.0, le=1e6)
