@@ -384,7 +384,7 @@ def run_host(ctx: RoleContext, turbines: list[int], host: int | None,
     role, ident = ("host", host) if host is not None else ("agent", turbines[0])
     with ctx.endpoint(role, ident) as bus:
         state = AgentHost(ctx, bus, turbines, host)
-        for sel, kind in keys.subscriptions(role, turbines):  # the topic table's, own turbines
+        for sel, kind in keys.subscriptions(role, turbines, host):  # own turbines' and host's
             bus.subscribe(sel, kind)
         for hosted in state.agents.values():  # tokens after the subscriptions (no race)
             hosted.announce()

@@ -90,6 +90,7 @@ def run_monitor(ctx: RoleContext, port: int, address: str) -> int:
     with ctx.endpoint(MONITOR_ROLE, MONITOR_ID) as bus:
         for sel, kind in ((keys.control(), Kind.CONTROL), (keys.plant_step(), Kind.CONTROL),
                           (keys.plant_end(), Kind.CONTROL), (keys.measurements(), Kind.MEASUREMENT),
+                          (keys.host_measurements_all(), Kind.HOST_MEASUREMENTS),
                           (keys.reference(), Kind.REFERENCE), (keys.admm_done(), Kind.ADMM_DONE),
                           (keys.verification(), Kind.VERIFICATION),
                           (keys.fault_event(), Kind.FAULT_EVENT)):

@@ -28,7 +28,15 @@ from agents.setpoint_guard import SetpointGuard, hold_window_steps, unseen_speed
 from plant.actuator import ct_from_power
 from wfdmpc.bus.control_guard import ControlGuard
 from wfdmpc.bus.endpoint import Endpoint, Liveness, Received
-from wfdmpc.bus.schema import AdmmDone, Command, Control, Measurement, Reference, Setpoint
+from wfdmpc.bus.schema import (
+    AdmmDone,
+    Command,
+    Control,
+    HostMeasurements,
+    Measurement,
+    Reference,
+    Setpoint,
+)
 from wfdmpc.closedloop.flowfile import write_end_flow
 from wfdmpc.closedloop.series import RUN_SERIES
 from wfdmpc.closedloop.summary import run_base
@@ -37,6 +45,7 @@ from wfdmpc.control.filter_settings import estimator_settings
 from wfdmpc.control.params import qp_parameters
 from wfdmpc.control.sensors import Sensors
 from wfdmpc.io.recorder import History, RunRecorder
+from wfdmpc.launch.plan import host_turbines
 from wfdmpc.launch.role import (
     RoleContext,
     StopFlag,
@@ -74,6 +83,12 @@ class PlantServer:
         self.references: dict[int, Reference] = {}  # step -> its reference, until recorded
         self.pending: tuple[int, dict] | None = None  # step t's record, waiting for t + 1's
         self.reference_rows_recomputed = 0
+        # the scenario's agent hosts (as every role derives them) get their turbines'
+        # measurements as one message each; the other turbines', one by one
+        hosts = host_turbines(sc)
+        self.host_rows = [(h, np.array(sorted(t), dtype=int)) for h, t in sorted(hosts.items())]
+        hosted = set().union(*hosts.values()) if hosts else set()
+        self.lone_turbines = [i for i in range(self.n) if i not in hosted]
         meas = self.farm.measure()
         self.meas = meas
         self.p_star = self.farm.kappa_P * meas.U_disk_mps**3 * meas.ct_command
@@ -212,14 +227,17 @@ class PlantServer:
         self.seen.append((np.asarray(m.U_disk_mps, float).copy(),
                           np.asarray(m.ct_applied, float).copy()))
         r = self.sensors.read(m.power_W, m.thrust_N, m.U_disk_mps, m.ct_applied, m.ct_command)
-        with bus.burst():  # the step's announcement and its N measurements: one burst
+        cols = [np.asarray(c, dtype=float) for c in (
+            r.power_W, r.thrust_N, r.ct_applied, r.ct_command, r.U_disk_mps, self.ct_cmd)]
+        with bus.burst():  # the step's announcement and its measurements: one burst
             bus.publish(keys.plant_step(), Control(step=t, time_s=t0_s, command=Command.STEP))
-            for i in range(self.n):
+            # an agent host's turbines in one message (one encode here, one decode there)
+            for host, rows in self.host_rows:
+                bus.publish(keys.host_measurements(host), HostMeasurements(
+                    t, t0_s, host, rows.astype(float), *(c[rows] for c in cols)))
+            for i in self.lone_turbines:  # a turbine whose agent is a process of its own
                 bus.publish(keys.measurement(i), Measurement(
-                    step=t, time_s=t0_s, turbine=i, power_W=float(r.power_W[i]),
-                    thrust_N=float(r.thrust_N[i]), ct_applied=float(r.ct_applied[i]),
-                    ct_command=float(r.ct_command[i]), U_disk_mps=float(r.U_disk_mps[i]),
-                    ct_held=float(self.ct_cmd[i])))
+                    t, t0_s, i, *(float(c[i]) for c in cols)))
         t_pub = time.monotonic()
         # real time: a deadline per step; simulation: wait for the step's end (ADMM done, or
         # the aggregator gone), then at most step_timeout_s for the setpoints it announced

@@ -4,6 +4,7 @@ subscriber keeps working, liveliness is reported with history."""
 
 from __future__ import annotations
 
+import dataclasses
 import struct
 import time
 from collections.abc import Iterator
@@ -23,7 +24,8 @@ WAIT_S = 10.0  # generous: the machine is shared; nothing here is a timing asser
 def _key_for(kind: Kind, msg: object) -> str:
     topic = kind.name.lower()
     turbine = getattr(msg, "turbine", -1)
-    if topic in ("measurement", "setpoint", "step_data", "admm_iterate", "host_iterates"):
+    if topic in ("measurement", "setpoint", "step_data", "admm_iterate", "host_iterates",
+                 "host_measurements"):
         return KEYS.topic_key(topic, turbine)
     return KEYS.topic_key(topic)
 
@@ -74,17 +76,28 @@ def test_every_kind_goes_through(pair: tuple[Endpoint, Endpoint], hub_sends: boo
     for kind, msg in samples.items():
         assert sender.wait_subscribers(_key_for(kind, msg), WAIT_S)
         sender.publish(_key_for(kind, msg), msg)
+    # a host's measurements arrive as the per-turbine measurements they hold, in order
+    block = samples.pop(Kind.HOST_MEASUREMENTS)
+    block_key = _key_for(Kind.HOST_MEASUREMENTS, block)
     got: dict[Kind, Received] = {}
+    rows: list[Received] = []
     deadline = time.monotonic() + WAIT_S
-    while len(got) < len(samples) and time.monotonic() < deadline:
+    while (len(got) < len(samples) or len(rows) < len(block.turbines)) \
+            and time.monotonic() < deadline:
         event = receiver.recv(0.05)
-        if isinstance(event, Received):
+        if isinstance(event, Received) and event.key == block_key:
+            rows.append(event)
+        elif isinstance(event, Received):
             assert event.message.KIND not in got  # exactly once
             got[event.message.KIND] = event
     assert set(got) == set(samples)
     for kind, event in got.items():
         assert event.key == _key_for(kind, samples[kind])
         assert_same(samples[kind], event.message)
+    assert [e.message.turbine for e in rows] == [2, 3]
+    for event, want in zip(rows, block.rows(), strict=True):
+        assert_same(want, event.message)
+    samples[Kind.HOST_MEASUREMENTS] = block
     counters = receiver.counters()
     assert counters.n_bad == 0
     assert sum(counters.received.values()) == len(samples)
@@ -233,3 +246,29 @@ def test_a_burst_arrives_whole_and_in_order_and_is_counted(
     spoke.publish(key, sent[0])  # outside a burst: express again, alone
     again = _wait_for(hub, lambda e: isinstance(e, Received))
     assert [e.message.step for e in again if isinstance(e, Received)] == [0]
+
+
+def test_a_host_measurement_block_that_does_not_fit_together_is_counted_and_dropped(
+        pair: tuple[Endpoint, Endpoint]) -> None:
+    """A HostMeasurements whose columns differ in length, or whose turbine ids repeat or are
+    not integers, passes the codec's per-array checks but is no set of measurements: counted
+    as ``rows`` and dropped whole; a good one after it arrives as its rows."""
+    hub, spoke = pair
+    good = sample_messages()[Kind.HOST_MEASUREMENTS]
+    key = _key_for(Kind.HOST_MEASUREMENTS, good)
+    hub.subscribe(key, Kind.HOST_MEASUREMENTS)
+    assert spoke.wait_subscribers(key, WAIT_S)
+    short = dataclasses.replace(good, power_W=good.power_W[:1])
+    twice = dataclasses.replace(good, turbines=np.array([2.0, 2.0]))
+    half = dataclasses.replace(good, turbines=np.array([2.0, 2.5]))
+    for bad in (short, twice, half):
+        spoke.publish(key, bad)
+    spoke.publish(key, good)
+    events = _wait_for(hub, lambda e: isinstance(e, Received) and e.message.turbine == 3)
+    rows = [e.message for e in events if isinstance(e, Received)]
+    assert [m.turbine for m in rows] == [2, 3]
+    for got, want in zip(rows, good.rows(), strict=True):
+        assert_same(want, got)
+    counters = hub.counters()
+    assert dict(counters.bad) == {(key, "rows"): 3}
+    assert counters.received[key] == 1

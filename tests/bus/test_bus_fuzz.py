@@ -42,7 +42,8 @@ Mutator = Callable[[np.random.Generator, bytes], bytes]
 
 def _key(kind: Kind, msg: object) -> str:
     topic = TOPIC_OF_KIND[kind]
-    if topic in ("measurement", "setpoint", "step_data", "admm_iterate", "host_iterates"):
+    if topic in ("measurement", "setpoint", "step_data", "admm_iterate", "host_iterates",
+                 "host_measurements"):
         return KEYS.topic_key(topic, int(msg.turbine))
     return KEYS.topic_key(topic)
 
@@ -297,8 +298,12 @@ def test_endpoint_counts_every_bad_message_and_keeps_delivering_good_ones(
 
     events = receiver.drain()
     marked = set(good_steps)  # (a mutated step could exceed 1e7 too: match the exact marks)
+    block_key = _key(Kind.HOST_MEASUREMENTS, SAMPLES[Kind.HOST_MEASUREMENTS])
+    block_rows = SAMPLES[Kind.HOST_MEASUREMENTS].rows()
+    # a host's measurements come as their rows, all at once: one entry per message here
     seen_good = [(e.key, e.message.step) for e in events
-                 if isinstance(e, Received) and e.message.step in marked]
+                 if isinstance(e, Received) and e.message.step in marked
+                 and (e.key != block_key or e.message.turbine == block_rows[0].turbine)]
     # All of them, none lost among the garbage, in order per key (Zenoh orders per key only:
     # a small express message may overtake a fragmented 1 MiB one on another key).
     assert sorted(step for _, step in seen_good) == good_steps
@@ -307,8 +312,9 @@ def test_endpoint_counts_every_bad_message_and_keeps_delivering_good_ones(
         assert steps == sorted(steps), key
     for e in events:
         if isinstance(e, Received) and e.message.step in marked:
-            kind = e.message.KIND
-            assert_same(dataclasses.replace(SAMPLES[kind], step=e.message.step), e.message)
+            want = SAMPLES[e.message.KIND] if e.key != block_key else next(
+                r for r in block_rows if r.turbine == e.message.turbine)
+            assert_same(dataclasses.replace(want, step=e.message.step), e.message)
         assert isinstance(e, Received | TextReceived)
     # and the receiver still works after the storm
     after = dataclasses.replace(SAMPLES[Kind.SETPOINT], step=42)

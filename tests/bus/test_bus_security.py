@@ -243,6 +243,17 @@ def test_an_agent_hosts_certificate_may_speak_for_its_own_turbines_only() -> Non
         assert _acl_allows(acl, "host-0", "put", "ingress", key) is allowed, key
     assert _acl_allows(acl, "host-1", "liveliness_token", "ingress", f"{p}/alive/agent/3")
     assert not _acl_allows(acl, "host-1", "liveliness_token", "ingress", f"{p}/alive/agent/0")
+    # its turbines' measurements in one message: only its own, and only the plant puts them
+    for cn, key, allowed in (("host-0", f"{p}/plant/meas/host/0", True),
+                             ("host-0", f"{p}/plant/meas/host/1", False),
+                             ("host-0", f"{p}/plant/meas/host/*", False),
+                             ("host-1", f"{p}/plant/meas/host/1", True),
+                             ("aggregator", f"{p}/plant/meas/host/*", True),
+                             ("agent-3", f"{p}/plant/meas/host/1", False)):
+        for message, flow in (("declare_subscriber", "ingress"), ("put", "egress")):
+            assert _acl_allows(acl, cn, message, flow, key) is allowed, (cn, key, message)
+    assert _acl_allows(acl, "plant", "put", "ingress", f"{p}/plant/meas/host/1")
+    assert not _acl_allows(acl, "host-0", "put", "ingress", f"{p}/plant/meas/host/0")
     with pytest.raises(ValueError, match="agent host 1"):
         build_acl(FARM, 4, {0: (0, 1), 1: (1, 2)})  # a turbine in two hosts
 

@@ -21,8 +21,10 @@ in the environment variable ``WFDMPC_LINK_IMPAIRMENT`` if set (see :mod:`wfdmpc.
 
 A session also receives its own publications on keys it subscribes to (Zenoh's default
 origin); roles subscribe only to what others publish. Nothing here knows about ADMM or the
-plant. Always close the endpoint (context manager): a session with callback subscribers that is
-not closed keeps the process from exiting.
+plant, except that a :class:`~wfdmpc.bus.schema.HostMeasurements` (an agent host's turbines'
+measurements in one message) is received as the per-turbine measurements it holds, so every
+role reads measurements one way. Always close the endpoint (context manager): a session with
+callback subscribers that is not closed keeps the process from exiting.
 """
 
 from __future__ import annotations
@@ -39,7 +41,7 @@ from typing import Any
 from wfdmpc.bus.codec import BadMessage, Limits, decode, encode
 from wfdmpc.bus.impairment import DelayLine, Impairment
 from wfdmpc.bus.keys import FarmKeys, check_chunk
-from wfdmpc.bus.schema import Kind, Message
+from wfdmpc.bus.schema import HostMeasurements, Kind, Message
 from wfdmpc.bus.zconfig import BusSettings
 from wfdmpc.config.base import UsageError
 
@@ -357,6 +359,18 @@ class Endpoint:
             else:
                 msg = decode(payload, self.limits, kind)
                 self._check_key_turbine(key, msg)
+                if isinstance(msg, HostMeasurements):
+                    # one message for a host's turbines, handed on as the per-turbine ones
+                    # (all queued at once: the receiver wakes to the whole step)
+                    try:
+                        rows = msg.rows()
+                    except ValueError as err:
+                        raise BadMessage("rows", str(err)) from None
+                    with self._lock:
+                        self._counters.received[key] += 1
+                    for row in rows:
+                        self._push(Received(key, row, now))
+                    return
                 event = Received(key, msg, now)
             with self._lock:
                 self._counters.received[key] += 1

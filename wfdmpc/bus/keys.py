@@ -109,6 +109,10 @@ class FarmKeys:
     def admm_iterate(self, turbine: int) -> str:
         return self.topic_key("admm_iterate", turbine)
 
+    def host_measurements(self, host: int) -> str:
+        """Key of agent host ``host``'s turbines' measurements, one message per step."""
+        return self.topic_key("host_measurements", host)
+
     def host_iterates(self, host: int) -> str:
         """Key of agent host ``host``'s batched iterates (the index is the host's id)."""
         return self.topic_key("host_iterates", host)
@@ -172,6 +176,9 @@ class FarmKeys:
     def admm_iterates(self) -> str:
         return self.topic_all("admm_iterate")
 
+    def host_measurements_all(self) -> str:
+        return self.topic_all("host_measurements")
+
     def host_iterates_all(self) -> str:
         return self.topic_all("host_iterates")
 
@@ -205,16 +212,19 @@ class FarmKeys:
             return [self.topic_all(topic)]
         return [self.topic_key(topic, i) for i in turbines]
 
-    def subscriptions(self, role: str, turbines: Sequence[int] | None = None
-                      ) -> list[tuple[str, Kind]]:
+    def subscriptions(self, role: str, turbines: Sequence[int] | None = None,
+                      host: int | None = None) -> list[tuple[str, Kind]]:
         """(selector, kind) of every schema topic ``role`` subscribes to, per the topic table.
 
-        A turbine role (``agent``) must name its ``turbines``: it gets their keys only.
+        A turbine role (``agent``, ``host``) must name its ``turbines``: it gets their keys
+        only; an agent host names its id too, for its own per-host keys.
         """
         if role in TURBINE_ROLES and turbines is None:
             raise ValueError(f"role {role!r} subscribes per turbine: give its turbines")
+        if role == "host" and host is None:
+            raise ValueError("role 'host' subscribes to its own per-host keys: give its id")
         return [(sel, t.kind) for t in subscribed_by(role) if t.kind is not None
-                for sel in self.topic_selectors(t.name, turbines)]
+                for sel in self.topic_selectors(t.name, turbines, host)]
 
     # ---- parsing -------------------------------------------------------------------------
     def parse(self, key: str) -> KeyInfo:

@@ -52,6 +52,7 @@ class Kind(enum.IntEnum):
     ADMM_DONE = 9
     FAULT_EVENT = 10
     HOST_ITERATES = 11
+    HOST_MEASUREMENTS = 12
 
 
 class Command(enum.IntEnum):
@@ -165,6 +166,49 @@ class HostIterates:
 
 
 @dataclass(frozen=True, eq=False)
+class HostMeasurements:
+    """Plant → agent host h: the measurements of the host's K turbines at the end of step
+    ``step`` in one message (one put, one decode instead of K; they reach the host at once).
+    ``turbine`` carries the host's id; row j is turbine ``turbines[j]``'s :class:`Measurement`
+    (:meth:`rows`)."""
+
+    KIND: ClassVar[Kind] = Kind.HOST_MEASUREMENTS
+    step: int
+    time_s: float
+    turbine: int  # the host id
+    turbines: np.ndarray  # (K,) 0-based turbine ids, as floats on the wire
+    power_W: np.ndarray  # (K,) each a Measurement field
+    thrust_N: np.ndarray
+    ct_applied: np.ndarray
+    ct_command: np.ndarray
+    U_disk_mps: np.ndarray
+    ct_held: np.ndarray
+
+    def rows(self) -> list[Measurement]:
+        """The K per-turbine measurements (as each would have come on its own key)."""
+        turbines = self.turbines.tolist()
+        cols = [getattr(self, name).tolist() for name in HOST_MEASUREMENT_FIELDS]
+        if any(len(c) != len(turbines) for c in cols):
+            raise ValueError(f"HostMeasurements of host {self.turbine}: columns of lengths "
+                             f"{[len(turbines), *map(len, cols)]} (allowed: all equal)")
+        if any(t != int(t) for t in turbines) or len(set(turbines)) != len(turbines):
+            raise ValueError(f"HostMeasurements of host {self.turbine}: turbine ids must be "
+                             "distinct integers")
+        return [Measurement(self.step, self.time_s, int(t), *values)
+                for t, *values in zip(turbines, *cols, strict=True)]
+
+    @classmethod
+    def of(cls, host: int, rows: list[Measurement]) -> HostMeasurements:
+        """One message of ``rows`` (measurements of one step) for agent host ``host``."""
+        step, time_s = rows[0].step, rows[0].time_s
+        if any(m.step != step or m.time_s != time_s for m in rows):
+            raise ValueError("HostMeasurements.of: rows of different steps")
+        col = lambda name: np.array([getattr(m, name) for m in rows], dtype=float)  # noqa: E731
+        return cls(step, time_s, host, col("turbine"),
+                   *(col(name) for name in HOST_MEASUREMENT_FIELDS))
+
+
+@dataclass(frozen=True, eq=False)
 class AdmmBroadcast:
     """Aggregator → agents: what every agent needs for the next local solve (O(M) numbers).
 
@@ -255,7 +299,10 @@ MAX_BATCH = 4096  # agents in one HostIterates
 BATCH_HORIZON = 64  # longest horizon a HostIterates batch is sized for
 
 Message = (Measurement | Setpoint | Reference | StepData | AdmmIterate | AdmmBroadcast
-           | Verification | Control | AdmmDone | FaultEvent | HostIterates)
+           | Verification | Control | AdmmDone | FaultEvent | HostIterates | HostMeasurements)
+# A Measurement's fields after the header, in the order HostMeasurements carries them.
+HOST_MEASUREMENT_FIELDS = ("power_W", "thrust_N", "ct_applied", "ct_command", "U_disk_mps",
+                           "ct_held")
 
 
 # ---- the table -------------------------------------------------------------------------------
@@ -296,15 +343,16 @@ class KindSpec:
 
 
 _CT = (0.0, CT_MAX)
+_MEASURED = (
+    ScalarSpec("power_W", 0.0, POWER_MAX_W, "W"),
+    ScalarSpec("thrust_N", 0.0, THRUST_MAX_N, "N"),
+    ScalarSpec("ct_applied", *_CT),
+    ScalarSpec("ct_command", *_CT),
+    ScalarSpec("U_disk_mps", 0.0, WIND_MAX_MS, "m/s"),
+    ScalarSpec("ct_held", *_CT),
+)
 SPECS: dict[Kind, KindSpec] = {
-    Kind.MEASUREMENT: KindSpec(Measurement, "required", False, (
-        ScalarSpec("power_W", 0.0, POWER_MAX_W, "W"),
-        ScalarSpec("thrust_N", 0.0, THRUST_MAX_N, "N"),
-        ScalarSpec("ct_applied", *_CT),
-        ScalarSpec("ct_command", *_CT),
-        ScalarSpec("U_disk_mps", 0.0, WIND_MAX_MS, "m/s"),
-        ScalarSpec("ct_held", *_CT),
-    )),
+    Kind.MEASUREMENT: KindSpec(Measurement, "required", False, _MEASURED),
     Kind.SETPOINT: KindSpec(Setpoint, "required", False, (
         ScalarSpec("power_setpoint_W", 0.0, POWER_MAX_W, "W"),
         ScalarSpec("ct_command", *_CT),
@@ -339,6 +387,10 @@ SPECS: dict[Kind, KindSpec] = {
         ArraySpec("extras_len", 0.0, MAX_EXTRAS, "", (1, MAX_BATCH)),
         ArraySpec("extras", -ITERATE_MAX, ITERATE_MAX, "", (0, MAX_BATCH * MAX_EXTRAS)),
     )),
+    # the bounds of each column are the Measurement field's
+    Kind.HOST_MEASUREMENTS: KindSpec(HostMeasurements, "required", False, (), arrays=(
+        ArraySpec("turbines", 0.0, MAX_TURBINES - 1, "", (1, MAX_BATCH)),
+        *(ArraySpec(f.name, f.lo, f.hi, f.unit, (1, MAX_BATCH)) for f in _MEASURED))),
     Kind.ADMM_BROADCAST: KindSpec(AdmmBroadcast, "none", True, (
         ScalarSpec("done", 0.0, 1.0, "", "bool"),
         ScalarSpec("restart", 0.0, 1.0, "", "bool"),

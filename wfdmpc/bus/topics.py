@@ -16,7 +16,8 @@ Roles whose identity is a turbine or a set of them (:data:`TURBINE_ROLES`: ``age
 ``i``; ``host`` = an agent host, one process holding several whole agents) get the per-turbine
 topics of their own turbine(s) only; every other role gets all turbines'. A per-host topic
 (``index="host"``: ``{i}`` is the agent host's id, e.g. ``admm/host/<h>``) is put by host ``h``
-on its own key only. Control
+on its own key only — or by the plant, for every host (its turbines' measurements, one message
+per host: ``plant/meas/host/<h>``, which only host ``h`` of the agent roles may read). Control
 is split by sender so that a key names who may have sent it: only the launcher or an operator
 may start or abort the run (``control``), only the plant announces its steps (``plant/step``)
 and the end of a run (``plant/end``); :data:`CONTROL_COMMANDS` says which commands each of these
@@ -72,6 +73,9 @@ _AGENTS = ("agent", "host")  # who speaks for a turbine's agent
 TOPICS: Final[tuple[Topic, ...]] = (
     Topic("measurement", "plant/meas/{i}", Kind.MEASUREMENT, ("plant",),
           (*_AGENTS, "aggregator", "recorder", "monitor"), "what turbine i measured"),
+    Topic("host_measurements", "plant/meas/host/{i}", Kind.HOST_MEASUREMENTS, ("plant",),
+          ("host", "aggregator", "recorder", "monitor"),
+          "what agent host h's turbines measured, one message", index="host"),
     Topic("setpoint", "plant/setpoint/{i}", Kind.SETPOINT, _AGENTS,
           ("plant", "recorder", "monitor"), "turbine i's power setpoint for the step"),
     Topic("reference", "reference", Kind.REFERENCE, ("reference",),
@@ -155,8 +159,9 @@ def _check_table() -> None:
             raise RuntimeError(f"topic {t.name}: the monitor publishes nothing")
         if t.index not in ("turbine", "host"):
             raise RuntimeError(f"topic {t.name}: index must be 'turbine' or 'host'")
-        if t.per_host and t.publishers != ("host",):
-            raise RuntimeError(f"topic {t.name}: a per-host key is put by its host only")
+        if t.per_host and t.publishers not in (("host",), ("plant",)):
+            raise RuntimeError(f"topic {t.name}: a per-host key is put by its host only, or "
+                               "by the plant (which measures every turbine)")
         if (t.kind is Kind.CONTROL) != (t.name in CONTROL_COMMANDS):
             raise RuntimeError(f"topic {t.name}: control topics need their CONTROL_COMMANDS")
 
