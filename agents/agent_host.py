@@ -41,7 +41,15 @@ from wfdmpc.admm.messages import Broadcast
 from wfdmpc.admm.wire import block_to_host, broadcast_from_bus, pack_iterates
 from wfdmpc.bus.control_guard import ControlGuard
 from wfdmpc.bus.endpoint import BusCounters, Endpoint, Received
-from wfdmpc.bus.schema import AdmmBroadcast, AdmmIterate, Command, Control, Measurement
+from wfdmpc.bus.schema import (
+    AdmmBroadcast,
+    AdmmIterate,
+    Command,
+    Control,
+    HostSetpoints,
+    Measurement,
+    Setpoint,
+)
 from wfdmpc.config.base import UsageError
 from wfdmpc.launch.role import (
     RoleContext,
@@ -207,7 +215,8 @@ class AgentHost:
 
     def flush(self) -> None:
         """Publish the outbox: a host's ADMM iterates of one (step, iteration) go out as one
-        HostIterates on the host's key; everything else (and a lone agent's) on its own key."""
+        HostIterates on the host's key, its setpoints of a step as one HostSetpoints;
+        everything else (and a lone agent's) on its own key."""
         self.open_pending()
         out, self.outbox = self.outbox, []
         blocks, self.blocks = self.blocks, []
@@ -223,15 +232,22 @@ class AgentHost:
         # one batch per (step, iteration, evaluated): a step re-opened mid-iteration gives
         # start-of-step iterates (header iteration 0) beside the answers to iteration 0
         batch: dict[tuple[int, int, float], list[AdmmIterate]] = {}
+        setpoints: dict[tuple[int, float], list[Setpoint]] = {}  # a host's, one per step
         for key, message in out:
             if self.host is not None and isinstance(message, AdmmIterate):
                 group = (message.step, message.iteration, float(message.extras[0]))
                 batch.setdefault(group, []).append(message)
+            elif self.host is not None and isinstance(message, Setpoint):
+                setpoints.setdefault((message.step, message.time_s), []).append(message)
             else:
                 self.bus.publish(key, message)  # type: ignore[arg-type]
         for items in batch.values():
             self.bus.publish(self.ctx.keys.host_iterates(self.host),  # type: ignore[arg-type]
                              pack_iterates(self.host, items))  # type: ignore[arg-type]
+        for commands in setpoints.values():
+            assert self.host is not None
+            self.bus.publish(self.ctx.keys.host_setpoints(self.host),
+                             HostSetpoints.of(self.host, commands))
 
     def measurements_answered(self, now: float) -> None:
         """The answers to the measurements just handled are published (at ``now``)."""

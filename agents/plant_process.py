@@ -89,6 +89,8 @@ class PlantServer:
         self.host_rows = [(h, np.array(sorted(t), dtype=int)) for h, t in sorted(hosts.items())]
         hosted = set().union(*hosts.values()) if hosts else set()
         self.lone_turbines = [i for i in range(self.n) if i not in hosted]
+        # a host's setpoints come in one message on its own key: the turbines it may speak for
+        self.host_keys = {ctx.keys.host_setpoints(h): t for h, t in hosts.items()}
         meas = self.farm.measure()
         self.meas = meas
         self.p_star = self.farm.kappa_P * meas.U_disk_mps**3 * meas.ct_command
@@ -100,6 +102,7 @@ class PlantServer:
         self.setpoint_rate_violations = 0  # ... or stepped beyond the rate limit
         self.setpoint_power_violations = 0  # ... whose P* did not fit the claim (the guard)
         self.setpoints_outside_live_set = 0  # fresh setpoints of turbines not in the ADMM
+        self.setpoints_not_own_host = 0  # a host's setpoint of a turbine not its own, dropped
         # the turbines' converted C'_T steps (P*/(κ_P U³) at the true speed, clipped): what the
         # setpoints asked for and what the plant applied; they follow U³, so not the rate limit
         self.applied_ct_step_max = 0.0
@@ -133,6 +136,7 @@ class PlantServer:
             "implied_ct_step_max": self.implied_ct_step_max,
             "applied_ct_step_max": self.applied_ct_step_max,
             "setpoints_outside_live_set": self.setpoints_outside_live_set,
+            "setpoints_not_own_host": self.setpoints_not_own_host,
             "reference_rows_recomputed": self.reference_rows_recomputed}
         if self.aborted:
             out.update(status="aborted", aborted=self.aborted)
@@ -162,6 +166,11 @@ class PlantServer:
         elif isinstance(event, Received):
             m = event.message
             if isinstance(m, Setpoint) and m.step == step:
+                if not speaks_for(self.host_keys, event.key, m.turbine):
+                    self.setpoints_not_own_host += 1  # a host speaks for its own turbines only
+                    print(f"plant: step {step}: dropped host setpoint of turbine {m.turbine}, "
+                          f"which {event.key} does not hold", flush=True)
+                    return
                 self.fresh[m.turbine] = m
             elif isinstance(m, Reference):
                 self.references[m.step] = m  # until its record is written (record_pending)
@@ -307,6 +316,15 @@ class PlantServer:
             p_ref, p_cmd, f = ref.p_ref_W, ref.p_cmd_W, ref.f_meas_Hz
         recorder.record((t + 1) * self.h, {**row, "p_ref_W": p_ref, "p_cmd_W": p_cmd,
                                            "f_Hz": f})
+
+
+def speaks_for(host_keys: dict[str, frozenset[int]], key: str, turbine: int) -> bool:
+    """May a setpoint of ``turbine`` that came on ``key`` be applied? On an agent host's key
+    (``host_keys``: its turbines) only for the host's own turbines: the router's ACL guards
+    the key, not what the one message holds. On a turbine's own key, yes (the ACL and the
+    endpoint's key check have seen to it)."""
+    own = host_keys.get(key)
+    return own is None or turbine in own
 
 
 def run_plant_server(ctx: RoleContext, start_now: bool = False) -> int:

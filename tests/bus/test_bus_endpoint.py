@@ -15,6 +15,7 @@ from bus_samples import LIMITS, assert_same, sample_messages
 
 from wfdmpc.bus import FarmKeys, Kind, Setpoint, encode
 from wfdmpc.bus.endpoint import Endpoint, Event, Liveness, Received, TextReceived
+from wfdmpc.bus.schema import RowBlock
 from wfdmpc.bus.zconfig import BusSettings, free_loopback_port
 
 KEYS = FarmKeys("test-endpoint")
@@ -25,7 +26,7 @@ def _key_for(kind: Kind, msg: object) -> str:
     topic = kind.name.lower()
     turbine = getattr(msg, "turbine", -1)
     if topic in ("measurement", "setpoint", "step_data", "admm_iterate", "host_iterates",
-                 "host_measurements"):
+                 "host_measurements", "host_setpoints"):
         return KEYS.topic_key(topic, turbine)
     return KEYS.topic_key(topic)
 
@@ -76,17 +77,17 @@ def test_every_kind_goes_through(pair: tuple[Endpoint, Endpoint], hub_sends: boo
     for kind, msg in samples.items():
         assert sender.wait_subscribers(_key_for(kind, msg), WAIT_S)
         sender.publish(_key_for(kind, msg), msg)
-    # a host's measurements arrive as the per-turbine measurements they hold, in order
-    block = samples.pop(Kind.HOST_MEASUREMENTS)
-    block_key = _key_for(Kind.HOST_MEASUREMENTS, block)
+    # a host's measurements or setpoints arrive as the per-turbine messages they hold, in order
+    blocks = {_key_for(k, m): samples.pop(k) for k, m in list(samples.items())
+              if isinstance(m, RowBlock)}
     got: dict[Kind, Received] = {}
-    rows: list[Received] = []
+    rows: dict[str, list[Received]] = {key: [] for key in blocks}
     deadline = time.monotonic() + WAIT_S
-    while (len(got) < len(samples) or len(rows) < len(block.turbines)) \
+    while (len(got) < len(samples) or sum(map(len, rows.values())) < 4) \
             and time.monotonic() < deadline:
         event = receiver.recv(0.05)
-        if isinstance(event, Received) and event.key == block_key:
-            rows.append(event)
+        if isinstance(event, Received) and event.key in blocks:
+            rows[event.key].append(event)
         elif isinstance(event, Received):
             assert event.message.KIND not in got  # exactly once
             got[event.message.KIND] = event
@@ -94,10 +95,12 @@ def test_every_kind_goes_through(pair: tuple[Endpoint, Endpoint], hub_sends: boo
     for kind, event in got.items():
         assert event.key == _key_for(kind, samples[kind])
         assert_same(samples[kind], event.message)
-    assert [e.message.turbine for e in rows] == [2, 3]
-    for event, want in zip(rows, block.rows(), strict=True):
-        assert_same(want, event.message)
-    samples[Kind.HOST_MEASUREMENTS] = block
+    assert len(blocks) == 2
+    for key, block in blocks.items():
+        assert [e.message.turbine for e in rows[key]] == [2, 3]
+        for event, want in zip(rows[key], block.rows(), strict=True):
+            assert_same(want, event.message)
+        samples[block.KIND] = block
     counters = receiver.counters()
     assert counters.n_bad == 0
     assert sum(counters.received.values()) == len(samples)

@@ -23,6 +23,7 @@ from bus_samples import LIMITS, assert_same, sample_messages
 from wfdmpc.bus import BadMessage, FarmKeys, Kind, Message, decode, encode
 from wfdmpc.bus.codec import HEADER, MAX_PAYLOAD_BYTES
 from wfdmpc.bus.endpoint import MAX_TEXT_BYTES, Endpoint, Received, TextReceived
+from wfdmpc.bus.schema import RowBlock
 from wfdmpc.bus.zconfig import BusSettings, free_loopback_port
 
 SEED = 20240607
@@ -43,7 +44,7 @@ Mutator = Callable[[np.random.Generator, bytes], bytes]
 def _key(kind: Kind, msg: object) -> str:
     topic = TOPIC_OF_KIND[kind]
     if topic in ("measurement", "setpoint", "step_data", "admm_iterate", "host_iterates",
-                 "host_measurements"):
+                 "host_measurements", "host_setpoints"):
         return KEYS.topic_key(topic, int(msg.turbine))
     return KEYS.topic_key(topic)
 
@@ -163,6 +164,23 @@ def _decode_or_bad(payload: bytes, expect: Kind | None) -> Message | BadMessage:
         return err
 
 
+def _received_or_bad(payload: bytes, kind: Kind, key_turbine: int | None
+                     ) -> Message | BadMessage:
+    """What an endpoint makes of ``payload`` on a key of ``key_turbine``, in its order: the
+    decoded message, or the bad code it counts (the key's turbine or host must be the
+    message's; a row block must fit together as its rows: code ``rows``)."""
+    result = _decode_or_bad(payload, kind)
+    if not isinstance(result, BadMessage) and key_turbine is not None \
+            and getattr(result, "turbine", key_turbine) != key_turbine:
+        return BadMessage("turbine", "payload of another turbine than the key's")
+    if isinstance(result, RowBlock):
+        try:
+            result.rows()
+        except ValueError as err:
+            return BadMessage("rows", str(err))
+    return result
+
+
 PAYLOADS = hostile_payloads(SEED, N_PAYLOADS)
 
 
@@ -249,11 +267,8 @@ def test_endpoint_counts_every_bad_message_and_keeps_delivering_good_ones(
     kinds = list(SAMPLES)
     for i, (kind, _, payload) in enumerate(PAYLOADS):
         key = _key(kind, SAMPLES[kind])
-        result = _decode_or_bad(payload, kind)  # the offline oracle, as the receiver decodes
-        key_turbine = KEYS.parse(key).turbine
-        if not isinstance(result, BadMessage) and key_turbine is not None \
-                and getattr(result, "turbine", key_turbine) != key_turbine:
-            result = BadMessage("turbine", "payload of another turbine than the key's")
+        # the offline oracle, as the receiving endpoint does it
+        result = _received_or_bad(payload, kind, KEYS.parse(key).turbine)
         if isinstance(result, BadMessage):
             expect_bad[(key, result.code)] += 1
         else:
@@ -298,12 +313,11 @@ def test_endpoint_counts_every_bad_message_and_keeps_delivering_good_ones(
 
     events = receiver.drain()
     marked = set(good_steps)  # (a mutated step could exceed 1e7 too: match the exact marks)
-    block_key = _key(Kind.HOST_MEASUREMENTS, SAMPLES[Kind.HOST_MEASUREMENTS])
-    block_rows = SAMPLES[Kind.HOST_MEASUREMENTS].rows()
-    # a host's measurements come as their rows, all at once: one entry per message here
+    block_rows = {_key(k, m): m.rows() for k, m in SAMPLES.items() if isinstance(m, RowBlock)}
+    # a host's measurements or setpoints come as their rows, all at once: one entry per message
     seen_good = [(e.key, e.message.step) for e in events
                  if isinstance(e, Received) and e.message.step in marked
-                 and (e.key != block_key or e.message.turbine == block_rows[0].turbine)]
+                 and (e.key not in block_rows or e.message.turbine == block_rows[e.key][0].turbine)]
     # All of them, none lost among the garbage, in order per key (Zenoh orders per key only:
     # a small express message may overtake a fragmented 1 MiB one on another key).
     assert sorted(step for _, step in seen_good) == good_steps
@@ -312,8 +326,8 @@ def test_endpoint_counts_every_bad_message_and_keeps_delivering_good_ones(
         assert steps == sorted(steps), key
     for e in events:
         if isinstance(e, Received) and e.message.step in marked:
-            want = SAMPLES[e.message.KIND] if e.key != block_key else next(
-                r for r in block_rows if r.turbine == e.message.turbine)
+            want = SAMPLES[e.message.KIND] if e.key not in block_rows else next(
+                r for r in block_rows[e.key] if r.turbine == e.message.turbine)
             assert_same(dataclasses.replace(want, step=e.message.step), e.message)
         assert isinstance(e, Received | TextReceived)
     # and the receiver still works after the storm

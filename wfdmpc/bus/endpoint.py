@@ -21,10 +21,11 @@ in the environment variable ``WFDMPC_LINK_IMPAIRMENT`` if set (see :mod:`wfdmpc.
 
 A session also receives its own publications on keys it subscribes to (Zenoh's default
 origin); roles subscribe only to what others publish. Nothing here knows about ADMM or the
-plant, except that a :class:`~wfdmpc.bus.schema.HostMeasurements` (an agent host's turbines'
-measurements in one message) is received as the per-turbine measurements it holds, so every
-role reads measurements one way. Always close the endpoint (context manager): a session with
-callback subscribers that is not closed keeps the process from exiting.
+plant, except that a :class:`~wfdmpc.bus.schema.RowBlock` (an agent host's turbines'
+measurements, or its agents' setpoints, in one message) is received as the per-turbine messages
+it holds (``Received.key`` stays the block's key), so every role reads them one way. Always
+close the endpoint (context manager): a session with callback subscribers that is not closed
+keeps the process from exiting.
 """
 
 from __future__ import annotations
@@ -41,7 +42,7 @@ from typing import Any
 from wfdmpc.bus.codec import BadMessage, Limits, decode, encode
 from wfdmpc.bus.impairment import DelayLine, Impairment
 from wfdmpc.bus.keys import FarmKeys, check_chunk
-from wfdmpc.bus.schema import HostMeasurements, Kind, Message
+from wfdmpc.bus.schema import Kind, Message, RowBlock
 from wfdmpc.bus.zconfig import BusSettings
 from wfdmpc.config.base import UsageError
 
@@ -359,7 +360,7 @@ class Endpoint:
             else:
                 msg = decode(payload, self.limits, kind)
                 self._check_key_turbine(key, msg)
-                if isinstance(msg, HostMeasurements):
+                if isinstance(msg, RowBlock):
                     # one message for a host's turbines, handed on as the per-turbine ones
                     # (all queued at once: the receiver wakes to the whole step)
                     try:

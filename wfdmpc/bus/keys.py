@@ -113,6 +113,10 @@ class FarmKeys:
         """Key of agent host ``host``'s turbines' measurements, one message per step."""
         return self.topic_key("host_measurements", host)
 
+    def host_setpoints(self, host: int) -> str:
+        """Key of agent host ``host``'s agents' setpoints, one message per step."""
+        return self.topic_key("host_setpoints", host)
+
     def host_iterates(self, host: int) -> str:
         """Key of agent host ``host``'s batched iterates (the index is the host's id)."""
         return self.topic_key("host_iterates", host)

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import enum
 from dataclasses import dataclass
-from typing import ClassVar, Literal
+from typing import Any, ClassVar, Literal
 
 import numpy as np
 
@@ -53,6 +53,7 @@ class Kind(enum.IntEnum):
     FAULT_EVENT = 10
     HOST_ITERATES = 11
     HOST_MEASUREMENTS = 12
+    HOST_SETPOINTS = 13
 
 
 class Command(enum.IntEnum):
@@ -165,14 +166,52 @@ class HostIterates:
     extras: np.ndarray  # (Σ extras_len,)
 
 
+class RowBlock:
+    """Per-turbine messages of one step for an agent host's K turbines, as one message (one put,
+    one decode instead of K, and they arrive together). ``turbine`` carries the host's id; row
+    j is turbine ``turbines[j]``'s message of kind ``ROW``, its fields the j-th entries of the
+    columns named ``FIELDS`` (:meth:`rows`). The receiving endpoint hands the rows on one by
+    one, so a role reads them as if each had come on its own key."""
+
+    ROW: ClassVar[type]
+    FIELDS: ClassVar[tuple[str, ...]]
+    step: int
+    time_s: float
+    turbine: int
+    turbines: np.ndarray
+
+    def rows(self) -> list[Any]:
+        """The K per-turbine messages; ValueError if the columns do not fit together."""
+        turbines = self.turbines.tolist()
+        cols = [getattr(self, name).tolist() for name in self.FIELDS]
+        if any(len(c) != len(turbines) for c in cols):
+            raise ValueError(f"{type(self).__name__} of host {self.turbine}: columns of lengths "
+                             f"{[len(turbines), *map(len, cols)]} (allowed: all equal)")
+        if any(t != int(t) for t in turbines) or len(set(turbines)) != len(turbines):
+            raise ValueError(f"{type(self).__name__} of host {self.turbine}: turbine ids must "
+                             "be distinct integers")
+        return [self.ROW(self.step, self.time_s, int(t), *values)
+                for t, *values in zip(turbines, *cols, strict=True)]
+
+    @classmethod
+    def of(cls, host: int, rows: list[Any]) -> Any:
+        """One message of ``rows`` (messages of kind ``ROW`` of one step) for host ``host``."""
+        step, time_s = rows[0].step, rows[0].time_s
+        if any(m.step != step or m.time_s != time_s for m in rows):
+            raise ValueError(f"{cls.__name__}.of: rows of different steps")
+        col = lambda name: np.array([getattr(m, name) for m in rows], dtype=float)  # noqa: E731
+        return cls(step, time_s, host, col("turbine"),  # type: ignore[call-arg]
+                   *(col(name) for name in cls.FIELDS))
+
+
 @dataclass(frozen=True, eq=False)
-class HostMeasurements:
-    """Plant → agent host h: the measurements of the host's K turbines at the end of step
-    ``step`` in one message (one put, one decode instead of K; they reach the host at once).
-    ``turbine`` carries the host's id; row j is turbine ``turbines[j]``'s :class:`Measurement`
-    (:meth:`rows`)."""
+class HostMeasurements(RowBlock):
+    """Plant → agent host h: its turbines' :class:`Measurement` of step ``step``."""
 
     KIND: ClassVar[Kind] = Kind.HOST_MEASUREMENTS
+    ROW: ClassVar[type] = Measurement
+    FIELDS: ClassVar[tuple[str, ...]] = ("power_W", "thrust_N", "ct_applied", "ct_command",
+                                         "U_disk_mps", "ct_held")
     step: int
     time_s: float
     turbine: int  # the host id
@@ -184,28 +223,20 @@ class HostMeasurements:
     U_disk_mps: np.ndarray
     ct_held: np.ndarray
 
-    def rows(self) -> list[Measurement]:
-        """The K per-turbine measurements (as each would have come on its own key)."""
-        turbines = self.turbines.tolist()
-        cols = [getattr(self, name).tolist() for name in HOST_MEASUREMENT_FIELDS]
-        if any(len(c) != len(turbines) for c in cols):
-            raise ValueError(f"HostMeasurements of host {self.turbine}: columns of lengths "
-                             f"{[len(turbines), *map(len, cols)]} (allowed: all equal)")
-        if any(t != int(t) for t in turbines) or len(set(turbines)) != len(turbines):
-            raise ValueError(f"HostMeasurements of host {self.turbine}: turbine ids must be "
-                             "distinct integers")
-        return [Measurement(self.step, self.time_s, int(t), *values)
-                for t, *values in zip(turbines, *cols, strict=True)]
 
-    @classmethod
-    def of(cls, host: int, rows: list[Measurement]) -> HostMeasurements:
-        """One message of ``rows`` (measurements of one step) for agent host ``host``."""
-        step, time_s = rows[0].step, rows[0].time_s
-        if any(m.step != step or m.time_s != time_s for m in rows):
-            raise ValueError("HostMeasurements.of: rows of different steps")
-        col = lambda name: np.array([getattr(m, name) for m in rows], dtype=float)  # noqa: E731
-        return cls(step, time_s, host, col("turbine"),
-                   *(col(name) for name in HOST_MEASUREMENT_FIELDS))
+@dataclass(frozen=True, eq=False)
+class HostSetpoints(RowBlock):
+    """Agent host h → plant: its agents' :class:`Setpoint` of step ``step``."""
+
+    KIND: ClassVar[Kind] = Kind.HOST_SETPOINTS
+    ROW: ClassVar[type] = Setpoint
+    FIELDS: ClassVar[tuple[str, ...]] = ("power_setpoint_W", "ct_command")
+    step: int
+    time_s: float
+    turbine: int  # the host id
+    turbines: np.ndarray  # (K,) 0-based turbine ids, as floats on the wire
+    power_setpoint_W: np.ndarray  # (K,) each a Setpoint field
+    ct_command: np.ndarray
 
 
 @dataclass(frozen=True, eq=False)
@@ -299,10 +330,8 @@ MAX_BATCH = 4096  # agents in one HostIterates
 BATCH_HORIZON = 64  # longest horizon a HostIterates batch is sized for
 
 Message = (Measurement | Setpoint | Reference | StepData | AdmmIterate | AdmmBroadcast
-           | Verification | Control | AdmmDone | FaultEvent | HostIterates | HostMeasurements)
-# A Measurement's fields after the header, in the order HostMeasurements carries them.
-HOST_MEASUREMENT_FIELDS = ("power_W", "thrust_N", "ct_applied", "ct_command", "U_disk_mps",
-                           "ct_held")
+           | Verification | Control | AdmmDone | FaultEvent | HostIterates | HostMeasurements
+           | HostSetpoints)
 
 
 # ---- the table -------------------------------------------------------------------------------
@@ -351,12 +380,23 @@ _MEASURED = (
     ScalarSpec("U_disk_mps", 0.0, WIND_MAX_MS, "m/s"),
     ScalarSpec("ct_held", *_CT),
 )
+_COMMANDED = (
+    ScalarSpec("power_setpoint_W", 0.0, POWER_MAX_W, "W"),
+    ScalarSpec("ct_command", *_CT),
+)
+
+
+def _rows_spec(cls: type, row: tuple[ScalarSpec, ...]) -> KindSpec:
+    """A :class:`RowBlock` kind: the turbine ids, then one column per scalar of the row kind,
+    each with that scalar's bounds."""
+    return KindSpec(cls, "required", False, (), arrays=(
+        ArraySpec("turbines", 0.0, MAX_TURBINES - 1, "", (1, MAX_BATCH)),
+        *(ArraySpec(f.name, f.lo, f.hi, f.unit, (1, MAX_BATCH)) for f in row)))
+
+
 SPECS: dict[Kind, KindSpec] = {
     Kind.MEASUREMENT: KindSpec(Measurement, "required", False, _MEASURED),
-    Kind.SETPOINT: KindSpec(Setpoint, "required", False, (
-        ScalarSpec("power_setpoint_W", 0.0, POWER_MAX_W, "W"),
-        ScalarSpec("ct_command", *_CT),
-    )),
+    Kind.SETPOINT: KindSpec(Setpoint, "required", False, _COMMANDED),
     # The frequency block's raw output is sent as is (it may dip below 0 in an extreme event);
     # the QP, not the bus, decides what to do with it.
     Kind.REFERENCE: KindSpec(Reference, "none", False, (
@@ -387,10 +427,8 @@ SPECS: dict[Kind, KindSpec] = {
         ArraySpec("extras_len", 0.0, MAX_EXTRAS, "", (1, MAX_BATCH)),
         ArraySpec("extras", -ITERATE_MAX, ITERATE_MAX, "", (0, MAX_BATCH * MAX_EXTRAS)),
     )),
-    # the bounds of each column are the Measurement field's
-    Kind.HOST_MEASUREMENTS: KindSpec(HostMeasurements, "required", False, (), arrays=(
-        ArraySpec("turbines", 0.0, MAX_TURBINES - 1, "", (1, MAX_BATCH)),
-        *(ArraySpec(f.name, f.lo, f.hi, f.unit, (1, MAX_BATCH)) for f in _MEASURED))),
+    Kind.HOST_MEASUREMENTS: _rows_spec(HostMeasurements, _MEASURED),
+    Kind.HOST_SETPOINTS: _rows_spec(HostSetpoints, _COMMANDED),
     Kind.ADMM_BROADCAST: KindSpec(AdmmBroadcast, "none", True, (
         ScalarSpec("done", 0.0, 1.0, "", "bool"),
         ScalarSpec("restart", 0.0, 1.0, "", "bool"),
@@ -421,6 +459,10 @@ SPECS: dict[Kind, KindSpec] = {
     )),
 }
 KIND_OF_CLASS: dict[type, Kind] = {spec.cls: kind for kind, spec in SPECS.items()}
+for _spec in SPECS.values():  # a row block's columns are its row kind's scalars, in order
+    if issubclass(_spec.cls, RowBlock) and _spec.cls.FIELDS != tuple(
+            s.name for s in SPECS[KIND_OF_CLASS[_spec.cls.ROW]].scalars):
+        raise RuntimeError(f"{_spec.cls.__name__}.FIELDS do not match {_spec.cls.ROW.__name__}")
 
 
 def schema_table() -> str:

@@ -130,6 +130,9 @@ class RunSummary(BaseModel):
         "the same for the power the plant applied (follows U³: not bounded by the rate limit)")
     setpoints_outside_live_set: int | None = _f(
         "fresh setpoints of turbines outside the step's ADMM, not applied")
+    setpoints_not_own_host: int | None = _f(
+        "setpoints an agent host sent for a turbine that is not its own, dropped (the ACL's "
+        "per-turbine keys cannot see inside a host's one message; 0 in a healthy run)")
     reference_rows_recomputed: int | None = _f(
         "steps recorded with the plant's own evaluation of P_ref: the reference role's message "
         "for that time was lost (0 in a healthy run)")
