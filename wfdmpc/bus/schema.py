@@ -166,6 +166,7 @@ class HostIterates:
     extras: np.ndarray  # (Σ extras_len,)
 
 
+@dataclass(frozen=True, eq=False)
 class RowBlock:
     """Per-turbine messages of one step for an agent host's K turbines, as one message (one put,
     one decode instead of K, and they arrive together). ``turbine`` carries the host's id; row
@@ -177,8 +178,8 @@ class RowBlock:
     FIELDS: ClassVar[tuple[str, ...]]
     step: int
     time_s: float
-    turbine: int
-    turbines: np.ndarray
+    turbine: int  # the host id
+    turbines: np.ndarray  # (K,) 0-based turbine ids, as floats on the wire
 
     def rows(self) -> list[Any]:
         """The K per-turbine messages; ValueError if the columns do not fit together."""
@@ -200,8 +201,7 @@ class RowBlock:
         if any(m.step != step or m.time_s != time_s for m in rows):
             raise ValueError(f"{cls.__name__}.of: rows of different steps")
         col = lambda name: np.array([getattr(m, name) for m in rows], dtype=float)  # noqa: E731
-        return cls(step, time_s, host, col("turbine"),  # type: ignore[call-arg]
-                   *(col(name) for name in cls.FIELDS))
+        return cls(step, time_s, host, col("turbine"), *(col(name) for name in cls.FIELDS))
 
 
 @dataclass(frozen=True, eq=False)
@@ -212,10 +212,6 @@ class HostMeasurements(RowBlock):
     ROW: ClassVar[type] = Measurement
     FIELDS: ClassVar[tuple[str, ...]] = ("power_W", "thrust_N", "ct_applied", "ct_command",
                                          "U_disk_mps", "ct_held")
-    step: int
-    time_s: float
-    turbine: int  # the host id
-    turbines: np.ndarray  # (K,) 0-based turbine ids, as floats on the wire
     power_W: np.ndarray  # (K,) each a Measurement field
     thrust_N: np.ndarray
     ct_applied: np.ndarray
@@ -231,10 +227,6 @@ class HostSetpoints(RowBlock):
     KIND: ClassVar[Kind] = Kind.HOST_SETPOINTS
     ROW: ClassVar[type] = Setpoint
     FIELDS: ClassVar[tuple[str, ...]] = ("power_setpoint_W", "ct_command")
-    step: int
-    time_s: float
-    turbine: int  # the host id
-    turbines: np.ndarray  # (K,) 0-based turbine ids, as floats on the wire
     power_setpoint_W: np.ndarray  # (K,) each a Setpoint field
     ct_command: np.ndarray
 
