@@ -255,7 +255,8 @@ def test_a_host_measurement_block_that_does_not_fit_together_is_counted_and_drop
         pair: tuple[Endpoint, Endpoint]) -> None:
     """A HostMeasurements whose columns differ in length, or whose turbine ids repeat or are
     not integers, passes the codec's per-array checks but is no set of measurements: counted
-    as ``rows`` and dropped whole; a good one after it arrives as its rows."""
+    as ``rows`` and dropped whole; one with a row beyond the farm's N turbines, as
+    ``turbine``; a good one after them arrives as its rows."""
     hub, spoke = pair
     good = sample_messages()[Kind.HOST_MEASUREMENTS]
     key = _key_for(Kind.HOST_MEASUREMENTS, good)
@@ -264,7 +265,8 @@ def test_a_host_measurement_block_that_does_not_fit_together_is_counted_and_drop
     short = dataclasses.replace(good, power_W=good.power_W[:1])
     twice = dataclasses.replace(good, turbines=np.array([2.0, 2.0]))
     half = dataclasses.replace(good, turbines=np.array([2.0, 2.5]))
-    for bad in (short, twice, half):
+    beyond = dataclasses.replace(good, turbines=np.array([2.0, float(LIMITS.n_turbines)]))
+    for bad in (short, twice, half, beyond):
         spoke.publish(key, bad)
     spoke.publish(key, good)
     events = _wait_for(hub, lambda e: isinstance(e, Received) and e.message.turbine == 3)
@@ -273,5 +275,5 @@ def test_a_host_measurement_block_that_does_not_fit_together_is_counted_and_drop
     for got, want in zip(rows, good.rows(), strict=True):
         assert_same(want, got)
     counters = hub.counters()
-    assert dict(counters.bad) == {(key, "rows"): 3}
+    assert dict(counters.bad) == {(key, "rows"): 3, (key, "turbine"): 1}
     assert counters.received[key] == 1

@@ -175,9 +175,11 @@ def _received_or_bad(payload: bytes, kind: Kind, key_turbine: int | None
         return BadMessage("turbine", "payload of another turbine than the key's")
     if isinstance(result, RowBlock):
         try:
-            result.rows()
+            rows = result.rows()
         except ValueError as err:
             return BadMessage("rows", str(err))
+        if any(not 0 <= row.turbine < LIMITS.n_turbines for row in rows):
+            return BadMessage("turbine", "a row's turbine outside the farm")
     return result
 
 

@@ -65,11 +65,13 @@ class AdmmAgent:
         """:meth:`begin_step` for several agents (one list entry each), their local QPs set up
         in one numpy pass (:func:`~wfdmpc.admm.local_qp.setup_rows`): an agent host's step
         start. Every agent still picks its own ρ_i and keeps its own QP and warm start; the
-        numbers are those of :meth:`begin_step`, which is this with one agent. ValueError
-        (naming the turbine) if any input is out of range; then no agent is set up."""
+        numbers are those of :meth:`begin_step` (which is this with one agent) up to rounding
+        (≈ 1e-15 relative: numpy's stacked products). ValueError (naming the turbine) if any
+        input is out of range; then no agent is set up."""
         a0 = agents[0]
-        for a in agents:
-            if a.params != a0.params or a.settings != a0.settings:
+        for a in agents:  # (a host's agents share the scenario's objects: the cheap test first)
+            if (a.params is not a0.params and a.params != a0.params) \
+                    or (a.settings is not a0.settings and a.settings != a0.settings):
                 raise ValueError(f"agent of turbine {a.turbine} cannot set up with turbine "
                                  f"{a0.turbine}: QP parameters and ADMM settings must agree")
         for a, speed, c0, c1 in zip(agents, U_mps, ct_filtered, ct_prev, strict=True):

@@ -192,7 +192,7 @@ def setup_rows(qps: list[LocalQP], power_gain_MW: np.ndarray, thrust_gain_MN: np
     turbine's own solver. ``LocalQP.setup`` is this with K = 1."""
     qp0 = qps[0]
     p, w = qp0.params, qp0.weights
-    if any(q.params != p for q in qps):
+    if any(q.params is not p and q.params != p for q in qps):
         raise ValueError("setup_rows needs local QPs of one set of QP parameters")
     alpha, beta, c0, c_prev, rho, rho_m = (np.asarray(v, dtype=float) for v in (
         power_gain_MW, thrust_gain_MN, ct_filtered, ct_prev, admm_rho, admm_rho_m))

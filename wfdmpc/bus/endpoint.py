@@ -367,6 +367,10 @@ class Endpoint:
                         rows = msg.rows()
                     except ValueError as err:
                         raise BadMessage("rows", str(err)) from None
+                    n = self.limits.n_turbines
+                    if any(not 0 <= row.turbine < n for row in rows):
+                        raise BadMessage("turbine", f"{type(msg).__name__} of host "
+                                         f"{msg.turbine}: a row's turbine outside 0..{n - 1}")
                     with self._lock:
                         self._counters.received[key] += 1
                     for row in rows:
