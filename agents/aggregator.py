@@ -44,10 +44,12 @@ from agents.plausibility import (
     LIES_REASON,
     LiarBook,
     PowerEnvelope,
+    RecentBounds,
     impossible_iterate,
     impossible_rows,
     rows_within,
 )
+from agents.setpoint_guard import hold_window_steps
 from agents.verifier import Verifier, VerifyResult, VerifyTask
 from wfdmpc.admm.batch import IterateBlock
 from wfdmpc.admm.coordinator import AdmmCoordinator
@@ -74,6 +76,7 @@ from wfdmpc.bus.schema import (
     Verification,
 )
 from wfdmpc.config import Scenario
+from wfdmpc.control.filter_settings import estimator_settings
 from wfdmpc.control.params import qp_parameters
 from wfdmpc.io.qp_steps import QPStepLog, qp_step_record
 from wfdmpc.launch.plan import host_turbines
@@ -200,6 +203,8 @@ class Aggregator:
         self.tokens_gone: set[int] = set()
         p = self.params
         self.envelope = PowerEnvelope(p.kappa_P, p.ct_min, p.ct_max)
+        # over the measurements an honest estimate may still stand for (a filter lags)
+        self.recent = RecentBounds(self.n, hold_window_steps(estimator_settings(ctx.scenario)))
         self.liars = LiarBook()
         # each turbine's plausible power range (W) from its last measurement (none yet: open)
         self.power_lo_W = np.full(self.n, -np.inf)
@@ -231,8 +236,9 @@ class Aggregator:
         elif isinstance(msg, Measurement):
             # a turbine's plausible power range moves with its measurement only: once per step,
             # not once per iterate
-            self.power_lo_W[msg.turbine], self.power_hi_W[msg.turbine] = \
-                self.envelope.bounds_W(msg.U_disk_mps, msg.power_W, msg.ct_applied)
+            self.power_lo_W[msg.turbine], self.power_hi_W[msg.turbine] = self.recent.push(
+                msg.turbine, *self.envelope.bounds_W(msg.U_disk_mps, msg.power_W,
+                                                     msg.ct_applied))
             if (st := self._state(msg.step)) is not None:
                 st.measured_power_W[msg.turbine] = msg.power_W
         elif isinstance(msg, AdmmIterate):

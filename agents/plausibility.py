@@ -5,8 +5,10 @@ ct_max, so a claimed power outside ``[(1 − rel) κ_P (U_lo − δ)³ ct_min �
 δ)³ ct_max + abs]`` is not an honest iterate: it is dropped and counted. U_lo and U_hi come from
 what the *plant* published for that turbine (an agent cannot change them): its measured disk speed
 and the speed its measured power implies at the applied C'_T, ``(P_meas / (κ_P ĉ))^(1/3)`` (the
-reading the agent's estimator uses); they are the smaller and the larger of the two. Rated power is
-no bound here: an ADMM iterate's power may exceed it while the price has not yet enforced the cap.
+reading the agent's estimator uses); they are the smaller and the larger of the two, over the
+turbine's last few measurements (:class:`RecentBounds`: an honest estimate lags a fast change).
+Rated power is no bound here: an ADMM iterate's power may exceed it while the price has not yet
+enforced the cap.
 δ (:data:`SPEED_TOLERANCE_MPS`) is the estimator's honest error in speed: on wfsim-9turb (Û/U)³
 ranged 0.92..1.02, but deep in the 256-turbine farm, where rotors see 1.3–4 m/s, the filter
 overshot the larger of the two measured speeds by up to 0.27 m/s, which is +42 % in U³ (a purely
@@ -26,7 +28,7 @@ aggregator's audit (:mod:`agents.audit`) names and excludes its author.
 
 from __future__ import annotations
 
-from collections import Counter
+from collections import Counter, deque
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -67,6 +69,28 @@ class PowerEnvelope:
         lo, hi = self.bounds_W(U_disk_mps, power_meas_W, ct_applied)
         return bool(rows_within(np.asarray(power_W, dtype=float)[None, :], np.array([lo]),
                                 np.array([hi]))[0])
+
+
+class RecentBounds:
+    """Each turbine's plausible power range over its last ``window + 1`` measurements: the
+    lowest low and the highest high of :meth:`PowerEnvelope.bounds_W` over them. An honest
+    estimate is a recent speed, not necessarily the latest one: a filter lags a fast change
+    (and holds its estimate through up to ``window`` rejected readings, the setpoint guard's
+    window, :func:`agents.setpoint_guard.hold_window_steps`). Against the latest measurement
+    alone, 4 honest agents of the 900-s paper-9ms run were dropped as liars: at 4 m/s deep in
+    the farm U fell 4.58 → 3.98 m/s in two steps while the filter still said 5.06."""
+
+    def __init__(self, n_turbines: int, window: int) -> None:
+        if window < 0:
+            raise ValueError(f"window = {window} is out of range (allowed: ≥ 0 steps)")
+        self._lo: list[deque[float]] = [deque(maxlen=window + 1) for _ in range(n_turbines)]
+        self._hi: list[deque[float]] = [deque(maxlen=window + 1) for _ in range(n_turbines)]
+
+    def push(self, turbine: int, lo_W: float, hi_W: float) -> tuple[float, float]:
+        """Take turbine ``turbine``'s newest (low, high); return its range over the window."""
+        self._lo[turbine].append(lo_W)
+        self._hi[turbine].append(hi_W)
+        return min(self._lo[turbine]), max(self._hi[turbine])
 
 
 def rows_within(power_W: np.ndarray, lo_W: np.ndarray, hi_W: np.ndarray) -> np.ndarray:

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from agents.plausibility import LIE_LIMIT, LiarBook, PowerEnvelope
+from agents.plausibility import LIE_LIMIT, LiarBook, PowerEnvelope, RecentBounds
 
 KAPPA = 1.2e4  # W per (m/s)³
 
@@ -32,6 +32,27 @@ def test_an_honest_estimate_deep_in_a_wake_is_plausible(U_meas: float, U_est: fl
     P_meas = KAPPA * U_meas**3 * ct
     for plan_ct in (0.1, 2.0):
         assert env.plausible(np.full(10, KAPPA * U_est**3 * plan_ct), U_meas, P_meas, ct)
+
+
+def test_an_honest_estimate_that_lags_a_fast_drop_is_plausible_over_the_window() -> None:
+    """The 900-s paper-9ms run: deep in the farm U fell 4.58 → 4.19 → 3.98 m/s while the
+    filter still said 5.06 m/s. Against the latest reading alone the honest agent planning at
+    ct_max is a liar; against its turbine's last window + 1 readings it is not. Once the
+    window has moved on, the old fast speed no longer covers a claim of it."""
+    env = PowerEnvelope(kappa_P=KAPPA, ct_min=0.1, ct_max=2.0)
+    recent = RecentBounds(n_turbines=3, window=3)
+    ct = 1.5
+    claim = np.full(10, KAPPA * 5.06**3 * 2.0)  # planning at ct_max at the lagging estimate
+    for U in (4.58, 4.19, 3.98):
+        lo, hi = recent.push(1, *env.bounds_W(U, KAPPA * U**3 * ct, ct))
+    assert not env.plausible(claim, 3.98, KAPPA * 3.98**3 * ct, ct)  # the latest alone
+    assert bool(((claim >= lo) & (claim <= hi)).all())
+    for U in (3.98, 3.98, 3.98):  # the window passes: 3.98 m/s cannot stand for 5.06 m/s
+        lo, hi = recent.push(1, *env.bounds_W(U, KAPPA * U**3 * ct, ct))
+    assert not bool(((claim >= lo) & (claim <= hi)).all())
+    assert recent.push(0, 1.0, 2.0) == (1.0, 2.0)  # turbines are apart
+    with pytest.raises(ValueError, match="window"):
+        RecentBounds(3, -1)
 
 
 def test_an_agent_is_excluded_at_its_lie_limit_once() -> None:
