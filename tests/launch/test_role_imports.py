@@ -53,8 +53,9 @@ ROLE_ARGS = ["--scenario", "paper-9ms", "--connect", "tcp/127.0.0.1:7447"]
       "wfdmpc.closedloop.warmup", "agents.agent_host")),
     (["agent", "--turbines", "0-31", "--host", "0", *ROLE_ARGS],
      (*HEAVY, "netCDF4", "agents.aggregator", "agents.plant_process")),
+    # (the aggregator reads the filter's settings, for the plausibility window; not the filter)
     (["aggregator", *ROLE_ARGS],
-     (*HEAVY, "filterpy", "wfdmpc.estimator", "scipy.interpolate", "agents.agent_host")),
+     (*HEAVY, "filterpy", "wfdmpc.estimator.turbine", "scipy.interpolate", "agents.agent_host")),
     (["plant", "serve", *ROLE_ARGS, "--run-dir", "/tmp/unused"],
      ("cvxpy", "filterpy", "scipy.stats", "wfdmpc.estimator.turbine", "wfdmpc.control.mpc",
       "wfdmpc.closedloop.warmup_run", "wfdmpc.launch.deployment", "agents.agent_host",
