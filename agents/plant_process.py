@@ -87,6 +87,7 @@ class PlantServer:
         # measurements as one message each; the other turbines', one by one
         hosts = host_turbines(sc)
         self.host_rows = [(h, np.array(sorted(t), dtype=int)) for h, t in sorted(hosts.items())]
+        self.host_ids = [rows.astype(float) for _, rows in self.host_rows]  # as on the wire
         hosted = set().union(*hosts.values()) if hosts else set()
         self.lone_turbines = [i for i in range(self.n) if i not in hosted]
         # a host's setpoints come in one message on its own key: the turbines it may speak for
@@ -241,9 +242,9 @@ class PlantServer:
         with bus.burst():  # the step's announcement and its measurements: one burst
             bus.publish(keys.plant_step(), Control(step=t, time_s=t0_s, command=Command.STEP))
             # an agent host's turbines in one message (one encode here, one decode there)
-            for host, rows in self.host_rows:
+            for (host, rows), ids in zip(self.host_rows, self.host_ids, strict=True):
                 bus.publish(keys.host_measurements(host), HostMeasurements(
-                    t, t0_s, host, rows.astype(float), *(c[rows] for c in cols)))
+                    t, t0_s, host, ids, *(c[rows] for c in cols)))
             for i in self.lone_turbines:  # a turbine whose agent is a process of its own
                 bus.publish(keys.measurement(i), Measurement(
                     t, t0_s, i, *(float(c[i]) for c in cols)))

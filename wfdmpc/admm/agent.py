@@ -9,6 +9,8 @@ the batch of the host's agents (:meth:`AdmmAgent.batched`), where its numbers ar
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from wfdmpc.admm.batch import AgentBatch
@@ -76,7 +78,7 @@ class AdmmAgent:
                                  f"{a0.turbine}: QP parameters and ADMM settings must agree")
         for a, speed, c0, c1 in zip(agents, U_mps, ct_filtered, ct_prev, strict=True):
             for name, value in (("U_mps", speed), ("ct_filtered", c0), ("ct_prev", c1)):
-                if not np.isfinite(value):
+                if not math.isfinite(value):
                     raise ValueError(f"turbine {a.turbine}: {name} = {value!r} must be finite")
             if speed < 0:
                 raise ValueError(f"turbine {a.turbine}: U_mps = {speed!r} is out of range "

@@ -104,10 +104,6 @@ class LocalQP:
         return 2.0 * (w.w_dynamic * b2 * self._curv_dyn + w.r * self._curv_r) \
             + (2.0 * w.w_equalise * b2) * self._eye
 
-    def hessian_x(self, beta_MN: float) -> np.ndarray:
-        """Curvature (M, M) of the turbine's own cost as a function of x = ĉ(1..M)."""
-        return self.hessians_x(np.array([beta_MN]))[0]
-
     def setup(self, power_gain_MW: float, thrust_gain_MN: float, ct_filtered: float,
               ct_prev: float, admm_rho: float, admm_rho_m: float) -> None:
         """Build the step's Hessian and constraint bounds (solver units, see module doc)."""
@@ -235,17 +231,6 @@ def own_rhos(qp: LocalQP, thrust_gains_MN: np.ndarray) -> np.ndarray:
     eigenvalues of its own Hessian in ĉ units (≥ 1e-9), for thrust gains β (MN) (K,)."""
     ev = np.linalg.eigvalsh(qp.hessians_x(np.asarray(thrust_gains_MN, dtype=float)))
     return np.maximum(np.sqrt(np.maximum(ev[:, 0], 1e-12) * ev[:, -1]), 1e-9)
-
-
-def curvature_rho(qp: LocalQP, thrust_gains_MN: np.ndarray) -> float:
-    """ρ from the local curvature: the geometric mean of the extreme eigenvalues of the
-    turbines' own Hessian in ĉ units, averaged over the turbines (≥ 1e-9)."""
-    betas = np.asarray(thrust_gains_MN, dtype=float)
-    if betas.size == 1:  # an agent's own ρ (once per step): no de-duplication needed
-        return float(own_rhos(qp, betas)[0])
-    ev = np.linalg.eigvalsh(qp.hessians_x(np.unique(np.round(betas, 6))))
-    lo, hi = np.maximum(ev[:, 0], 1e-12), ev[:, -1]
-    return max(float(np.sqrt(np.mean(lo) * np.mean(hi))), 1e-9)
 
 
 def mean_force_penalty(params: QPParameters, settings: AdmmSettings) -> float:

@@ -356,36 +356,38 @@ class Endpoint:
             if kind is None:
                 if len(payload) > MAX_TEXT_BYTES:
                     raise BadMessage("size", f"text of {len(payload)} bytes")
-                event: Event = TextReceived(key, payload.decode("utf-8"), now)
+                events: list[Event] = [TextReceived(key, payload.decode("utf-8"), now)]
             else:
                 msg = decode(payload, self.limits, kind)
                 self._check_key_turbine(key, msg)
-                if isinstance(msg, RowBlock):
-                    # one message for a host's turbines, handed on as the per-turbine ones
-                    # (all queued at once: the receiver wakes to the whole step)
-                    try:
-                        rows = msg.rows()
-                    except ValueError as err:
-                        raise BadMessage("rows", str(err)) from None
-                    n = self.limits.n_turbines
-                    if any(not 0 <= row.turbine < n for row in rows):
-                        raise BadMessage("turbine", f"{type(msg).__name__} of host "
-                                         f"{msg.turbine}: a row's turbine outside 0..{n - 1}")
-                    with self._lock:
-                        self._counters.received[key] += 1
-                    for row in rows:
-                        self._push(Received(key, row, now))
-                    return
-                event = Received(key, msg, now)
+                # a host's block is handed on as the per-turbine messages it holds (all queued
+                # at once: the receiver wakes to the whole step)
+                events = [Received(key, m, now) for m in self._rows(msg)]
             with self._lock:
                 self._counters.received[key] += 1
-            self._push(event)
+            for event in events:
+                self._push(event)
         except BadMessage as err:
             self._count_bad(key, err.code, err.reason)
         except UnicodeDecodeError as err:
             self._count_bad(key, "text", f"not UTF-8: {err}")
         except Exception as err:  # a bug here must not kill Zenoh's thread; count it instead
             self._count_bad(key, "internal", repr(err))
+
+    def _rows(self, msg: Message) -> list[Message]:
+        """``msg``, or the rows of a :class:`RowBlock` (BadMessage if they do not fit
+        together or name a turbine outside the farm)."""
+        if not isinstance(msg, RowBlock):
+            return [msg]
+        try:
+            rows = msg.rows()
+        except ValueError as err:
+            raise BadMessage("rows", str(err)) from None
+        n = self.limits.n_turbines
+        if any(not 0 <= row.turbine < n for row in rows):
+            raise BadMessage("turbine", f"{type(msg).__name__} of host {msg.turbine}: a row's "
+                             f"turbine outside 0..{n - 1}")
+        return rows
 
     def _check_key_turbine(self, key: str, msg: Message) -> None:
         """A per-turbine key carries only that turbine's messages (no cross-turbine spoofing)."""

@@ -17,7 +17,7 @@ not operating limits: their job is to reject corrupt or nonsensical data, not to
 from __future__ import annotations
 
 import enum
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Any, ClassVar, Literal
 
 import numpy as np
@@ -166,25 +166,33 @@ class HostIterates:
     extras: np.ndarray  # (Σ extras_len,)
 
 
+_COLUMNS: dict[type, tuple[str, ...]] = {}  # RowBlock kind -> its column names (derived once)
+
+
 @dataclass(frozen=True, eq=False)
 class RowBlock:
     """Per-turbine messages of one step for an agent host's K turbines, as one message (one put,
     one decode instead of K, and they arrive together). ``turbine`` carries the host's id; row
     j is turbine ``turbines[j]``'s message of kind ``ROW``, its fields the j-th entries of the
-    columns named ``FIELDS`` (:meth:`rows`). The receiving endpoint hands the rows on one by
-    one, so a role reads them as if each had come on its own key."""
+    columns after the header fields (:meth:`columns`: the row kind's scalars, in order). The
+    receiving endpoint hands the rows on one by one, so a role reads them as if each had come
+    on its own key."""
 
     ROW: ClassVar[type]
-    FIELDS: ClassVar[tuple[str, ...]]
     step: int
     time_s: float
     turbine: int  # the host id
     turbines: np.ndarray  # (K,) 0-based turbine ids, as floats on the wire
 
+    @classmethod
+    def columns(cls) -> tuple[str, ...]:
+        """The names of the per-row columns: the fields a kind adds to the header's."""
+        return _COLUMNS.setdefault(cls, tuple(f.name for f in fields(cls)[len(fields(RowBlock)):]))
+
     def rows(self) -> list[Any]:
         """The K per-turbine messages; ValueError if the columns do not fit together."""
         turbines = self.turbines.tolist()
-        cols = [getattr(self, name).tolist() for name in self.FIELDS]
+        cols = [getattr(self, name).tolist() for name in self.columns()]
         if any(len(c) != len(turbines) for c in cols):
             raise ValueError(f"{type(self).__name__} of host {self.turbine}: columns of lengths "
                              f"{[len(turbines), *map(len, cols)]} (allowed: all equal)")
@@ -201,7 +209,7 @@ class RowBlock:
         if any(m.step != step or m.time_s != time_s for m in rows):
             raise ValueError(f"{cls.__name__}.of: rows of different steps")
         col = lambda name: np.array([getattr(m, name) for m in rows], dtype=float)  # noqa: E731
-        return cls(step, time_s, host, col("turbine"), *(col(name) for name in cls.FIELDS))
+        return cls(step, time_s, host, col("turbine"), *(col(name) for name in cls.columns()))
 
 
 @dataclass(frozen=True, eq=False)
@@ -210,8 +218,6 @@ class HostMeasurements(RowBlock):
 
     KIND: ClassVar[Kind] = Kind.HOST_MEASUREMENTS
     ROW: ClassVar[type] = Measurement
-    FIELDS: ClassVar[tuple[str, ...]] = ("power_W", "thrust_N", "ct_applied", "ct_command",
-                                         "U_disk_mps", "ct_held")
     power_W: np.ndarray  # (K,) each a Measurement field
     thrust_N: np.ndarray
     ct_applied: np.ndarray
@@ -226,7 +232,6 @@ class HostSetpoints(RowBlock):
 
     KIND: ClassVar[Kind] = Kind.HOST_SETPOINTS
     ROW: ClassVar[type] = Setpoint
-    FIELDS: ClassVar[tuple[str, ...]] = ("power_setpoint_W", "ct_command")
     power_setpoint_W: np.ndarray  # (K,) each a Setpoint field
     ct_command: np.ndarray
 
@@ -452,9 +457,10 @@ SPECS: dict[Kind, KindSpec] = {
 }
 KIND_OF_CLASS: dict[type, Kind] = {spec.cls: kind for kind, spec in SPECS.items()}
 for _spec in SPECS.values():  # a row block's columns are its row kind's scalars, in order
-    if issubclass(_spec.cls, RowBlock) and _spec.cls.FIELDS != tuple(
+    if issubclass(_spec.cls, RowBlock) and _spec.cls.columns() != tuple(
             s.name for s in SPECS[KIND_OF_CLASS[_spec.cls.ROW]].scalars):
-        raise RuntimeError(f"{_spec.cls.__name__}.FIELDS do not match {_spec.cls.ROW.__name__}")
+        raise RuntimeError(f"{_spec.cls.__name__}'s columns are not {_spec.cls.ROW.__name__}'s "
+                           "fields")
 
 
 def schema_table() -> str:

@@ -39,7 +39,7 @@ class AdmmConfig(Section):
                               "the loop never misses it)", unit="s", gt=0.0, le=3600.0)
     admm_rho0: float = field(
         0.0, doc="power-coupling penalty ρ in (ĉ units)⁻²; 0: from each turbine's local "
-        "curvature (wfdmpc.admm.local_qp.curvature_rho) times admm_rho_factor", ge=0.0, le=1e12)
+        "curvature (wfdmpc.admm.local_qp.own_rhos) times admm_rho_factor", ge=0.0, le=1e12)
     admm_rho_factor: float = field(0.3, doc="multiplier on the curvature-based ρ when admm_rho0 "
                                    "is 0 (0.3: fewest iterations on real runs, see module doc)",
                                    gt=0.0, le=1e6)
