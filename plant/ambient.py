@@ -51,11 +51,17 @@ def iec_coherence(dy_m: np.ndarray, f_Hz: float, u_mean_mps: float, decrement: f
                                        + (COHERENCE_LENGTH_FACTOR * dy_m / length_m) ** 2))
 
 
+def field_length(cfg: AmbientConfig, h_s: float) -> int:
+    """Samples n_t of the periodic field: round(period_s / h_s), at least 8, made even (the
+    Nyquist bin is dropped: there is no phase to draw for it)."""
+    n_t = max(round(cfg.period_s / h_s), 8)
+    return n_t + n_t % 2
+
+
 def synthesise(y_m: np.ndarray, u_mean_mps: float, sigma_mps: float, cfg: AmbientConfig,
                h_s: float, seed: int) -> np.ndarray:
-    """The periodic field ``g`` (m/s), shape (n_t, len(y_m)), n_t = round(period_s / h_s)."""
-    n_t = max(round(cfg.period_s / h_s), 8)
-    n_t += n_t % 2  # even: the Nyquist bin is dropped (no phase to draw for it)
+    """The periodic field ``g`` (m/s), shape (n_t, len(y_m)), n_t = :func:`field_length`."""
+    n_t = field_length(cfg, h_s)
     f = np.fft.rfftfreq(n_t, h_s)
     df = f[1]
     band = slice(1, n_t // 2)  # no mean, no Nyquist
@@ -82,11 +88,20 @@ class AmbientTurbulence:
     """
 
     def __init__(self, y_m: np.ndarray, u_mean_mps: float, intensity: float, cfg: AmbientConfig,
-                 seed: int, h_s: float, rows: np.ndarray, x_cells_m: np.ndarray) -> None:
+                 seed: int, h_s: float, rows: np.ndarray, x_cells_m: np.ndarray,
+                 field_mps: np.ndarray | None = None) -> None:
+        """``field_mps``: this seed's field as :func:`synthesise` made it before (the spin-up
+        cache keeps it: at 1024 turbines the synthesis takes minutes); None synthesises it."""
         self.sigma_mps = intensity * u_mean_mps
         self.h_s = h_s
-        self.field_mps = synthesise(np.asarray(y_m, dtype=float), u_mean_mps, self.sigma_mps, cfg,
-                                   h_s, seed)
+        y_m = np.asarray(y_m, dtype=float)
+        if field_mps is None:
+            field_mps = synthesise(y_m, u_mean_mps, self.sigma_mps, cfg, h_s, seed)
+        elif np.shape(field_mps) != (field_length(cfg, h_s), y_m.size) \
+                or not np.all(np.isfinite(field_mps)):
+            raise ValueError(f"ambient field of shape {np.shape(field_mps)} does not fit "
+                             f"({field_length(cfg, h_s)}, {y_m.size}) or is not finite")
+        self.field_mps = np.asarray(field_mps, dtype=float)
         self.period_s = self.field_mps.shape[0] * h_s
         self.rows = np.asarray(rows, dtype=np.int64)
         self.delay_s = np.asarray(x_cells_m, dtype=float) / u_mean_mps

@@ -12,6 +12,7 @@ import contextlib
 import hashlib
 import os
 import tempfile
+import zipfile
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -22,8 +23,14 @@ if TYPE_CHECKING:
 
 CACHE_ENV = "WFDMPC_CACHE"
 
-# Bump when the discrete model or the solver changes results: it invalidates spin-up caches.
+# Bump when the discrete model or the solver changes results (the ambient field's synthesis
+# included: the spin-up file keeps the field): it invalidates spin-up caches.
 SOLVER_VERSION = "wfsim-projection-1"
+# What a spin-up file holds besides the farm's snapshot (2: the ambient field and the available
+# power, so that no role synthesises the field again or builds a farm to read the power).
+SPINUP_FILE_VERSION = "spinup-2"
+AMBIENT_FIELD = "ambient_field_mps"  # (n_t, Ny) m/s, when the ambient model is on
+AVAILABLE_POWER = "available_power_W"  # the spun-up farm's available power (W, scalar)
 
 
 def default_cache_dir() -> Path:
@@ -33,7 +40,7 @@ def default_cache_dir() -> Path:
 
 
 def cache_key(config: PlantConfig) -> str:
-    text = config.model_dump_json() + "\n" + SOLVER_VERSION
+    text = "\n".join((config.model_dump_json(), SOLVER_VERSION, SPINUP_FILE_VERSION))
     if config.site.inflow_source != "constant":  # the file's content, not only its name
         with contextlib.suppress(OSError):
             text += "\n" + hashlib.sha256(Path(config.site.inflow_source).read_bytes()).hexdigest()
@@ -42,6 +49,20 @@ def cache_key(config: PlantConfig) -> str:
 
 def cache_path(config: PlantConfig, cache_dir: Path | None = None) -> Path:
     return (cache_dir or default_cache_dir()) / f"plant-spinup-{cache_key(config)[:32]}.npz"
+
+
+def spinup_available_power_W(config: PlantConfig, cache_dir: Path | None = None
+                             ) -> float | None:
+    """The available power (W) the spin-up file of ``config`` holds; None if the file is
+    missing, unreadable or of another case (reads two entries, builds no farm)."""
+    path = cache_path(config, cache_dir)
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            if bytes(data["cache_key"]).decode() != cache_key(config):
+                return None
+            return float(data[AVAILABLE_POWER])
+    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile, UnicodeDecodeError):
+        return None
 
 
 def save_npz_atomic(path: Path, arrays: dict[str, Any]) -> None:

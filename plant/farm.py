@@ -56,10 +56,12 @@ class WindFarm:
     """A farm of actuator-disk turbines in a WFSim-class dynamic wake model, from a uniform start.
 
     ``lag``: apply the first-order C'_T lag (closed loop); ``False`` applies commands directly
-    (open-loop comparison with WFSim).
+    (open-loop comparison with WFSim). ``ambient_field_mps``: the ambient field of this config
+    made before (:class:`~plant.ambient.AmbientTurbulence`; the spin-up cache keeps it).
     """
 
-    def __init__(self, config: PlantConfig, *, lag: bool = True) -> None:
+    def __init__(self, config: PlantConfig, *, lag: bool = True,
+                 ambient_field_mps: np.ndarray | None = None) -> None:
         self.config = config
         self.grid = Grid.from_mesh(config.mesh)
         site, turb, tc = config.site, config.turbines, config.time
@@ -82,7 +84,8 @@ class WindFarm:
         if site.turbulence_intensity > 0 and site.turbulence_model == "ambient":
             self.ambient = AmbientTurbulence(
                 self.grid.y_m, site.u_inf, site.turbulence_intensity, config.ambient,
-                site.turbulence_seed, tc.h, self.rotors.row, self.grid.x_m[self.rotors.col])
+                site.turbulence_seed, tc.h, self.rotors.row, self.grid.x_m[self.rotors.col],
+                ambient_field_mps)
         elif site.turbulence_intensity > 0:
             self.inflow = InflowTurbulence(self.grid.y_m, site.u_inf, site.turbulence_intensity,
                                            site.turbulence_time_s, site.turbulence_length_m,

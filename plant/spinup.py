@@ -1,10 +1,13 @@
 """Spin-up to a developed wake state, cached on disk and reused across runs of the same case.
 
-The cache key is the SHA-256 of the plant configuration (canonical JSON) and
-:data:`plant.cache_files.SOLVER_VERSION`, so any change of the case or of the solver's results
-gives a new entry. Files are written atomically (temporary file + rename in the same directory,
-:func:`plant.cache_files.save_npz_atomic`); a file that cannot be read or does not fit the case
-is ignored and rebuilt.
+The cache key is the SHA-256 of the plant configuration (canonical JSON),
+:data:`plant.cache_files.SOLVER_VERSION` and the file's layout version, so any change of the case
+or of the solver's results gives a new entry. Besides the farm's snapshot a file holds the
+spun-up farm's available power and, with the ambient turbulence model, the ambient field the farm
+ran with: restoring it synthesises nothing (minutes of Cholesky factors at 1024 turbines, and
+the plant and the reference did it at once on every start-up). Files are written atomically
+(temporary file + rename in the same directory, :func:`plant.cache_files.save_npz_atomic`); a
+file that cannot be read or does not fit the case is ignored and rebuilt.
 """
 
 from __future__ import annotations
@@ -17,29 +20,45 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from plant.cache_files import cache_key, cache_path, save_npz_atomic
+from plant.cache_files import (
+    AMBIENT_FIELD,
+    AVAILABLE_POWER,
+    cache_key,
+    cache_path,
+    save_npz_atomic,
+)
 from plant.farm import WindFarm
 
 if TYPE_CHECKING:
     from wfdmpc.config import PlantConfig
 
-def _load(path: Path, farm: WindFarm, key: str) -> bool:
-    """Restore ``farm`` from ``path``; False if the file is missing, unreadable or foreign."""
+
+def _read(path: Path, config: PlantConfig, key: str) -> dict[str, np.ndarray] | None:
+    """The spin-up file's arrays; None if it is missing, unreadable, foreign or of another
+    spin-up time."""
     try:
         with np.load(path, allow_pickle=False) as data:
             snap = {name: data[name] for name in data.files}
         if bytes(snap.pop("cache_key")).decode() != key:
-            return False
-        if abs(float(snap["time_s"]) - farm.config.time.spinup_s) > 1e-9:
-            return False
-        farm.restore(snap)
-        return True
+            return None
+        if abs(float(snap["time_s"]) - config.time.spinup_s) > 1e-9:
+            return None
+        return snap
     except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile, UnicodeDecodeError):
-        return False
+        return None
 
 
 def _save_atomic(path: Path, snap: dict[str, np.ndarray], key: str) -> None:
     save_npz_atomic(path, {"cache_key": np.frombuffer(key.encode(), dtype=np.uint8), **snap})
+
+
+def _spinup_file(farm: WindFarm) -> dict[str, np.ndarray]:
+    """What a spin-up file holds: the farm's snapshot, its available power and (ambient model)
+    the ambient field it ran with."""
+    arrays = {**farm.snapshot(), AVAILABLE_POWER: np.array(np.sum(farm.available_power_W()))}
+    if farm.ambient is not None:
+        arrays[AMBIENT_FIELD] = farm.ambient.field_mps
+    return arrays
 
 
 def spin_up(farm: WindFarm, on_progress: Callable[[int, int], None] | None = None) -> None:
@@ -60,18 +79,7 @@ def spun_up_farm(config: PlantConfig, cache_dir: Path | None = None,
     The returned farm's clock reads ``spinup_s``; a cache that cannot be written (read-only
     directory) only costs the spin-up next time.
     """
-    farm = WindFarm(config, lag=True)
-    if config.time.spinup_s == 0:
-        return farm
-    key = cache_key(config)
-    path = cache_path(config, cache_dir)
-    if path.exists() and _load(path, farm, key):
-        return farm
-    farm = WindFarm(config, lag=True)  # a failed restore may have left partial state
-    spin_up(farm, on_progress)
-    with contextlib.suppress(OSError):
-        _save_atomic(path, farm.snapshot(), key)
-    return farm
+    return spun_up_with_available_power(config, cache_dir, on_progress)[0]
 
 
 def spun_up_with_available_power(
@@ -81,6 +89,25 @@ def spun_up_with_available_power(
 
     The one place the available power of a run is obtained: it scales the built-in dispatch
     command, so the closed loop, the plant process and the reference role must agree on it.
+    It is computed once, on the farm that spun up, and kept in the spin-up file
+    (:func:`plant.cache_files.spinup_available_power_W` reads it without building a farm).
     """
-    farm = spun_up_farm(config, cache_dir, on_progress)
-    return farm, float(np.sum(farm.available_power_W()))
+    if config.time.spinup_s == 0:
+        farm = WindFarm(config, lag=True)
+        return farm, float(np.sum(farm.available_power_W()))
+    key = cache_key(config)
+    path = cache_path(config, cache_dir)
+    snap = _read(path, config, key) if path.exists() else None
+    if snap is not None:
+        try:
+            farm = WindFarm(config, lag=True, ambient_field_mps=snap.get(AMBIENT_FIELD))
+            farm.restore(snap)
+            return farm, float(snap[AVAILABLE_POWER])
+        except (ValueError, KeyError):
+            pass  # a file that does not fit the case: spin up again
+    farm = WindFarm(config, lag=True)
+    spin_up(farm, on_progress)
+    arrays = _spinup_file(farm)
+    with contextlib.suppress(OSError):
+        _save_atomic(path, arrays, key)
+    return farm, float(arrays[AVAILABLE_POWER])

@@ -70,12 +70,16 @@ def test_a_role_process_imports_only_its_own_code(argv: list[str], forbidden: tu
     assert not [m for m in forbidden if m in loaded]
 
 
-def test_the_roles_set_up_from_the_caches_without_what_they_do_not_run(tmp_path: Path) -> None:
+@pytest.mark.parametrize("warmup_s", [10.0, 0.0])
+def test_the_roles_set_up_from_the_caches_without_what_they_do_not_run(
+        tmp_path: Path, warmup_s: float) -> None:
     """The reference role's own set-up: the available power from the launcher's warm-up cache
-    and the grid signals (the df/dt filter used to import scipy.signal, 0.5–1 s of CPU)."""
+    (without a warm-up, as in the benches: from the spin-up file, with no farm built: it used
+    to synthesise the ambient field beside the plant at every start-up) and the grid signals
+    (the df/dt filter used to import scipy.signal, 0.5–1 s of CPU)."""
     scenario = ("from wfdmpc.config import load_scenario, with_overrides\n"
                 "sc = with_overrides(load_scenario('wfsim-9turb'), ['plant.time.spinup_s=60.0',"
-                " 'run.warmup_s=10.0', 'run.duration_s=5.0'])\n")
+                f" 'run.warmup_s={warmup_s}', 'run.duration_s=5.0'])\n")
     env = {"WFDMPC_CACHE": str(tmp_path / "cache")}
     _modules_after(scenario + "from wfdmpc.closedloop.warmup import starting_state\n"
                    "starting_state(sc)\n", env)  # the launcher's part: fill the caches
@@ -93,7 +97,8 @@ assert ref.horizon(0.0, 10, sc.plant.time.h).shape == (10,)
     loaded = _modules_after(scenario + """
 from agents.plant_process import starting_state
 start = starting_state(sc)
-assert start.farm.time_s == 70.0 and start.observer_state
+assert start.farm.time_s == 60.0 + sc.run.warmup_s
+assert (start.observer_state is not None) == (sc.run.warmup_s > 0)
 """, env)
     assert "plant.farm" in loaded
     assert not [m for m in ("cvxpy", "filterpy", "scipy.stats", "wfdmpc.closedloop.warmup_run",

@@ -77,3 +77,43 @@ def test_default_cache_dir_follows_the_environment(make_plant, tmp_path, monkeyp
 def test_no_spin_up_gives_a_fresh_farm(make_plant, tmp_path):
     farm = spun_up_farm(make_plant(time={"spinup_s": 0.0}), tmp_path)
     assert farm.time_s == 0.0 and not list(tmp_path.iterdir())
+
+
+def test_the_ambient_field_and_the_available_power_come_from_the_file(make_plant, tmp_path,
+                                                                      monkeypatch):
+    """A farm restored from its spin-up file synthesises no ambient field (the plant and the
+    reference used to, both at every start-up) and continues as the farm that spun up; the
+    file's available power is the restored farm's, to the bit."""
+    config = _case(make_plant, turbulence_model="ambient")
+    built, built_W = spinup.spun_up_with_available_power(config, tmp_path)
+    assert built.ambient is not None
+
+    def no_synthesis(*args, **kwargs):
+        raise AssertionError("the ambient field was synthesised again")
+
+    monkeypatch.setattr("plant.ambient.synthesise", no_synthesis)
+    restored, restored_W = spinup.spun_up_with_available_power(config, tmp_path)
+    np.testing.assert_array_equal(restored.ambient.field_mps, built.ambient.field_mps)
+    assert restored_W == built_W == float(np.sum(restored.available_power_W()))
+    assert cache_files.spinup_available_power_W(config, tmp_path) == built_W
+    a, b = built.step_ct(1.3), restored.step_ct(1.3)
+    np.testing.assert_array_equal(a.power_W, b.power_W)
+    np.testing.assert_array_equal(a.U_disk_mps, b.U_disk_mps)
+
+
+def test_the_available_power_of_a_missing_or_foreign_file_is_not_made_up(make_plant, tmp_path):
+    config = _case(make_plant)
+    assert cache_files.spinup_available_power_W(config, tmp_path) is None  # no file yet
+    spun_up_farm(config, tmp_path)
+    other = _case(make_plant, turbulence_seed=3)
+    cache_path(config, tmp_path).replace(cache_path(other, tmp_path))  # another case's file
+    assert cache_files.spinup_available_power_W(other, tmp_path) is None
+
+
+def test_an_ambient_field_that_does_not_fit_is_refused(make_plant):
+    config = _case(make_plant, turbulence_model="ambient")
+    field = WindFarm(config).ambient.field_mps
+    with pytest.raises(ValueError, match="does not fit"):
+        WindFarm(config, ambient_field_mps=field[:, :-1])
+    with pytest.raises(ValueError, match="not finite"):
+        WindFarm(config, ambient_field_mps=np.where(field > 0, np.nan, field))

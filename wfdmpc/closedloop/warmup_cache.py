@@ -21,7 +21,13 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from plant.cache_files import SOLVER_VERSION, cache_key, cache_path, default_cache_dir
+from plant.cache_files import (
+    SOLVER_VERSION,
+    cache_key,
+    cache_path,
+    default_cache_dir,
+    spinup_available_power_W,
+)
 from wfdmpc.config import DistributedConfig, Scenario, scenario_from_dict
 
 if TYPE_CHECKING:
@@ -130,9 +136,11 @@ def _cached_arrays(scenario: Scenario, cache_dir: Path | None) -> dict[str, np.n
 def start_available_power_W(scenario: Scenario, cache_dir: Path | None = None) -> float:
     """The available power the scenario's reference is built from (W), as
     :func:`~wfdmpc.closedloop.warmup.starting_state` gives it, but read from the warm-up cache
-    without restoring a farm (the reference role)."""
+    without restoring a farm (the reference role). Without a warm-up it is the spun-up farm's,
+    read from the spin-up file (built first if missing)."""
     if scenario.run.warmup_s == 0:
-        return _build(scenario, cache_dir)
+        power_W = spinup_available_power_W(scenario.plant, cache_dir)
+        return _build(scenario, cache_dir) if power_W is None else power_W
     return float(_cached_arrays(scenario, cache_dir)["available_power_W"])
 
 

@@ -21,6 +21,15 @@ from pathlib import Path
 from wfdmpc.bus.zconfig import LEAN_ZENOH_RUNTIME
 from wfdmpc.io.lifeline import child_env
 
+# One BLAS thread per role. Every role is one busy thread of its own on a machine with few cores;
+# OpenBLAS's own threads only spin for the cores the other roles need. With them, the plant's
+# and the reference's start-up (both synthesise the ambient field: a Cholesky factor per
+# frequency) took 15–19 s instead of 1 s in about half of the 64-agent benches, and a 64-agent
+# start-up 5–19 s; with one thread 3.9–4.2 s (measured side by side, docs/architecture.md). The
+# user's own settings win.
+SINGLE_THREADED_BLAS = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1",
+                        "MKL_NUM_THREADS": "1"}
+
 
 @dataclass
 class RoleProcess:
@@ -57,9 +66,11 @@ class ProcessGroup:
         log_path = self.log_dir / f"{name}.log"
         log = open(log_path, "ab")
 
-        # the user's own ZENOH_RUNTIME wins; otherwise the lean one (see LEAN_ZENOH_RUNTIME)
+        # the user's own ZENOH_RUNTIME and BLAS threads win; otherwise the lean runtime (see
+        # LEAN_ZENOH_RUNTIME) and one BLAS thread (SINGLE_THREADED_BLAS)
         # WFDMPC_DEBUG: a role's log keeps the traceback of any error (its stderr is the log)
-        full_env = {"ZENOH_RUNTIME": LEAN_ZENOH_RUNTIME, "WFDMPC_DEBUG": "1", **os.environ,
+        full_env = {"ZENOH_RUNTIME": LEAN_ZENOH_RUNTIME, **SINGLE_THREADED_BLAS,
+                    "WFDMPC_DEBUG": "1", **os.environ,
                     "PYTHONUNBUFFERED": "1", **child_env(), **(env or {})}
         popen = subprocess.Popen(
             [sys.executable, "-m", "wfdmpc", *args], stdout=log, stderr=subprocess.STDOUT,
