@@ -47,8 +47,10 @@ from wfdmpc.bus.schema import (
     Command,
     Control,
     HostSetpoints,
+    HostStepData,
     Measurement,
     Setpoint,
+    StepData,
 )
 from wfdmpc.config.base import UsageError
 from wfdmpc.launch.role import (
@@ -215,8 +217,9 @@ class AgentHost:
 
     def flush(self) -> None:
         """Publish the outbox: a host's ADMM iterates of one (step, iteration) go out as one
-        HostIterates on the host's key, its setpoints of a step as one HostSetpoints;
-        everything else (and a lone agent's) on its own key."""
+        HostIterates on the host's key, its setpoints and its step data of a step as one
+        HostSetpoints and one HostStepData; everything else (and a lone agent's) on its own
+        key."""
         self.open_pending()
         out, self.outbox = self.outbox, []
         blocks, self.blocks = self.blocks, []
@@ -232,22 +235,28 @@ class AgentHost:
         # one batch per (step, iteration, evaluated): a step re-opened mid-iteration gives
         # start-of-step iterates (header iteration 0) beside the answers to iteration 0
         batch: dict[tuple[int, int, float], list[AdmmIterate]] = {}
-        setpoints: dict[tuple[int, float], list[Setpoint]] = {}  # a host's, one per step
+        # a host's setpoints and step data: one message of each per step (a RowBlock)
+        row_blocks: dict[tuple[type, int, float], list[Any]] = {}
         for key, message in out:
             if self.host is not None and isinstance(message, AdmmIterate):
                 group = (message.step, message.iteration, float(message.extras[0]))
                 batch.setdefault(group, []).append(message)
-            elif self.host is not None and isinstance(message, Setpoint):
-                setpoints.setdefault((message.step, message.time_s), []).append(message)
+            elif self.host is not None and isinstance(message, Setpoint | StepData):
+                row_blocks.setdefault((type(message), message.step, message.time_s),
+                                      []).append(message)
             else:
                 self.bus.publish(key, message)  # type: ignore[arg-type]
+        for (kind, _, _), items in row_blocks.items():  # a step's data before its first iterates
+            assert self.host is not None
+            if kind is Setpoint:
+                self.bus.publish(self.ctx.keys.host_setpoints(self.host),
+                                 HostSetpoints.of(self.host, items))
+            else:
+                self.bus.publish(self.ctx.keys.host_step_data(self.host),
+                                 HostStepData.of(self.host, items))
         for items in batch.values():
             self.bus.publish(self.ctx.keys.host_iterates(self.host),  # type: ignore[arg-type]
                              pack_iterates(self.host, items))  # type: ignore[arg-type]
-        for commands in setpoints.values():
-            assert self.host is not None
-            self.bus.publish(self.ctx.keys.host_setpoints(self.host),
-                             HostSetpoints.of(self.host, commands))
 
     def measurements_answered(self, now: float) -> None:
         """The answers to the measurements just handled are published (at ``now``)."""

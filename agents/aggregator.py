@@ -79,7 +79,7 @@ from wfdmpc.config import Scenario
 from wfdmpc.control.filter_settings import estimator_settings
 from wfdmpc.control.params import qp_parameters
 from wfdmpc.io.qp_steps import QPStepLog, qp_step_record
-from wfdmpc.launch.plan import host_turbines
+from wfdmpc.launch.plan import host_key_turbines, host_turbines, speaks_for
 from wfdmpc.launch.role import (
     RoleContext,
     StopFlag,
@@ -666,6 +666,7 @@ def run_aggregator(ctx: RoleContext) -> int:
                              None if qp_log is None else qp_log.append,
                              log=lambda text: print(f"aggregator: {text}", flush=True))
             hosts = HostBatches(ctx)
+            step_data_keys = host_key_turbines(ctx.scenario, keys.host_step_data)
 
             def flush(results: list[VerifyResult]) -> None:
                 for r in results:
@@ -706,6 +707,11 @@ def run_aggregator(ctx: RoleContext) -> int:
                         elif isinstance(m, Control):
                             if guard.admit(ev.key, m) and m.command is Command.STOP:
                                 stop.set()  # the run is over: agents leaving now are not faults
+                        elif isinstance(m, StepData) \
+                                and not speaks_for(step_data_keys, ev.key, m.turbine):
+                            # a host speaks for its own turbines only (the ACL guards the key,
+                            # not the rows of the one message)
+                            agg.messages_dropped["step data not the host's own"] += 1
                         else:
                             try:
                                 agg.on_message(m)

@@ -45,7 +45,7 @@ from wfdmpc.control.filter_settings import estimator_settings
 from wfdmpc.control.params import qp_parameters
 from wfdmpc.control.sensors import Sensors
 from wfdmpc.io.recorder import History, RunRecorder
-from wfdmpc.launch.plan import host_turbines
+from wfdmpc.launch.plan import host_key_turbines, host_turbines, speaks_for
 from wfdmpc.launch.role import (
     RoleContext,
     StopFlag,
@@ -91,7 +91,7 @@ class PlantServer:
         hosted = set().union(*hosts.values()) if hosts else set()
         self.lone_turbines = [i for i in range(self.n) if i not in hosted]
         # a host's setpoints come in one message on its own key: the turbines it may speak for
-        self.host_keys = {ctx.keys.host_setpoints(h): t for h, t in hosts.items()}
+        self.host_keys = host_key_turbines(sc, ctx.keys.host_setpoints)
         meas = self.farm.measure()
         self.meas = meas
         self.p_star = self.farm.kappa_P * meas.U_disk_mps**3 * meas.ct_command
@@ -317,15 +317,6 @@ class PlantServer:
             p_ref, p_cmd, f = ref.p_ref_W, ref.p_cmd_W, ref.f_meas_Hz
         recorder.record((t + 1) * self.h, {**row, "p_ref_W": p_ref, "p_cmd_W": p_cmd,
                                            "f_Hz": f})
-
-
-def speaks_for(host_keys: dict[str, frozenset[int]], key: str, turbine: int) -> bool:
-    """May a setpoint of ``turbine`` that came on ``key`` be applied? On an agent host's key
-    (``host_keys``: its turbines) only for the host's own turbines: the router's ACL guards
-    the key, not what the one message holds. On a turbine's own key, yes (the ACL and the
-    endpoint's key check have seen to it)."""
-    own = host_keys.get(key)
-    return own is None or turbine in own
 
 
 def run_plant_server(ctx: RoleContext, start_now: bool = False) -> int:

@@ -53,6 +53,10 @@ def sample_messages() -> dict[schema.Kind, schema.Message]:
         schema.Kind.HOST_SETPOINTS: schema.HostSetpoints(
             step=7, time_s=7.0, turbine=1, turbines=np.array([2.0, 3.0]),
             power_setpoint_W=np.array([2.5e6, 3.0e6]), ct_command=np.array([1.5, 1.55])),
+        schema.Kind.HOST_STEP_DATA: schema.HostStepData(
+            step=7, time_s=7.0, turbine=1, turbines=np.array([2.0, 3.0]),
+            U_mps=np.array([7.5, 8.25]), ct_filtered=np.array([1.5, 1.55]),
+            ct_prev=np.array([1.45, 1.6])),
         schema.Kind.ADMM_DONE: schema.AdmmDone(
             step=7, iteration=23, time_s=7.5, status=0, live=np.array([0.0, 1.0, 3.0])),
         schema.Kind.CONTROL: schema.Control(

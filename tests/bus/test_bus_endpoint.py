@@ -26,7 +26,7 @@ def _key_for(kind: Kind, msg: object) -> str:
     topic = kind.name.lower()
     turbine = getattr(msg, "turbine", -1)
     if topic in ("measurement", "setpoint", "step_data", "admm_iterate", "host_iterates",
-                 "host_measurements", "host_setpoints"):
+                 "host_measurements", "host_setpoints", "host_step_data"):
         return KEYS.topic_key(topic, turbine)
     return KEYS.topic_key(topic)
 
@@ -77,13 +77,14 @@ def test_every_kind_goes_through(pair: tuple[Endpoint, Endpoint], hub_sends: boo
     for kind, msg in samples.items():
         assert sender.wait_subscribers(_key_for(kind, msg), WAIT_S)
         sender.publish(_key_for(kind, msg), msg)
-    # a host's measurements or setpoints arrive as the per-turbine messages they hold, in order
+    # a host's measurements, setpoints or step data arrive as the per-turbine messages they
+    # hold, in order
     blocks = {_key_for(k, m): samples.pop(k) for k, m in list(samples.items())
               if isinstance(m, RowBlock)}
     got: dict[Kind, Received] = {}
     rows: dict[str, list[Received]] = {key: [] for key in blocks}
     deadline = time.monotonic() + WAIT_S
-    while (len(got) < len(samples) or sum(map(len, rows.values())) < 4) \
+    while (len(got) < len(samples) or sum(map(len, rows.values())) < 2 * len(blocks)) \
             and time.monotonic() < deadline:
         event = receiver.recv(0.05)
         if isinstance(event, Received) and event.key in blocks:
@@ -95,7 +96,7 @@ def test_every_kind_goes_through(pair: tuple[Endpoint, Endpoint], hub_sends: boo
     for kind, event in got.items():
         assert event.key == _key_for(kind, samples[kind])
         assert_same(samples[kind], event.message)
-    assert len(blocks) == 2
+    assert len(blocks) == 3
     for key, block in blocks.items():
         assert [e.message.turbine for e in rows[key]] == [2, 3]
         for event, want in zip(rows[key], block.rows(), strict=True):

@@ -44,7 +44,7 @@ Mutator = Callable[[np.random.Generator, bytes], bytes]
 def _key(kind: Kind, msg: object) -> str:
     topic = TOPIC_OF_KIND[kind]
     if topic in ("measurement", "setpoint", "step_data", "admm_iterate", "host_iterates",
-                 "host_measurements", "host_setpoints"):
+                 "host_measurements", "host_setpoints", "host_step_data"):
         return KEYS.topic_key(topic, int(msg.turbine))
     return KEYS.topic_key(topic)
 

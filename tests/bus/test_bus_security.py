@@ -239,6 +239,8 @@ def test_an_agent_hosts_certificate_may_speak_for_its_own_turbines_only() -> Non
     for key, allowed in ((f"{p}/plant/setpoint/1", True), (f"{p}/admm/iterate/0", True),
                          (f"{p}/admm/host/0", True), (f"{p}/plant/setpoint/host/0", True),
                          (f"{p}/plant/setpoint/host/1", False), (f"{p}/plant/setpoint/2", False),
+                         (f"{p}/agent/stepdata/host/0", True),
+                         (f"{p}/agent/stepdata/host/1", False),
                          (f"{p}/admm/iterate/3", False), (f"{p}/admm/host/1", False),
                          (f"{p}/admm/broadcast", False)):
         assert _acl_allows(acl, "host-0", "put", "ingress", key) is allowed, key

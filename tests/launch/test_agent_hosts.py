@@ -11,8 +11,10 @@ from __future__ import annotations
 import json
 import os
 
+import numpy as np
 import pytest
 
+from wfdmpc.bus.schema import HostStepData
 from wfdmpc.config import load_scenario, with_overrides
 from wfdmpc.launch.faults import parse_faults, parse_host_fault
 from wfdmpc.launch.plan import agent_groups, host_turbines
@@ -39,7 +41,14 @@ def test_agents_in_hosts_fault_alone_and_together(tmp_path, monkeypatch):
                          "distributed.agents_per_process=5"])
     faults = sorted([*parse_faults(["3@2"], ["8@3:3"], ["3@5"], 9, float(STEPS)),  # WT3, WT8
                      parse_host_fault("kill-host", "1@9", 2, float(STEPS))])
-    s = run_distributed(sc, tmp_path / "run", progress=False, faults=faults)
+
+    def inject(bus):  # host 0's key speaking for host 1's turbine 6 too (a compromised host)
+        bus.publish(bus.keys.host_step_data(0), HostStepData(
+            step=1, time_s=1.0, turbine=0, turbines=np.array([0.0, 6.0]),
+            U_mps=np.array([8.0, 30.0]), ct_filtered=np.array([1.5, 1.5]),
+            ct_prev=np.array([1.5, 1.5])))
+
+    s = run_distributed(sc, tmp_path / "run", progress=False, faults=faults, on_start=inject)
     assert s["status"] == "complete" and s["steps"] == STEPS
     assert s["agent_processes"] == 2 and s["agents_per_process"] == 5
     assert s["ct_bound_violations"] == 0 and s["ct_rate_violations"] == 0
@@ -47,6 +56,8 @@ def test_agents_in_hosts_fault_alone_and_together(tmp_path, monkeypatch):
     agg = json.loads((tmp_path / "run" / "roles" / "aggregator.json").read_text())
     dropped = {d["turbine"] for d in agg["dropped"]}
     assert {2, 7, 5, 6, 8} <= dropped  # the killed, the frozen, and all of host 1
+    # the row host 0 put for turbine 6 was dropped, its own row taken
+    assert agg["messages_dropped_by_reason"]["step data not the host's own"] == 1
     assert 2 in {r["turbine"] for r in agg["rejoined"]}  # restarted inside its host
     assert s["rejoin_latency_steps_max"] <= 2
     recs = [json.loads(x) for x in (tmp_path / "run" / "verification.jsonl").read_text()

@@ -117,6 +117,10 @@ class FarmKeys:
         """Key of agent host ``host``'s agents' setpoints, one message per step."""
         return self.topic_key("host_setpoints", host)
 
+    def host_step_data(self, host: int) -> str:
+        """Key of agent host ``host``'s agents' QP data, one message per step."""
+        return self.topic_key("host_step_data", host)
+
     def host_iterates(self, host: int) -> str:
         """Key of agent host ``host``'s batched iterates (the index is the host's id)."""
         return self.topic_key("host_iterates", host)

@@ -54,6 +54,7 @@ class Kind(enum.IntEnum):
     HOST_ITERATES = 11
     HOST_MEASUREMENTS = 12
     HOST_SETPOINTS = 13
+    HOST_STEP_DATA = 14
 
 
 class Command(enum.IntEnum):
@@ -237,6 +238,17 @@ class HostSetpoints(RowBlock):
 
 
 @dataclass(frozen=True, eq=False)
+class HostStepData(RowBlock):
+    """Agent host h → aggregator: its agents' :class:`StepData` of step ``step``."""
+
+    KIND: ClassVar[Kind] = Kind.HOST_STEP_DATA
+    ROW: ClassVar[type] = StepData
+    U_mps: np.ndarray  # (K,) each a StepData field
+    ct_filtered: np.ndarray
+    ct_prev: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
 class AdmmBroadcast:
     """Aggregator → agents: what every agent needs for the next local solve (O(M) numbers).
 
@@ -328,7 +340,7 @@ BATCH_HORIZON = 64  # longest horizon a HostIterates batch is sized for
 
 Message = (Measurement | Setpoint | Reference | StepData | AdmmIterate | AdmmBroadcast
            | Verification | Control | AdmmDone | FaultEvent | HostIterates | HostMeasurements
-           | HostSetpoints)
+           | HostSetpoints | HostStepData)
 
 
 # ---- the table -------------------------------------------------------------------------------
@@ -381,6 +393,11 @@ _COMMANDED = (
     ScalarSpec("power_setpoint_W", 0.0, POWER_MAX_W, "W"),
     ScalarSpec("ct_command", *_CT),
 )
+_STEPPED = (
+    ScalarSpec("U_mps", 0.0, WIND_MAX_MS, "m/s"),
+    ScalarSpec("ct_filtered", *_CT),
+    ScalarSpec("ct_prev", *_CT),
+)
 
 
 def _rows_spec(cls: type, row: tuple[ScalarSpec, ...]) -> KindSpec:
@@ -402,11 +419,7 @@ SPECS: dict[Kind, KindSpec] = {
         ScalarSpec("dfdt_Hz_per_s", -100.0, 100.0, "Hz/s"),
         ScalarSpec("p_ref_now_W", -FARM_POWER_MAX_W, FARM_POWER_MAX_W, "W"),
     ), arrays=(ArraySpec("p_ref_W", -FARM_POWER_MAX_W, FARM_POWER_MAX_W, "W"),)),
-    Kind.STEP_DATA: KindSpec(StepData, "required", False, (
-        ScalarSpec("U_mps", 0.0, WIND_MAX_MS, "m/s"),
-        ScalarSpec("ct_filtered", *_CT),
-        ScalarSpec("ct_prev", *_CT),
-    )),
+    Kind.STEP_DATA: KindSpec(StepData, "required", False, _STEPPED),
     # Iterates are solver outputs: a solver tolerance may put them a hair outside physical
     # bounds, so power and force only need to be sane, C'_T within the physical box.
     Kind.ADMM_ITERATE: KindSpec(AdmmIterate, "required", True, (), arrays=(
@@ -426,6 +439,7 @@ SPECS: dict[Kind, KindSpec] = {
     )),
     Kind.HOST_MEASUREMENTS: _rows_spec(HostMeasurements, _MEASURED),
     Kind.HOST_SETPOINTS: _rows_spec(HostSetpoints, _COMMANDED),
+    Kind.HOST_STEP_DATA: _rows_spec(HostStepData, _STEPPED),
     Kind.ADMM_BROADCAST: KindSpec(AdmmBroadcast, "none", True, (
         ScalarSpec("done", 0.0, 1.0, "", "bool"),
         ScalarSpec("restart", 0.0, 1.0, "", "bool"),

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 import os
+from collections.abc import Callable
 from dataclasses import dataclass
 
 from wfdmpc.config import Scenario, with_overrides
@@ -65,6 +66,22 @@ def host_turbines(scenario: Scenario) -> dict[int, frozenset[int]]:
     if a == 1:
         return {}
     return {h: frozenset(g) for h, g in enumerate(agent_groups(n, a))}
+
+
+def host_key_turbines(scenario: Scenario, key_of: Callable[[int], str]
+                      ) -> dict[str, frozenset[int]]:
+    """Per-host key (``key_of(host)``, e.g. ``FarmKeys.host_setpoints``) → the turbines a
+    message on it may speak for (see :func:`speaks_for`)."""
+    return {key_of(h): t for h, t in host_turbines(scenario).items()}
+
+
+def speaks_for(host_keys: dict[str, frozenset[int]], key: str, turbine: int) -> bool:
+    """May a row of ``turbine`` that came on ``key`` be taken? On an agent host's key
+    (``host_keys``, :func:`host_key_turbines`) only for the host's own turbines: the router's
+    ACL guards the key, not what the one message holds. On a turbine's own key, yes (the ACL
+    and the endpoint's key check have seen to it)."""
+    own = host_keys.get(key)
+    return own is None or turbine in own
 
 
 def agent_groups(n_turbines: int, agents_per_process: int) -> list[tuple[int, ...]]:
