@@ -34,7 +34,7 @@ from typing import Any
 
 import numpy as np
 
-from agents.turbine_agent import TurbineAgent
+from agents.turbine_agent import TurbineAgent, setpoints_W
 from wfdmpc.admm.agent import AdmmAgent
 from wfdmpc.admm.batch import AgentBatch, IterateBlock
 from wfdmpc.admm.messages import Broadcast
@@ -288,10 +288,32 @@ class AgentHost:
         self.open_pending()  # in arrival order: the steps open before anything after them
         if isinstance(msg, AdmmBroadcast):
             b = broadcast_from_bus(msg)  # one decode for all (the agents only read its arrays)
+            if b.done:
+                self._finish(msg, b)
+                return
             batched = self._iterate_batch(b) if self.host is not None else set()
             for i, hosted in self.agents.items():
                 if i not in batched:
                     hosted.handle(msg, self.outbox, b)
+
+    def _finish(self, msg: AdmmBroadcast, b: Broadcast) -> None:
+        """The step's final broadcast: every agent in the step takes its own command (an agent
+        without the selected iterate drops the broadcast alone), their power setpoints in one
+        pass, each agent's setpoint to the outbox."""
+        done: list[tuple[HostedAgent, float]] = []
+        for hosted in self.agents.values():
+            a = hosted.agent
+            if not hosted.live or hosted.frozen or a.step is None or a.step != msg.step:
+                continue
+            try:
+                done.append((hosted, a.finish_command(b)))
+            except ValueError as exc:  # a broadcast that does not fit this agent's state
+                hosted.dropped(msg, exc)
+        if not done:
+            return
+        p_star_W = setpoints_W([h.agent for h, _ in done], [c0 for _, c0 in done])
+        for (hosted, c0), p_W in zip(done, p_star_W.tolist(), strict=True):
+            self.outbox.extend(hosted.agent.closed(msg.step, c0, p_W))
 
     def open_pending(self) -> None:
         """Open the steps of the filtered measurements: every agent's local QP set up in one

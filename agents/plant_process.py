@@ -270,8 +270,9 @@ class PlantServer:
             if now >= deadline:
                 break
             event = bus.recv(timeout_s=min(deadline - now, 0.5))
-            if event is not None:
-                self._handle(event, t)
+            if event is not None:  # and all that came with it (a host's setpoints: K rows)
+                for ev in (event, *bus.drain()):
+                    self._handle(ev, t)
         control_s = time.monotonic() - t_pub
         owed = self.agents_alive if self.decided is None else self.decided & self.agents_alive
         self.steps_missed += len(owed - set(self.fresh))

@@ -102,20 +102,39 @@ class TurbineAgent:
             first = self.admm.begin_step(msg.step, self.U_mps, self.ct_filtered, self.ct_prev)
             return [(keys.admm_iterate(self.turbine), iterate_to_bus(first, self.time_s, None))]
         if b.done:
-            if b.select_iteration >= 0:
-                c0 = float(self.admm.finish(b)[0])
-            else:  # the step was aborted before any local solve: hold the last command
-                c0 = float(np.clip(self.ct_prev, self.params.ct_min, self.params.ct_max))
-            p_star = float(power_setpoint_W(self.params, np.array([self.U_mps]),
-                                            np.array([self.ct_filtered]), np.array([c0]),
-                                            self.setpoint_form)[0])
-            self.ct_prev = c0
-            self.steps_done += 1
-            self.step = None
-            return [(keys.setpoint(self.turbine), Setpoint(
-                step=msg.step, time_s=self.time_s, turbine=self.turbine,
-                power_setpoint_W=max(p_star, 0.0), ct_command=c0))]
+            c0 = self.finish_command(b)
+            return self.closed(msg.step, c0, float(setpoints_W([self], [c0])[0]))
         it = self.admm.iterate(b)
         self.iterations += 1
         return [(keys.admm_iterate(self.turbine),
                  iterate_to_bus(it, self.time_s, self.admm.iteration_commands(b.iteration)))]
+
+    def finish_command(self, b: Broadcast) -> float:
+        """Take the step's final broadcast ``b`` (``done``): the command c(0) the turbine gets,
+        the selected iterate's (its ADMM state kept as the next step's warm start), or the
+        last command held, clipped to the box, when the step was aborted before any local
+        solve. ValueError if this agent has no such iterate."""
+        if b.select_iteration >= 0:
+            return float(self.admm.finish(b)[0])
+        return float(np.clip(self.ct_prev, self.params.ct_min, self.params.ct_max))
+
+    def closed(self, step: int, c0: float, p_star_W: float) -> list[tuple[str, object]]:
+        """End step ``step`` with command ``c0`` and power setpoint ``p_star_W`` (W, from
+        :func:`setpoints_W`): the setpoint message to publish."""
+        self.ct_prev = c0
+        self.steps_done += 1
+        self.step = None
+        return [(self.ctx.keys.setpoint(self.turbine), Setpoint(
+            step=step, time_s=self.time_s, turbine=self.turbine,
+            power_setpoint_W=max(p_star_W, 0.0), ct_command=c0))]
+
+
+def setpoints_W(agents: list[TurbineAgent], commands: list[float]) -> np.ndarray:
+    """The power setpoints P* (W, (K,)) of ``agents`` (one scenario) for their commands c(0):
+    each from its own filtered speed and C'_T, computed in one pass (an agent host's step
+    end)."""
+    a0 = agents[0]
+    return np.asarray(power_setpoint_W(
+        a0.params, np.array([a.U_mps for a in agents]),
+        np.array([a.ct_filtered for a in agents]), np.asarray(commands, dtype=float),
+        a0.setpoint_form), dtype=float)

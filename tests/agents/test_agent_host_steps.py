@@ -5,13 +5,16 @@ drops that agent's step only. The host runs on a real Zenoh session (alone on lo
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from agents.agent_host import AgentHost
 from agents.turbine_agent import TurbineAgent
+from wfdmpc.admm.messages import Broadcast
+from wfdmpc.admm.wire import broadcast_to_bus
 from wfdmpc.bus.codec import Limits
 from wfdmpc.bus.endpoint import Endpoint
 from wfdmpc.bus.keys import FarmKeys
-from wfdmpc.bus.schema import AdmmIterate, Measurement, StepData
+from wfdmpc.bus.schema import AdmmIterate, Measurement, Setpoint, StepData
 from wfdmpc.bus.zconfig import BusSettings, free_loopback_port
 from wfdmpc.config import load_scenario, with_overrides
 from wfdmpc.control.params import qp_parameters
@@ -79,3 +82,42 @@ def test_a_host_opens_its_agents_steps_as_each_agent_alone_and_drops_only_a_bad_
                         else:
                             assert value == getattr(b, name), (kind, i, name)
         assert [h.errors for h in host.agents.values()] == [0, 0, 1, 0]
+
+
+def test_a_host_ends_its_agents_step_as_each_agent_alone() -> None:
+    """The step's final broadcast: the host takes every agent's own command and their power
+    setpoints in one pass; each setpoint is the one the agent alone sends. A frozen agent and
+    one outside the step send none."""
+    ctx = _ctx()
+    M = ctx.scenario.control.horizon
+    lone = {i: TurbineAgent(ctx, i) for i in TURBINES}
+    with Endpoint(BusSettings.hub(free_loopback_port()), ctx.keys, "host", 0, ctx.limits,
+                  announce=False) as bus:
+        host = AgentHost(ctx, bus, TURBINES, 0)
+        for hosted in host.agents.values():
+            hosted.announce()
+        readings = _readings(ctx, 0)
+        for m in readings[:3]:  # turbine 3 is not in this step (its reading never came)
+            lone[m.turbine].on_measurement(m)
+            host.on_message(m)
+        host.open_pending()
+        host.agents[1].frozen = True
+        sent: list[tuple[str, object]] = []
+        for b in (Broadcast(step=0, iteration=0, price=np.full(M, 2.0e-7),
+                            mean_force_N=np.full(M, 4.0e5), mix=np.zeros(0), restart=False,
+                            done=False, select_iteration=-1),
+                  Broadcast(step=0, iteration=1, price=np.zeros(M), mean_force_N=np.zeros(M),
+                            mix=np.zeros(0), restart=False, done=True, select_iteration=0)):
+            msg = broadcast_to_bus(b, 0.0)
+            want = [out for i in (0, 2) for out in lone[i].on_broadcast(msg)]
+            host.outbox.clear()
+            host.on_message(msg)
+            sent = host.outbox
+        got, w = _by_turbine(sent, Setpoint), _by_turbine(want, Setpoint)
+        assert sorted(got) == sorted(w) == [0, 2]
+        for i in got:  # (the batch's stacked arithmetic: equal up to rounding)
+            assert got[i].power_setpoint_W == pytest.approx(w[i].power_setpoint_W, rel=1e-12)
+            assert got[i].ct_command == pytest.approx(w[i].ct_command, rel=1e-12)
+            assert host.agents[i].agent.ct_prev == got[i].ct_command
+            assert host.agents[i].agent.step is None and host.agents[i].agent.steps_done == 1
+        assert host.agents[1].agent.steps_done == 0 and host.agents[1].agent.step == 0

@@ -55,6 +55,13 @@ CT_FLOOR = 1e-3
 _LOG_MEASUREMENTS = ("power", "thrust")  # measured through g(y) = ln(y + y₀)
 
 
+def _upper_cholesky(A: np.ndarray) -> np.ndarray:
+    """The upper Cholesky factor U (UᵀU = A) filterpy's sigma points take, from numpy's LAPACK
+    call: the factor filterpy's default (scipy.linalg.cholesky) gives, without scipy's wrapper
+    (≈ 5 µs of 11 per call at n = 3; a filter step takes two)."""
+    return np.linalg.cholesky(A).T
+
+
 @dataclass(frozen=True)
 class Estimate:
     """One step's estimate. Variances are the filter's posterior ones; ``nis`` is the
@@ -97,9 +104,12 @@ class TurbineEstimator:
         self.gate = (None if s.gate_probability is None
                      else float(chi2.ppf(1.0 - s.gate_probability, df=len(self.meas))))
         points = MerweScaledSigmaPoints(self.dim_x, alpha=s.sigma_alpha, beta=s.sigma_beta,
-                                        kappa=s.sigma_kappa)
+                                        kappa=s.sigma_kappa, sqrt_method=_upper_cholesky)
         self.ukf = UnscentedKalmanFilter(dim_x=self.dim_x, dim_z=len(self.meas), dt=params.h_s,
                                          hx=self._hx, fx=self._fx, points=points)
+        # filterpy sums the cross covariance point by point (2n + 1 outer products); with its
+        # default residuals (plain differences, as here) it is this one product
+        self.ukf.cross_variance = self._cross_variance
         self.reset(U0, ct0)
 
     # -- model (log state) ------------------------------------------------------------------
@@ -130,6 +140,11 @@ class TurbineEstimator:
         """The filter's measurement function at the rows of ``X`` (all sigma points at once)."""
         Y = self._physical(X)
         return np.where(self.is_log, np.log(np.maximum(Y, 0.0) + self.y0), Y)
+
+    def _cross_variance(self, x: np.ndarray, z: np.ndarray, sigmas_f: np.ndarray,
+                        sigmas_h: np.ndarray) -> np.ndarray:
+        """Σ_i Wc_i (χ_i − x)(γ_i − z)ᵀ, (dim_x, dim_z): filterpy's cross covariance at once."""
+        return (self.ukf.Wc[:, None] * (sigmas_f - x)).T @ (sigmas_h - z)
 
     def _hx(self, x: np.ndarray) -> np.ndarray:
         return self._hx_points(np.asarray(x, dtype=float)[None, :])[0]
@@ -234,6 +249,7 @@ class TurbineEstimator:
         sigmas_h = self._hx_points(ukf.sigmas_f)
         R = self._R(np.dot(ukf.Wm, sigmas_h))
         zp, S = unscented_transform(sigmas_h, ukf.Wm, ukf.Wc, R)
+        predicted = (zp, S)  # the update's unscented transform (of the points it maps)
         innovation = z - zp
         nis = float(innovation @ np.linalg.solve(S, innovation))
         # The first sample after a reset is not gated: the prior then is only the start guess
@@ -252,15 +268,17 @@ class TurbineEstimator:
             ukf.P[0, 0] = max(ukf.P[0, 0], min(s.U_var0 / U**2, LN_VAR_MAX))
             ukf.sigmas_f = ukf.points_fn.sigma_points(ukf.x, ukf.P)
             sigmas_h = self._hx_points(ukf.sigmas_f)  # the update maps the widened points
+            predicted = unscented_transform(sigmas_h, ukf.Wm, ukf.Wc, R)
             self.n_consecutive = 0
         if rejected and not recover:
             # keep filterpy's posterior consistent with the prior we keep
             ukf.x_post, ukf.P_post = ukf.x.copy(), ukf.P.copy()
         else:
             # filterpy maps each sigma point through hx in order: hand it the rows computed
-            # above at once (the same numbers; one vectorised call instead of 2n + 1)
+            # above at once (the same numbers; one vectorised call instead of 2n + 1), and the
+            # unscented transform of them made above (its own would be the same numbers again)
             rows = iter(sigmas_h)
-            ukf.update(z, R=R, hx=lambda _x: next(rows))
+            ukf.update(z, R=R, hx=lambda _x: next(rows), UT=lambda *_: predicted)
             if s.adaptive:
                 self._adapt(innovation, S)
         ukf.P = 0.5 * (ukf.P + ukf.P.T)  # symmetric by construction, kept so numerically
