@@ -615,8 +615,8 @@ class HostBatches:
         if own is None:
             raise ValueError(f"host {msg.turbine} is not a host of this deployment")
         blocks, odd = blocks_from_host(msg, self.horizon)
-        turbines = [int(t) for b in blocks for t in b.turbines] + [it.turbine for it, _ in odd]
-        if stray := sorted(t for t in turbines if t not in own):
+        turbines = [t for b in blocks for t in b.turbines.tolist()] + [it.turbine for it, _ in odd]
+        if stray := sorted(set(turbines) - own):
             raise ValueError(f"host {msg.turbine} sent iterates of turbines {stray[:5]}, which "
                              "are not its own")
         return blocks, odd

@@ -149,14 +149,16 @@ def _check_host_layout(msg: HostIterates, horizon: int) -> tuple[int, np.ndarray
     """K and the extras' end offsets (K,) of a HostIterates; ValueError if its blocks do not
     fit together (K distinct turbines, K·M values per array, extras of the announced
     lengths)."""
+    # (array methods and a set of K ids: this runs on every host message of every iteration,
+    # where numpy's np.all/np.unique wrappers cost more than the checks themselves)
     turbines = np.asarray(msg.turbines)
     K, M = turbines.size, int(horizon)
     lengths = np.asarray(msg.extras_len)
     if K == 0:
         raise ValueError("host iterates: no turbines")
-    if not np.all(turbines == np.floor(turbines)) or np.unique(turbines).size != K:
+    if (turbines % 1.0).any() or len(set(turbines.tolist())) != K:
         raise ValueError("host iterates: turbine ids are not distinct integers")
-    if not np.all(lengths == np.floor(lengths)) or lengths.size != K:
+    if lengths.size != K or (lengths % 1.0).any():
         raise ValueError("host iterates: extras lengths are not K counts")
     for name in ("power_W", "mean_force_N", "ct"):
         if getattr(msg, name).size != K * M:
@@ -202,17 +204,17 @@ def blocks_from_host(msg: HostIterates, horizon: int
     M = int(horizon)
     one_by_one = lambda: _group([iterate_from_bus(m)  # noqa: E731
                                  for m in unpack_iterates(msg, horizon)])
-    if np.any(lengths != lengths[0]):
+    if (lengths != lengths[0]).any():
         return one_by_one()
     E = int(lengths[0])
     e = np.asarray(msg.extras, dtype=float).reshape(K, E)
     if E < _HEAD:
         raise ValueError(f"ADMM iterate extras too short ({E} < {_HEAD})")
     flags = e[:, 0]
-    if np.any((flags != 0.0) & (flags != 1.0)):
+    if ((flags != 0.0) & (flags != 1.0)).any():
         raise ValueError("ADMM iterate 'evaluated' flag is not 0 or 1")
     n_row, n_rhs = e[:, _HEAD - 2], e[:, _HEAD - 1]
-    if np.any(flags != flags[0]) or np.any(n_row != n_row[0]) or np.any(n_rhs != n_row[0]) \
+    if (flags != flags[0]).any() or (n_row != n_row[0]).any() or (n_rhs != n_row[0]).any() \
             or n_row[0] < 0 or not float(n_row[0]).is_integer():
         return one_by_one()
     r = int(n_row[0])
