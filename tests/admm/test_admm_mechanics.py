@@ -154,10 +154,12 @@ def test_wall_time_cap_reports_time_limit() -> None:
 
 def test_a_larger_farm_is_held_to_the_same_per_turbine_accuracy() -> None:
     """Four copies of a 64-turbine step (reference × 4) give every agent nearly the same
-    iterates, so the farm-wide norms about double; the tolerances tighten by √(64/256) = 1/2
-    to match, so the 256-turbine answer is as close to its own optimum as the 64 one."""
+    iterates, so the farm-wide norms about double; the tolerances tighten by (64/256)^0.6 =
+    0.435 — the √ that matches the norms, and (1/4)^0.1 more per agent — so the 256-turbine
+    answer is at least as close to its own optimum as the 64 one."""
     assert tolerance_scale(9) == 1.0 and tolerance_scale(64) == 1.0
-    assert tolerance_scale(256) == pytest.approx(0.5) and tolerance_scale(1024) == 0.25
+    assert tolerance_scale(256) == pytest.approx(0.25**0.6)
+    assert tolerance_scale(1024) == pytest.approx(0.0625**0.6)
     p = QPParameters(w=1e3, s=0.5)
     d64 = ClosedLoopSequence(p, 64, seed=3).data()
     d256 = QPStepData(U_mps=np.tile(d64.U_mps, 4), ct_filtered=np.tile(d64.ct_filtered, 4),
@@ -169,7 +171,7 @@ def test_a_larger_farm_is_held_to_the_same_per_turbine_accuracy() -> None:
     # about the same per-agent iterates at the first iteration: twice the norms, the same
     # tolerance (unscaled it would be twice as loose per agent)
     assert st256.primal[0] == pytest.approx(2 * st64.primal[0], rel=0.05)
-    assert st256.eps_primal[0] == pytest.approx(st64.eps_primal[0], rel=0.05)
+    assert st256.eps_primal[0] == pytest.approx(0.25**0.1 * st64.eps_primal[0], rel=0.05)
     assert s256.iterations >= s64.iterations
     gap64 = np.max(np.abs(s64.ct - reference_solve(p, d64)[0]))
     gap256 = np.max(np.abs(s256.ct - reference_solve(p, d256)[0]))

@@ -9,7 +9,7 @@ and the consensus update is m = mean_i s_m,i. It broadcasts (λ, m, Anderson γ)
 Stopping (Boyd et al. 2011 §3.3) is tested at the point (x^{k+1}, z^k, y^k) that the agents just
 computed: there the aggregator's optimality holds exactly, so the primal residual x − z and
 the dual residual ρ Aᵀ(x − z) certify the commands the agents hold. Beyond the paper's 64
-agents the tolerances tighten by √(64/N) (:func:`tolerance_scale`).
+agents the tolerances tighten by (64/N)^0.6 (:func:`tolerance_scale`).
 """
 
 from __future__ import annotations
@@ -31,16 +31,23 @@ from wfdmpc.qp.scaling import UNIT_N, UNIT_W, ScaledWeights
 REFERENCE_AGENTS = 64
 
 
+TOLERANCE_EXPONENT = 0.6
+
+
 def tolerance_scale(n_live: int) -> float:
-    """Factor on ε_abs and ε_rel for a step over ``n_live`` agents: min(1, √(64 / n_live)).
+    """Factor on ε_abs and ε_rel for a step over ``n_live`` agents: min(1, (64 / n_live)^0.6).
 
     The residuals are 2-norms over all agents, so at equal per-agent accuracy they grow like
     √N, and the worst turbine's distance to the optimum with them: on the exact steps of real
     runs, the unscaled rule stopped up to 2.0e-3 (N = 256) and 1.9e-3 (N = 1024) from the
-    centralized C'_T in the first steps after a cold start, against ≤ 4.5e-4 at N = 64; scaled,
-    7e-4 and 6.5e-4, for +2 (N = 256) and about +9 (N = 1024) median iterations.
+    centralized C'_T in the first steps after a cold start, against ≤ 4.5e-4 at N = 64. Scaled
+    by √(64/N) (exponent 0.5) the worst turbine still drifted up with N at equal per-agent
+    residuals: 8.6e-4 at 256 and 1.08e-3 at 1024 (the first warm step of the 1024 bench, at
+    admm_rho_factor 0.3). The exponent 0.6 tightens a further (64/N)^0.1 (0.87 at 256, 0.76 at
+    1024): replayed on the same exact steps, 7.4e-4 (N = 256, 30 steps, median iterations 24 →
+    25) and 5.0e-4 (N = 1024, 8 steps, about +1.5).
     """
-    return min(1.0, math.sqrt(REFERENCE_AGENTS / max(n_live, 1)))
+    return min(1.0, (REFERENCE_AGENTS / max(n_live, 1)) ** TOLERANCE_EXPONENT)
 
 
 @dataclass

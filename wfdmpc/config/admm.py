@@ -31,7 +31,7 @@ class AdmmConfig(Section):
 
     eps_abs: float = field(1e-7, doc="absolute residual tolerance of Boyd et al. (2011) §3.3 "
                            "(solver units; beyond 64 agents both tolerances tighten by "
-                           "√(64/N), wfdmpc.admm.coordinator.tolerance_scale)", ge=0.0, le=1.0)
+                           "(64/N)^0.6, wfdmpc.admm.coordinator.tolerance_scale)", ge=0.0, le=1.0)
     eps_rel: float = field(1e-5, doc="relative residual tolerance (eps_abs and eps_rel not both "
                            "0)", ge=0.0, le=1.0)
     max_iterations: int = field(300, doc="iteration cap per control step", ge=1, le=100000)
