@@ -4,6 +4,9 @@ drops that agent's step only. The host runs on a real Zenoh session (alone on lo
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from contextlib import contextmanager
+
 import numpy as np
 import pytest
 
@@ -42,6 +45,17 @@ def _readings(ctx: RoleContext, step: int) -> list[Measurement]:
     return out
 
 
+@contextmanager
+def _host(ctx: RoleContext) -> Iterator[AgentHost]:
+    """A host of TURBINES on a real Zenoh session (alone on loopback), its agents announced."""
+    with Endpoint(BusSettings.hub(free_loopback_port()), ctx.keys, "host", 0, ctx.limits,
+                  announce=False) as bus:
+        host = AgentHost(ctx, bus, TURBINES, 0)
+        for hosted in host.agents.values():
+            hosted.announce()
+        yield host
+
+
 def _by_turbine(out: list[tuple[str, object]], kind: type) -> dict[int, object]:
     return {m.turbine: m for _, m in out if isinstance(m, kind)}  # type: ignore[attr-defined]
 
@@ -50,11 +64,7 @@ def test_a_host_opens_its_agents_steps_as_each_agent_alone_and_drops_only_a_bad_
         ) -> None:
     ctx = _ctx()
     lone = {i: TurbineAgent(ctx, i) for i in TURBINES}
-    with Endpoint(BusSettings.hub(free_loopback_port()), ctx.keys, "host", 0, ctx.limits,
-                  announce=False) as bus:
-        host = AgentHost(ctx, bus, TURBINES, 0)
-        for hosted in host.agents.values():
-            hosted.announce()
+    with _host(ctx) as host:
         for step in range(3):
             readings = _readings(ctx, step)
             if step == 2:  # turbine 2's power sensor gives NaN: its filter refuses the reading
@@ -91,11 +101,7 @@ def test_a_host_ends_its_agents_step_as_each_agent_alone() -> None:
     ctx = _ctx()
     M = ctx.scenario.control.horizon
     lone = {i: TurbineAgent(ctx, i) for i in TURBINES}
-    with Endpoint(BusSettings.hub(free_loopback_port()), ctx.keys, "host", 0, ctx.limits,
-                  announce=False) as bus:
-        host = AgentHost(ctx, bus, TURBINES, 0)
-        for hosted in host.agents.values():
-            hosted.announce()
+    with _host(ctx) as host:
         readings = _readings(ctx, 0)
         for m in readings[:3]:  # turbine 3 is not in this step (its reading never came)
             lone[m.turbine].on_measurement(m)
