@@ -104,8 +104,12 @@ def test_live_state_follows_the_run_and_its_faults(live_run):
             assert s["max_ct_gap_vs_centralized"] in gaps  # (its size depends on the load)
         if s["admm_iterations"] is not None:
             assert s["admm_iterations"] in iters
-        assert s["farm_power_W"] == pytest.approx(
-            sum(t["power_W"] for t in s["turbines"]), rel=1e-9)
+        if any(t["power_W"] is None for t in s["turbines"]):  # joined mid-step: not yet known
+            assert s["farm_power_W"] is None
+        else:
+            assert s["farm_power_W"] == pytest.approx(
+                sum(t["power_W"] for t in s["turbines"]), rel=1e-9)
+    assert sum(s["farm_power_W"] is not None for s in snaps) >= 10
     log = (run_dir / "logs" / "monitor.log").read_text()
     assert "serving http://127.0.0.1:" in log  # loopback only
     assert f"fault kill of WT{KILL + 1}'s agent" in log  # FAULT_EVENTs came over the bus

@@ -131,3 +131,23 @@ def test_it_binds_loopback_unless_told_and_then_says_who_can_read(capsys):
     plan = monitor_plan(argparse.Namespace(monitor=5006, monitor_bind="0.0.0.0"))
     assert "anyone who can reach port 5006 can read this farm's data" in capsys.readouterr().out
     assert monitor_plan(argparse.Namespace(monitor=None, monitor_bind="127.0.0.1")) is None
+
+
+def test_a_step_the_monitor_saw_only_part_of_gives_no_farm_power():
+    """Joined mid-step (one host's measurements in, the other's already gone), the monitor
+    shows the turbines it has and no farm power until every turbine has been measured."""
+    st = _state(h=1.0)
+    for i, p_W in ((2, 3e6), (3, 4e6)):
+        st.on_measurement(0, i, p_W, 1e5, 1.5)
+    st.on_step(1, 100.0)
+    _measure(st, 1, np.array([1e6, 2e6, 3e6, 4e6]))  # step 1 closes step 0 first
+    new, _ = st.series_since({})
+    assert new["power"] == {"time_s": [1.0], "farm_power_W": [1e7]}  # not 7e6 at t = 0
+    st2 = _state(h=1.0)
+    for i, p_W in ((2, 3e6), (3, 4e6)):
+        st2.on_measurement(0, i, p_W, 1e5, 1.5)
+    st2.on_step(1, 100.0)
+    st2.on_measurement(1, 0, 1e6, 1e5, 1.5)  # step 1 begins: step 0 is shown as it is
+    snap = st2.snapshot()
+    assert snap["farm_power_W"] is None and snap["turbines"][0]["power_W"] is None
+    assert snap["turbines"][3]["power_W"] == 4e6

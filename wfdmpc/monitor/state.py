@@ -115,9 +115,13 @@ class MonitorState:
         seen = self._meas_seen
         self.power_W[seen], self.thrust_N[seen], self.ct[seen] = self._meas[:, seen]
         t_s = self._meas_step * self.layout.h_s
-        self.farm_power_W = float(np.nansum(self.power_W))
+        # the farm's power once every turbine has been measured; before (the monitor joined in
+        # the middle of a step's measurements) a partial sum would pass for the farm's
+        complete = bool(np.isfinite(self.power_W).all())
+        self.farm_power_W = float(np.sum(self.power_W)) if complete else None
         self.time_s = t_s
-        self._add("power", t_s, self.farm_power_W)
+        if self.farm_power_W is not None:
+            self._add("power", t_s, self.farm_power_W)
         self.p_ref_W = self._p_ref_at.get(round(t_s, 9))  # unknown at t = 0 (k = 1..M only)
         self._meas_seen[:] = False
         self._meas_step = None
