@@ -29,6 +29,7 @@ import re
 import sys
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -41,6 +42,7 @@ from wfdmpc.admm.messages import Broadcast
 from wfdmpc.admm.wire import block_to_host, broadcast_from_bus, pack_iterates
 from wfdmpc.bus.control_guard import ControlGuard
 from wfdmpc.bus.endpoint import BusCounters, Endpoint, Received
+from wfdmpc.bus.keys import FarmKeys
 from wfdmpc.bus.schema import (
     AdmmBroadcast,
     AdmmIterate,
@@ -49,6 +51,7 @@ from wfdmpc.bus.schema import (
     HostSetpoints,
     HostStepData,
     Measurement,
+    RowBlock,
     Setpoint,
     StepData,
 )
@@ -67,6 +70,11 @@ from wfdmpc.launch.role import (
 )
 
 POLL_S = 0.5
+# the per-turbine kinds a host sends of a step as one RowBlock, and that block's key
+HOST_BLOCKS: dict[type, tuple[type[RowBlock], Callable[[FarmKeys, int], str]]] = {
+    Setpoint: (HostSetpoints, FarmKeys.host_setpoints),
+    StepData: (HostStepData, FarmKeys.host_step_data),
+}
 HOST_COMMANDS = ("kill", "freeze", "thaw", "restart")
 _RANGE = re.compile(r"(\d+)(?:-(\d+))?")
 
@@ -241,19 +249,15 @@ class AgentHost:
             if self.host is not None and isinstance(message, AdmmIterate):
                 group = (message.step, message.iteration, float(message.extras[0]))
                 batch.setdefault(group, []).append(message)
-            elif self.host is not None and isinstance(message, Setpoint | StepData):
+            elif self.host is not None and isinstance(message, Setpoint | StepData):  # HOST_BLOCKS
                 row_blocks.setdefault((type(message), message.step, message.time_s),
                                       []).append(message)
             else:
                 self.bus.publish(key, message)  # type: ignore[arg-type]
         for (kind, _, _), items in row_blocks.items():  # a step's data before its first iterates
             assert self.host is not None
-            if kind is Setpoint:
-                self.bus.publish(self.ctx.keys.host_setpoints(self.host),
-                                 HostSetpoints.of(self.host, items))
-            else:
-                self.bus.publish(self.ctx.keys.host_step_data(self.host),
-                                 HostStepData.of(self.host, items))
+            row_block, key_of = HOST_BLOCKS[kind]
+            self.bus.publish(key_of(self.ctx.keys, self.host), row_block.of(self.host, items))
         for items in batch.values():
             self.bus.publish(self.ctx.keys.host_iterates(self.host),  # type: ignore[arg-type]
                              pack_iterates(self.host, items))  # type: ignore[arg-type]

@@ -13,6 +13,7 @@ import hashlib
 import os
 import tempfile
 import zipfile
+from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -51,18 +52,27 @@ def cache_path(config: PlantConfig, cache_dir: Path | None = None) -> Path:
     return (cache_dir or default_cache_dir()) / f"plant-spinup-{cache_key(config)[:32]}.npz"
 
 
+def read_keyed_npz(path: Path, key: str, names: Sequence[str] | None = None
+                   ) -> dict[str, np.ndarray] | None:
+    """The arrays of the cache file ``path`` (.npz) if it was written under ``key``: all but
+    its ``cache_key``, or only ``names`` (an .npz reads its arrays one by one, when asked).
+    None if the file is missing, unreadable, of another key or lacks one of ``names``."""
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            if bytes(data["cache_key"]).decode() != key:
+                return None
+            wanted = [n for n in data.files if n != "cache_key"] if names is None else names
+            return {name: data[name] for name in wanted}
+    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile, UnicodeDecodeError):
+        return None
+
+
 def spinup_available_power_W(config: PlantConfig, cache_dir: Path | None = None
                              ) -> float | None:
     """The available power (W) the spin-up file of ``config`` holds; None if the file is
     missing, unreadable or of another case (reads two entries, builds no farm)."""
-    path = cache_path(config, cache_dir)
-    try:
-        with np.load(path, allow_pickle=False) as data:
-            if bytes(data["cache_key"]).decode() != cache_key(config):
-                return None
-            return float(data[AVAILABLE_POWER])
-    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile, UnicodeDecodeError):
-        return None
+    arrays = read_keyed_npz(cache_path(config, cache_dir), cache_key(config), (AVAILABLE_POWER,))
+    return None if arrays is None else float(arrays[AVAILABLE_POWER])
 
 
 def save_npz_atomic(path: Path, arrays: dict[str, Any]) -> None:

@@ -13,7 +13,6 @@ file that cannot be read or does not fit the case is ignored and rebuilt.
 from __future__ import annotations
 
 import contextlib
-import zipfile
 from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -25,6 +24,7 @@ from plant.cache_files import (
     AVAILABLE_POWER,
     cache_key,
     cache_path,
+    read_keyed_npz,
     save_npz_atomic,
 )
 from plant.farm import WindFarm
@@ -36,16 +36,11 @@ if TYPE_CHECKING:
 def _read(path: Path, config: PlantConfig, key: str) -> dict[str, np.ndarray] | None:
     """The spin-up file's arrays; None if it is missing, unreadable, foreign or of another
     spin-up time."""
-    try:
-        with np.load(path, allow_pickle=False) as data:
-            snap = {name: data[name] for name in data.files}
-        if bytes(snap.pop("cache_key")).decode() != key:
-            return None
-        if abs(float(snap["time_s"]) - config.time.spinup_s) > 1e-9:
-            return None
-        return snap
-    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile, UnicodeDecodeError):
+    snap = read_keyed_npz(path, key)
+    if snap is None or "time_s" not in snap \
+            or abs(float(snap["time_s"]) - config.time.spinup_s) > 1e-9:
         return None
+    return snap
 
 
 def _save_atomic(path: Path, snap: dict[str, np.ndarray], key: str) -> None:

@@ -15,7 +15,6 @@ the sensors' arrays under the prefixes below.
 from __future__ import annotations
 
 import hashlib
-import zipfile
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -26,6 +25,7 @@ from plant.cache_files import (
     cache_key,
     cache_path,
     default_cache_dir,
+    read_keyed_npz,
     spinup_available_power_W,
 )
 from wfdmpc.config import DistributedConfig, Scenario, scenario_from_dict
@@ -78,24 +78,13 @@ def with_prefix(arrays: dict[str, np.ndarray], prefix: str) -> dict[str, np.ndar
 
 def read_cache(path: Path, key: str) -> dict[str, np.ndarray] | None:
     """The cached arrays, or None if the file is missing, unreadable or of another scenario."""
-    try:
-        with np.load(path, allow_pickle=False) as data:
-            arrays = {name: data[name] for name in data.files}
-        if bytes(arrays.pop("cache_key")).decode() != key:
-            return None
-        return arrays
-    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile, UnicodeDecodeError):
-        return None
+    return read_keyed_npz(path, key)
 
 
 def has_key(path: Path, key: str) -> bool:
     """True if the cache file ``path`` (.npz) is readable and was written under ``key``; reads
-    only its ``cache_key`` entry (an .npz loads its arrays one by one, when asked)."""
-    try:
-        with np.load(path, allow_pickle=False) as data:
-            return bool(bytes(data["cache_key"]).decode() == key)
-    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile, UnicodeDecodeError):
-        return False
+    only its ``cache_key`` entry."""
+    return read_keyed_npz(path, key, ()) is not None
 
 
 def caches_ready(scenario: Scenario, cache_dir: Path | None = None) -> bool:
