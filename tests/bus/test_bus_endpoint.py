@@ -278,3 +278,35 @@ def test_a_host_measurement_block_that_does_not_fit_together_is_counted_and_drop
     counters = hub.counters()
     assert dict(counters.bad) == {(key, "rows"): 3, (key, "turbine"): 1}
     assert counters.received[key] == 1
+
+
+def test_the_counters_report_the_direct_links_a_peer_mesh_and_a_client_have() -> None:
+    """Three peers that meet through a router link to each other directly (two peers each,
+    one router); a client links to the router only."""
+    import zenoh
+
+    port = free_loopback_port()
+    router = zenoh.open(BusSettings(mode="router", listen=(f"tcp/127.0.0.1:{port}",))
+                        .to_zenoh())
+    peers: list[Endpoint] = []
+    client = None
+    try:
+        for i in range(3):
+            peers.append(Endpoint(BusSettings.spoke(port), KEYS, "agent", i, LIMITS))
+        client = Endpoint(BusSettings(mode="client", connect=(f"tcp/127.0.0.1:{port}",)),
+                          KEYS, "tool", 0, LIMITS)
+        deadline = time.monotonic() + WAIT_S
+        while time.monotonic() < deadline and (any(
+                p.counters().peer_links_peak < 2 for p in peers)
+                or client.counters().router_links_peak < 1):
+            time.sleep(0.05)
+        for p in peers:
+            c = p.counters()
+            assert (c.router_links_peak, c.peer_links_peak, c.n_bad) == (1, 2, 0)
+        c = client.counters()
+        assert (c.router_links_peak, c.peer_links_peak, c.n_bad) == (1, 0, 0)
+    finally:
+        for e in [*peers, client]:
+            if e is not None:
+                e.close()
+        router.close()

@@ -71,6 +71,11 @@ def test_agents_in_hosts_fault_alone_and_together(tmp_path, monkeypatch):
     assert late and all(r["live"] == 5 for r in late)  # host 0's five agents, 2 back among them
     host0 = json.loads((tmp_path / "run" / "roles" / "host-0.json").read_text())
     assert host0["agents"] == 5 and host0["broadcast_timing"]["broadcasts"] > 0
+    # five roles (plant, reference, aggregator, two hosts): a peer mesh, each linked directly
+    # to the four others and to the router it found them through
+    for name in ("plant", "reference", "aggregator", "host-0"):  # (host 1 was killed)
+        links = json.loads((tmp_path / "run" / "roles" / f"{name}.json").read_text())
+        assert links["bus_links_peak"] == {"routers": 1, "peers": 4}, name
     assert s["iteration_breakdown_ms"]["total"] > 0
     parts = s["step_breakdown_ms"]  # the ADMM and the agents' step start happen inside control
     assert 0 < parts["admm"] < parts["control"] and 0 < parts["agents_step_start"]
@@ -98,3 +103,12 @@ def test_deadline_cuts_and_the_iteration_breakdown_add_up():
     # the slowest process sets the agents' share; the round trip's rest is the bus
     assert b["agents"] == 3.0 and b["waiting"] == 0.2 and b["bus"] == pytest.approx(1.8)
     assert b["total"] == pytest.approx(6.0)  # = round trip + aggregator
+
+
+def test_small_local_deployments_mesh_their_roles_as_peers_and_large_ones_go_through_the_router():
+    from wfdmpc.launch.deployment import PEER_MESH_MAX_ROLES, DeploymentBus, bus_mesh
+
+    assert DeploymentBus.loopback(mesh=True).role_args("host-0") == ["--bus-mode", "peer"]
+    assert DeploymentBus.loopback(mesh=False).role_args("agent-1") == []
+    assert bus_mesh(5) and bus_mesh(PEER_MESH_MAX_ROLES)  # two hosts; 13 lone agents
+    assert not bus_mesh(PEER_MESH_MAX_ROLES + 1)  # 64 lone agents: 2000+ links

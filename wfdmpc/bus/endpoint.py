@@ -114,6 +114,10 @@ class BusCounters:
     impairment_resent: int = 0
     # samples seen by count_traffic() subscribers (monitors), not decoded
     traffic: int = 0
+    # the most routers and peers this session had a direct link to at once (a peer mesh
+    # links every peer to every other; a client only to its router)
+    router_links_peak: int = 0
+    peer_links_peak: int = 0
 
     @property
     def n_bad(self) -> int:
@@ -152,6 +156,7 @@ class Endpoint:
         self._lock = threading.Lock()
         self._counters = BusCounters()
         self._alive: dict[str, tuple[str, str]] = {}
+        self._linked: dict[str, set[str]] = {"router": set(), "peer": set()}  # zids now
         self._publishers: dict[tuple[str, bool], Any] = {}  # (key, express) -> publisher
         self._held: tuple[str, bytes] | None = None  # a burst's newest message (see burst())
         self._in_burst = False
@@ -170,6 +175,8 @@ class Endpoint:
             if watch_liveliness:
                 self._subscribers.append(self._session.liveliness().declare_subscriber(
                     keys.alive_all(), self._on_liveliness, history=True))
+            self._subscribers.append(self._session.info.declare_transport_events_listener(
+                self._on_transport, history=True))
             if impairment is not None and impairment.active:
                 self._line = DelayLine(impairment, self.alive_key, _put)
         except BaseException:
@@ -327,7 +334,8 @@ class Endpoint:
                                dict(c.last_bad_reason), c.dropped_queue_full,
                                c.liveliness_events, c.impairment_dropped,
                                0 if self._line is None else self._line.resent,
-                               traffic=c.traffic)
+                               traffic=c.traffic, router_links_peak=c.router_links_peak,
+                               peer_links_peak=c.peer_links_peak)
 
     # ---- callbacks (Zenoh threads: no Zenoh calls, never raise) ---------------------------
     def _push(self, event: Event) -> None:
@@ -405,6 +413,29 @@ class Endpoint:
     def _on_traffic(self, sample: Any) -> None:
         with self._lock:
             self._counters.traffic += 1
+
+    def _on_transport(self, event: Any) -> None:
+        """A direct link to another session opened or closed: the peaks in the counters."""
+        try:
+            t = event.transport
+            whatami = t.whatami
+            if whatami == self._zenoh.WhatAmI.ROUTER:
+                kind = "router"
+            elif whatami == self._zenoh.WhatAmI.PEER:
+                kind = "peer"
+            else:  # a client linked to this session (only routers and peers count)
+                return
+            with self._lock:
+                linked = self._linked[kind]
+                if event.kind == self._zenoh.SampleKind.PUT:
+                    linked.add(str(t.zid))
+                else:
+                    linked.discard(str(t.zid))
+                c = self._counters
+                c.router_links_peak = max(c.router_links_peak, len(self._linked["router"]))
+                c.peer_links_peak = max(c.peer_links_peak, len(self._linked["peer"]))
+        except Exception as err:  # never raise on Zenoh's thread
+            self._count_bad("@transport", "internal", repr(err))
 
     def _on_liveliness(self, sample: Any) -> None:
         key = "?"

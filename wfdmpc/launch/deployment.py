@@ -1,7 +1,9 @@
 """The launcher: a whole distributed deployment from one scenario, and nothing left behind.
 
-Starts a Zenoh router and the roles — plant, reference, aggregator and one agent per turbine —
-each a fresh interpreter (``python -m wfdmpc ROLE``), waits for every liveliness token, starts
+Starts a Zenoh router and the roles — plant, reference, aggregator and the turbine agents
+(one process each, or packed into agent hosts) — each a fresh interpreter (``python -m wfdmpc
+ROLE``; up to :data:`PEER_MESH_MAX_ROLES` of them meshed as Zenoh peers, more as the router's
+clients), waits for every liveliness token, starts
 the run, injects the planned faults, and on the plant's STOP (or a crash, or Ctrl-C) stops every
 process and merges the roles' results into ``summary.json``. Logs go to ``DIR/logs/``.
 """
@@ -48,6 +50,13 @@ from wfdmpc.launch.supervisor import ProcessGroup
 
 ROUTER_WAIT_S = 60.0  # a secure router on a loaded 2-core machine took over 20 s to listen
 ACL_DENIAL_LOG = "acl-denials.jsonl"  # under DIR/logs/: what the secure router refused
+# A plain local deployment of at most this many roles meshes them as Zenoh peers (n(n−1)/2
+# direct links: 120 at 16), sparing every message the router hop: bench admm --agents 64 (2
+# hosts, 5 roles) took 0.086–0.106 s per step against 0.104–0.109 through the router (3 runs
+# each, alternating; the bus part of an iteration 0.61–0.86 against 0.95–1.08 ms). Larger
+# ones (one process per agent) stay clients of the router: 64 lone agents would mesh into
+# 2000+ links. A secure deployment always goes through its ACL router (its own bus plan).
+PEER_MESH_MAX_ROLES = 16
 SHUTDOWN_WAIT_S = 30.0
 MONITOR_SUBSCRIBED_WAIT_S = 10.0  # bound on seeing the monitor's subscriptions (ms, normally)
 
@@ -88,12 +97,22 @@ class DeploymentBus:
     acl: bool = False  # the router enforces an ACL: it logs denials to DIR/logs/
 
     @classmethod
-    def loopback(cls) -> DeploymentBus:
-        """A plain-TCP router on a free loopback port (the default)."""
+    def loopback(cls, mesh: bool = False) -> DeploymentBus:
+        """A plain-TCP router on a free loopback port (the default). With ``mesh`` the roles
+        are Zenoh peers: they find each other through the router (gossip) and then talk over
+        direct loopback links, the router only brokering until a link is up; else they are
+        its clients and every message passes it."""
         port = free_loopback_port()
         endpoint = f"tcp/127.0.0.1:{port}"
+        peer = ["--bus-mode", "peer"] if mesh else []
         return cls(router_args=("router", "--listen", endpoint), port=port, connect=endpoint,
-                   launcher=BusSettings(mode="client", connect=(endpoint,)))
+                   launcher=BusSettings(mode="client", connect=(endpoint,)),
+                   role_args=lambda name: list(peer))
+
+
+def bus_mesh(n_roles: int) -> bool:
+    """Whether a plain local deployment of ``n_roles`` roles meshes them as Zenoh peers."""
+    return n_roles <= PEER_MESH_MAX_ROLES
 
 
 def _wait_port(port: int, timeout_s: float, group: ProcessGroup) -> None:
@@ -141,9 +160,9 @@ def run_distributed(scenario: Scenario, out_dir: Path, *, progress: bool = True,
             scenario, on_progress=StepsBar(f"{scenario.name} spin-up", progress),
             on_warmup=StepsBar(f"{scenario.name} warm-up", progress))
     n = scenario.plant.turbines.count
-    plan = bus_plan or DeploymentBus.loopback()
-    common = common_role_args(str(scenario_path), plan.connect, farm, str(out_dir))
     roles = deployment_roles(scenario)
+    plan = bus_plan or DeploymentBus.loopback(mesh=bus_mesh(len(roles) + (monitor is not None)))
+    common = common_role_args(str(scenario_path), plan.connect, farm, str(out_dir))
 
     def start(spec: RoleSpec) -> None:
         group.start(spec.name, [*spec.argv, *common, *plan.role_args(spec.name)],

@@ -173,4 +173,6 @@ def write_role_report(ctx: RoleContext, name: str, counters: BusCounters, **extr
         "bad_by_reason": {f"{k}|{c}": n for (k, c), n in counters.bad.items()},
         "impairment_dropped": counters.impairment_dropped,
         "impairment_resent": counters.impairment_resent,
+        "bus_links_peak": {"routers": counters.router_links_peak,
+                           "peers": counters.peer_links_peak},
         **extra})
