@@ -1,11 +1,14 @@
 """The aggregator's verification worker: the centralized QP on exactly the agents' data.
 
 It runs in its own process (spawn), fed through a queue, so that solving the centralized QP never
-delays the control loop, whatever the GIL does inside the solver; and at a lower scheduling
+delays the control loop, whatever the GIL does inside the solver; and at the lowest scheduling
 priority (:data:`VERIFIER_NICE`): where the machine has fewer cores than the deployment has busy
 processes (2 cores, a plant, two agent hosts and the aggregator), the check takes the cores'
 idle time, not the control loop's, and catches up between steps (its answers are due a step or
-two later, the audit keeps AUDIT_KEEP_STEPS).
+two later, the audit keeps AUDIT_KEEP_STEPS). Niceness +5 was not low enough: sharing a core
+with an agent host (Linux weights 335 against 1024), its 20 ms per step of the 64-agent farm
+slowed that host, and the ADMM waits for the slowest: bench admm --agents 64 took 0.094–0.100
+s per step at +5 against 0.076–0.081 at +19 (2 runs each, alternating, 30/30 steps verified).
 """
 
 from __future__ import annotations
@@ -24,7 +27,8 @@ from wfdmpc.qp.clarabel_qp import ClarabelFarmQP
 from wfdmpc.qp.instance import QPParameters, QPStepData
 from wfdmpc.qp.prediction import objective_SI
 
-VERIFIER_NICE = 5  # niceness added to the worker's (see the module doc)
+VERIFIER_NICE = 19  # niceness added to the worker's, up to NICE_MAX (see the module doc)
+NICE_MAX = 19  # Linux's lowest priority
 
 @dataclass(frozen=True)
 class VerifyTask:
@@ -87,6 +91,11 @@ def _worker(params: QPParameters, tasks: mp.Queue, results: mp.Queue, parent_pid
         results.put(verify(params, solvers, task))
 
 
+def verifier_niceness(own: int) -> int:
+    """The worker's niceness under a parent of niceness ``own``."""
+    return min(own + VERIFIER_NICE, NICE_MAX)
+
+
 def _lower_priority(pid: int, niceness: int) -> None:
     """Set process ``pid``'s (0: this one's) niceness to ``niceness`` if that lowers it."""
     with contextlib.suppress(OSError):  # gone already, or not ours: it keeps its priority
@@ -101,7 +110,7 @@ class Verifier:
         ctx = mp.get_context("spawn")
         self._tasks: mp.Queue = ctx.Queue()
         self._results: mp.Queue = ctx.Queue()
-        niceness = os.getpriority(os.PRIO_PROCESS, 0) + VERIFIER_NICE
+        niceness = verifier_niceness(os.getpriority(os.PRIO_PROCESS, 0))
         self._proc = ctx.Process(target=_worker,
                                  args=(params, self._tasks, self._results, os.getpid(),
                                        niceness),
