@@ -9,6 +9,7 @@ two later, the audit keeps AUDIT_KEEP_STEPS). Niceness +5 was not low enough: sh
 with an agent host (Linux weights 335 against 1024), its 20 ms per step of the 64-agent farm
 slowed that host, and the ADMM waits for the slowest: bench admm --agents 64 took 0.094–0.100
 s per step at +5 against 0.076–0.081 at +19 (2 runs each, alternating, 30/30 steps verified).
+On a quiet machine, where the worker finds an idle core, the niceness makes no difference.
 """
 
 from __future__ import annotations

@@ -53,7 +53,10 @@ ACL_DENIAL_LOG = "acl-denials.jsonl"  # under DIR/logs/: what the secure router 
 # A plain local deployment of at most this many roles meshes them as Zenoh peers (n(n−1)/2
 # direct links: 120 at 16), sparing every message the router hop: bench admm --agents 64 (2
 # hosts, 5 roles) took 0.086–0.106 s per step against 0.104–0.109 through the router (3 runs
-# each, alternating; the bus part of an iteration 0.61–0.86 against 0.95–1.08 ms). Larger
+# each, alternating; the bus part of an iteration 0.61–0.86 against 0.95–1.08 ms). On a quiet
+# machine the gain vanishes: the bus part shrinks (0.46–0.83 against 0.68–0.84 ms) but the
+# hosts' part grows by as much (their sessions now route), 0.062–0.084 s against 0.064–0.078
+# s per step (3 runs each, alternating, with the verifier at +19 against +5 too). Larger
 # ones (one process per agent) stay clients of the router: 64 lone agents would mesh into
 # 2000+ links. A secure deployment always goes through its ACL router (its own bus plan).
 PEER_MESH_MAX_ROLES = 16
