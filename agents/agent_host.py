@@ -307,7 +307,7 @@ class AgentHost:
         done: list[tuple[HostedAgent, float]] = []
         for hosted in self.agents.values():
             a = hosted.agent
-            if not hosted.live or hosted.frozen or a.step is None or a.step != msg.step:
+            if not hosted.live or hosted.frozen or a.step != msg.step:
                 continue
             try:
                 done.append((hosted, a.finish_command(b)))
