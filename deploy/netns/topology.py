@@ -24,6 +24,7 @@ with ``sch_netem`` (:func:`netem_supported`).
 from __future__ import annotations
 
 import shlex
+import shutil
 import subprocess
 from dataclasses import dataclass
 
@@ -33,6 +34,7 @@ PREFIX_LEN = 24
 ROUTER_IP = f"{SUBNET_PREFIX}.1"
 BRIDGE = "br0"
 HOST_IF = "wfd0"
+SBIN_DIRS = ("/usr/sbin", "/sbin")  # where Debian keeps tc, often off a non-login PATH
 ZENOH_PORT = 7447  # the router's listening port in deployments and probes
 
 
@@ -63,6 +65,12 @@ class NetnsError(RuntimeError):
 
 class NetemUnsupported(NetnsError):
     """The kernel has no netem qdisc (CONFIG_NET_SCH_NETEM): impairment is impossible here."""
+
+
+def tc_path() -> str:
+    """The tc binary: from PATH, else from the sbin directories (a PATH without them, e.g.
+    under ``env -i``, must not pass for a kernel without netem); plain "tc" if neither."""
+    return shutil.which("tc") or shutil.which("tc", path=":".join(SBIN_DIRS)) or "tc"
 
 
 def _run(argv: list[str], check: bool = True) -> subprocess.CompletedProcess[str]:
@@ -111,7 +119,7 @@ def up(netem: str | None = None) -> None:
             _run(["ip", "-n", h.netns, "addr", "add", f"{h.ip}/{PREFIX_LEN}", "dev", HOST_IF])
             _run(["ip", "-n", h.netns, "link", "set", HOST_IF, "up"])
             if netem:
-                _run(["ip", "netns", "exec", h.netns, "tc", "qdisc", "add", "dev", HOST_IF,
+                _run(["ip", "netns", "exec", h.netns, tc_path(), "qdisc", "add", "dev", HOST_IF,
                       "root", "netem", *shlex.split(netem)])
     except BaseException:
         down()
@@ -138,10 +146,13 @@ def netem_supported() -> tuple[bool, str]:
     _run(["ip", "netns", "add", probe])
     try:
         _run(["ip", "-n", probe, "link", "add", "d0", "type", "veth", "peer", "name", "d1"])
-        proc = _run(["ip", "netns", "exec", probe, "tc", "qdisc", "add", "dev", "d0", "root",
-                     "netem", "delay", "1ms"], check=False)
+        proc = _run(["ip", "netns", "exec", probe, tc_path(), "qdisc", "add", "dev", "d0",
+                     "root", "netem", "delay", "1ms"], check=False)
         if proc.returncode != 0:
-            return False, f"tc netem refused: {proc.stderr.strip()} (kernel without sch_netem)"
+            why = proc.stderr.strip()
+            if "qdisc kind is unknown" in why:
+                why += " (kernel without sch_netem)"
+            return False, f"tc netem refused: {why}"
         return True, ""
     finally:
         _run(["ip", "netns", "del", probe], check=False)

@@ -111,3 +111,15 @@ def test_hosts_files_are_validated() -> None:
 def test_shipped_hosts_files_parse() -> None:
     for path in Path(cli.__file__).parent.glob("hosts.*.json"):
         assert hosts.load_hosts(path), path
+
+
+def test_tc_is_found_off_path_in_the_sbin_directories(monkeypatch: pytest.MonkeyPatch) -> None:
+    # under env -i the PATH has no sbin: a missing tc must not pass for a kernel without netem
+    in_sbin = [f"{d}/tc" for d in topology.SBIN_DIRS if Path(d, "tc").is_file()]
+    if not in_sbin:
+        pytest.skip("no tc in /usr/sbin or /sbin (Debian package iproute2)")
+    monkeypatch.setenv("PATH", "/nonexistent")
+    assert topology.tc_path() == in_sbin[0]
+    monkeypatch.setenv("PATH", "/nonexistent:/nothing-here")
+    monkeypatch.setattr(topology, "SBIN_DIRS", ("/nonexistent-sbin",))
+    assert topology.tc_path() == "tc"
